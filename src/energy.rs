@@ -1,0 +1,257 @@
+//! Energy, bubble-area constraints and their derivatives, assembled edge by edge.
+//!
+//! `E = sum_e gamma_e L_e` with `gamma = 1` on films and `gamma = 1 / (2 cos theta)` on PB
+//! sides (units `2 gamma_f = 1`). The area of face `F` is the chord polygon of its loops minus
+//! the arc segments bulging into it: per half-edge `h` (from `p` to `q`, chord `c_h`, face on
+//! the left) the polygon term `p x q / 2` has gradient `perp_right(c_h) / 2` at both ends and
+//! Hessian block `d^2 / dp_i dq_j = eps_ij / 2`, and the segment term is `-S(c_h, alpha_h)`.
+//! Values of the areas come from [`Network::face_area`] (relative coordinates, accurate);
+//! the per-edge formulas give their exact derivatives.
+//!
+//! Unknowns `z`: the two coordinates of every vertex but the pinned one, then one half-angle
+//! per edge ([`Dofs`]). Constraint rows: one per bubble.
+
+use crate::geometry::arc::{arc_local, expand_grad, expand_hess};
+use crate::math::{perp_right, Real};
+use crate::network::{EdgeId, EdgeKind, FaceId, Network, VertexId};
+use serde::{Deserialize, Serialize};
+
+/// Interfacial tensions in units `2 gamma_f = 1`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Tensions {
+    /// Film tension (`2 gamma_f`), 1 in the project's units.
+    pub film: Real,
+    /// PB-side tension `gamma = 1 / (2 cos theta)`.
+    pub side: Real,
+}
+
+impl Tensions {
+    /// Tensions for contact angle `theta` (radians): film 1, side `1 / (2 cos theta)`.
+    pub fn from_theta(theta: Real) -> Self {
+        Tensions { film: 1.0, side: 0.5 / theta.cos() }
+    }
+    pub fn of(&self, kind: EdgeKind) -> Real {
+        match kind {
+            EdgeKind::Film => self.film,
+            EdgeKind::Side => self.side,
+        }
+    }
+}
+
+/// Map from network entities to unknowns and constraint rows.
+#[derive(Clone, Debug)]
+pub struct Dofs {
+    /// Index of the x coordinate of each vertex (y is next), `None` for the pinned vertex.
+    pub vertex: Vec<Option<usize>>,
+    /// Index of the half-angle of each edge.
+    pub edge: Vec<usize>,
+    /// Number of unknowns.
+    pub n: usize,
+    /// Constraint row of each face (`None` for borders).
+    pub row: Vec<Option<usize>>,
+    /// The bubble of each constraint row.
+    pub bubbles: Vec<FaceId>,
+    /// Target area per constraint row.
+    pub targets: Vec<Real>,
+    /// Tension per edge.
+    pub tension: Vec<Real>,
+}
+
+impl Dofs {
+    /// Number the unknowns of `net`, pinning vertex `pinned` (translation gauge).
+    pub fn new(net: &Network, tensions: &Tensions, pinned: VertexId) -> Dofs {
+        let mut vertex = Vec::with_capacity(net.n_vertices());
+        let mut n = 0;
+        for v in 0..net.n_vertices() {
+            if v == pinned.idx() {
+                vertex.push(None);
+            } else {
+                vertex.push(Some(n));
+                n += 2;
+            }
+        }
+        let edge: Vec<usize> = (0..net.n_edges()).map(|e| n + e).collect();
+        n += net.n_edges();
+        let mut row = vec![None; net.faces.len()];
+        let mut bubbles = Vec::new();
+        let mut targets = Vec::new();
+        for (f, face) in net.faces.iter().enumerate() {
+            if let Some(t) = face.target() {
+                row[f] = Some(bubbles.len());
+                bubbles.push(FaceId(f as u32));
+                targets.push(t);
+            }
+        }
+        let tension =
+            (0..net.n_edges()).map(|e| tensions.of(net.edge_kind(EdgeId(e as u32)))).collect();
+        Dofs { vertex, edge, n, row, bubbles, targets, tension }
+    }
+
+    pub fn m(&self) -> usize {
+        self.bubbles.len()
+    }
+
+    /// The five local unknowns `(a_x, a_y, b_x, b_y, alpha)` of edge `e`.
+    pub fn local(&self, net: &Network, e: usize) -> [Option<usize>; 5] {
+        let ed = &net.edges[e];
+        let a = self.vertex[ed.tail.idx()];
+        let b = self.vertex[ed.head.idx()];
+        [a, a.map(|i| i + 1), b, b.map(|i| i + 1), Some(self.edge[e])]
+    }
+
+    /// Read the unknowns from the network.
+    pub fn gather(&self, net: &Network) -> Vec<Real> {
+        let mut z = vec![0.0; self.n];
+        for (v, d) in self.vertex.iter().enumerate() {
+            if let Some(i) = *d {
+                z[i] = net.positions[v].x;
+                z[i + 1] = net.positions[v].y;
+            }
+        }
+        for (e, &i) in self.edge.iter().enumerate() {
+            z[i] = net.edges[e].alpha;
+        }
+        z
+    }
+
+    /// Write the unknowns into the network.
+    pub fn scatter(&self, z: &[Real], net: &mut Network) {
+        for (v, d) in self.vertex.iter().enumerate() {
+            if let Some(i) = *d {
+                net.positions[v].x = z[i];
+                net.positions[v].y = z[i + 1];
+            }
+        }
+        for (e, &i) in self.edge.iter().enumerate() {
+            net.edges[e].alpha = z[i];
+        }
+    }
+}
+
+/// What to assemble.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Level {
+    /// Energy and areas.
+    Value,
+    /// ... and the energy gradient and the constraint Jacobian.
+    Gradient,
+    /// ... and the Lagrangian Hessian `W = hess E - sum p_i hess A_i`.
+    Hessian,
+}
+
+/// Result of one assembly.
+#[derive(Clone, Debug, Default)]
+pub struct Assembly {
+    pub energy: Real,
+    /// Area of each constrained bubble (per constraint row).
+    pub areas: Vec<Real>,
+    /// Energy gradient (length `n`).
+    pub grad: Vec<Real>,
+    /// Constraint Jacobian triplets `(row, col, value)`; duplicates are to be summed.
+    pub jac: Vec<(usize, usize, Real)>,
+    /// Lower triangle of `W` as triplets `(i, j, value)`, `i >= j`, in a fixed order that
+    /// depends only on the topology (zeros included).
+    pub hess: Vec<(usize, usize, Real)>,
+}
+
+impl Assembly {
+    /// `grad E - J^T p`.
+    pub fn force_residual(&self, p: &[Real]) -> Vec<Real> {
+        let mut r = self.grad.clone();
+        for &(i, j, v) in &self.jac {
+            r[j] -= p[i] * v;
+        }
+        r
+    }
+}
+
+/// Assemble energy, areas and (by `level`) derivatives at the network's current state.
+/// `p` (pressures per constraint row) is needed only for [`Level::Hessian`].
+pub fn assemble(net: &Network, dofs: &Dofs, level: Level, p: Option<&[Real]>) -> Assembly {
+    let mut out = Assembly {
+        areas: dofs.bubbles.iter().map(|&f| net.face_area(f)).collect(),
+        ..Default::default()
+    };
+    if level >= Level::Gradient {
+        out.grad = vec![0.0; dofs.n];
+        out.jac.reserve(20 * net.n_edges());
+    }
+    if level == Level::Hessian {
+        out.hess.reserve(15 * net.n_edges());
+    }
+    // eps_ij / 2 block of the polygon term of the forward half-edge, in 5 local variables.
+    for e in 0..net.n_edges() {
+        let ed = &net.edges[e];
+        let c = net.edge_chord(EdgeId(e as u32));
+        let gamma = dofs.tension[e];
+        if level == Level::Value {
+            out.energy += gamma * c.norm() * crate::geometry::arc::shape(ed.alpha).f;
+            continue;
+        }
+        let arc = arc_local(&c, ed.alpha);
+        out.energy += gamma * arc.length;
+        let loc = dofs.local(net, e);
+        let gl = expand_grad(&arc.grad_length);
+        let ga = expand_grad(&arc.grad_area);
+        for k in 0..5 {
+            if let Some(i) = loc[k] {
+                out.grad[i] += gamma * gl[k];
+            }
+        }
+        let f0 = net.face(EdgeId(e as u32).half(0));
+        let f1 = net.face(EdgeId(e as u32).half(1));
+        let r0 = dofs.row[f0.idx()];
+        let r1 = dofs.row[f1.idx()];
+        // Forward half-edge area gradient: polygon perp_right(c)/2 at both ends, minus S.
+        let pr = perp_right(&c) * 0.5;
+        let gpoly = [pr.x, pr.y, pr.x, pr.y, 0.0];
+        for (row, sign) in [(r0, 1.0), (r1, -1.0)] {
+            if let Some(row) = row {
+                for k in 0..5 {
+                    if let Some(i) = loc[k] {
+                        out.jac.push((row, i, sign * (gpoly[k] - ga[k])));
+                    }
+                }
+            }
+        }
+        if level == Level::Hessian {
+            let p = p.expect("pressures are needed for the Hessian");
+            let p0 = r0.map_or(0.0, |r| p[r]);
+            let p1 = r1.map_or(0.0, |r| p[r]);
+            let dp = p0 - p1;
+            let hl = expand_hess(&arc.hess_length);
+            let ha = expand_hess(&arc.hess_area);
+            // W = gamma H_L - dp (H_poly - H_S).
+            for r in 0..5 {
+                for s in 0..=r {
+                    let hpoly = poly_hess(r, s);
+                    let w = gamma * hl[r][s] - dp * (hpoly - ha[r][s]);
+                    if let (Some(i), Some(j)) = (loc[r], loc[s]) {
+                        if i == j && r != s {
+                            // An edge from a vertex to its own image: both off-diagonal
+                            // blocks land on the diagonal.
+                            out.hess.push((i, i, 2.0 * w));
+                        } else if i >= j {
+                            out.hess.push((i, j, w));
+                        } else {
+                            out.hess.push((j, i, w));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Hessian of the polygon term `a x b' / 2` of the forward half-edge in the local variables
+/// `(a_x, a_y, b_x, b_y, alpha)`: `d^2 / da_i db_j = eps_ij / 2`, `eps = [[0, 1], [-1, 0]]`.
+#[inline]
+fn poly_hess(r: usize, s: usize) -> Real {
+    // Symmetric: entry (b_j, a_i) = entry (a_i, b_j); only (a_i, b_j) pairs are non-zero.
+    match (r.min(s), r.max(s)) {
+        (0, 3) => 0.5,
+        (1, 2) => -0.5,
+        _ => 0.0,
+    }
+}

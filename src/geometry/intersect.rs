@@ -1,0 +1,149 @@
+//! Intersection of two circular arcs (or segments) in the plane.
+//!
+//! An arc is given by its start `a`, chord `c` and half-angle `alpha` (see [`super::arc`]).
+//! It is the part of its circle on the bulge side of the chord line, so a point `q` of the
+//! circle lies on the arc iff `sign(alpha) * (c x (q - a)) >= 0`. Straight edges
+//! (`|alpha|` below [`STRAIGHT_ALPHA`]) are segments.
+
+use crate::math::{cross, Real, Vec2};
+
+/// Below this `|alpha|` an arc is treated as its chord. Circle intersections lose accuracy
+/// as the radius `l / (2 alpha)` grows (error `~ eps l / alpha`), while the chord differs
+/// from the arc by the sagitta `l alpha / 2`; the two balance at `alpha ~ sqrt(2 eps)`
+/// = 2e-8, where both are `~ 1e-8 l`, well inside the shared-vertex radius of the validity
+/// check.
+pub const STRAIGHT_ALPHA: Real = 2e-8;
+
+/// A placed arc: start point, chord, half-angle.
+#[derive(Clone, Copy, Debug)]
+pub struct PlacedArc {
+    pub a: Vec2,
+    pub c: Vec2,
+    pub alpha: Real,
+}
+
+impl PlacedArc {
+    pub fn end(&self) -> Vec2 {
+        self.a + self.c
+    }
+
+    fn is_straight(&self) -> bool {
+        self.alpha.abs() < STRAIGHT_ALPHA
+    }
+
+    /// Centre and radius of the circle (not for straight arcs).
+    pub fn circle(&self) -> (Vec2, Real) {
+        let l = self.c.norm();
+        let mid = self.a + self.c * 0.5;
+        let n_right = Vec2::new(self.c.y, -self.c.x) / l;
+        let centre = mid + n_right * (0.5 * l / self.alpha.tan());
+        (centre, 0.5 * l / self.alpha.sin().abs())
+    }
+
+    /// Axis-aligned bounding box `(min, max)`.
+    pub fn bbox(&self) -> (Vec2, Vec2) {
+        let b = self.end();
+        let mut lo = self.a.inf(&b);
+        let mut hi = self.a.sup(&b);
+        if !self.is_straight() {
+            let (o, r) = self.circle();
+            for d in [Vec2::new(r, 0.0), Vec2::new(-r, 0.0), Vec2::new(0.0, r), Vec2::new(0.0, -r)]
+            {
+                let q = o + d;
+                if self.contains_circle_point(&q) {
+                    lo = lo.inf(&q);
+                    hi = hi.sup(&q);
+                }
+            }
+        }
+        (lo, hi)
+    }
+
+    /// For a point on the arc's circle (or line): is it on the arc?
+    fn contains_circle_point(&self, q: &Vec2) -> bool {
+        if self.is_straight() {
+            let t = (q - self.a).dot(&self.c) / self.c.norm_squared();
+            return (0.0..=1.0).contains(&t);
+        }
+        self.alpha.signum() * cross(&self.c, &(q - self.a)) >= 0.0
+    }
+
+    /// Distance from point `q` to the arc.
+    pub fn distance_to(&self, q: &Vec2) -> Real {
+        let end_d = (q - self.a).norm().min((q - self.end()).norm());
+        if self.is_straight() {
+            let t = ((q - self.a).dot(&self.c) / self.c.norm_squared()).clamp(0.0, 1.0);
+            return (q - (self.a + self.c * t)).norm();
+        }
+        let (o, r) = self.circle();
+        let d = q - o;
+        let dn = d.norm();
+        if dn > 0.0 {
+            let p = o + d * (r / dn);
+            if self.contains_circle_point(&p) {
+                return (dn - r).abs().min(end_d);
+            }
+        }
+        end_d
+    }
+}
+
+/// Intersection points of two arcs (up to two; tangencies return the touching point).
+pub fn intersections(p: &PlacedArc, q: &PlacedArc) -> Vec<Vec2> {
+    let mut cands: Vec<Vec2> = Vec::with_capacity(2);
+    match (p.is_straight(), q.is_straight()) {
+        (true, true) => {
+            let den = cross(&p.c, &q.c);
+            if den != 0.0 {
+                let t = cross(&(q.a - p.a), &q.c) / den;
+                cands.push(p.a + p.c * t);
+            }
+        }
+        (true, false) => line_circle(p.a, p.c, q.circle(), &mut cands),
+        (false, true) => line_circle(q.a, q.c, p.circle(), &mut cands),
+        (false, false) => {
+            let (o1, r1) = p.circle();
+            let (o2, r2) = q.circle();
+            let d = o2 - o1;
+            let dd = d.norm();
+            if dd > 0.0 && dd <= r1 + r2 && dd >= (r1 - r2).abs() {
+                let x = (dd * dd + r1 * r1 - r2 * r2) / (2.0 * dd);
+                let h2 = (r1 * r1 - x * x).max(0.0);
+                let h = h2.sqrt();
+                let u = d / dd;
+                let n = Vec2::new(-u.y, u.x);
+                cands.push(o1 + u * x + n * h);
+                if h > 0.0 {
+                    cands.push(o1 + u * x - n * h);
+                }
+            }
+        }
+    }
+    cands.retain(|x| p.contains_circle_point(x) && q.contains_circle_point(x));
+    cands
+}
+
+fn line_circle(a: Vec2, c: Vec2, (o, r): (Vec2, Real), out: &mut Vec<Vec2>) {
+    // |a + t c - o|^2 = r^2
+    let f = a - o;
+    let aa = c.norm_squared();
+    let bb = 2.0 * f.dot(&c);
+    let cc = f.norm_squared() - r * r;
+    let disc = bb * bb - 4.0 * aa * cc;
+    if disc < 0.0 {
+        return;
+    }
+    let sq = disc.sqrt();
+    // Numerically stable roots.
+    let qq = -0.5 * (bb + bb.signum() * sq);
+    let mut ts = Vec::with_capacity(2);
+    if qq != 0.0 {
+        ts.push(qq / aa);
+        ts.push(cc / qq);
+    } else {
+        ts.push(0.0);
+    }
+    for t in ts {
+        out.push(a + c * t);
+    }
+}

@@ -1,0 +1,11 @@
+//! The harness: closed forms, scenes, runs, report. It uses the core; the core never uses it.
+//!
+//! * [`theory`]: Princen's closed forms for the hexagonal foam (the only place they live);
+//! * [`scene`]: scene files, overrides, validation with precise errors;
+//! * [`run`]: build a scene's foam, perturb, solve, check, and summarise as JSON;
+//! * [`report`]: regenerate `REPORT.md`.
+
+pub mod report;
+pub mod run;
+pub mod scene;
+pub mod theory;

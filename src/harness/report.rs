@@ -1,0 +1,5 @@
+//! Regenerate `REPORT.md`.
+use std::path::Path;
+pub fn generate(_out: &Path) -> Result<(), String> {
+    Err("not yet".into())
+}

@@ -1,0 +1,119 @@
+//! Wet from dry: decorate each three-fold vertex of a dry graph with a small triangular
+//! Plateau border (DESIGN.md section 7).
+//!
+//! Each vertex `v` with films in directions `u_1, u_2, u_3` gets three corners
+//! `v + s u_k`; the films are shortened to run between corners and the corners are joined by
+//! PB sides curved into the border with half-angle `alpha_0`. With 120-degree films the
+//! border area is `s^2 (3 sqrt3 / 4 - 9 g(alpha_0))`; `s` is chosen so that the borders
+//! together hold the liquid area, and capped at a fraction of the shortest adjacent film.
+
+use super::graph::{GraphEdge, PeriodicGraph};
+use crate::geometry::arc;
+use crate::math::{Real, Shift};
+
+/// Largest fraction of an adjacent film a corner may take (two corners share a film).
+const MAX_CORNER_FRACTION: Real = 0.45;
+
+/// A decorated graph: the wet graph and, per edge, whether it is a PB side.
+pub struct Decorated {
+    pub graph: PeriodicGraph,
+    pub is_side: Vec<bool>,
+}
+
+/// Decorate every vertex of `dry` with a triangle of total border area `liquid_area /
+/// n_vertices` each, PB sides curved by `alpha0` (into the border).
+/// Returns `None` when a vertex is not three-fold.
+pub fn decorate(dry: &PeriodicGraph, liquid_area: Real, alpha0: Real) -> Option<Decorated> {
+    let nv = dry.positions.len();
+    // Outgoing directions per vertex: (edge index, forward?).
+    let mut inc: Vec<Vec<(usize, bool)>> = vec![Vec::new(); nv];
+    for (k, e) in dry.edges.iter().enumerate() {
+        inc[e.tail as usize].push((k, true));
+        inc[e.head as usize].push((k, false));
+    }
+    if inc.iter().any(|l| l.len() != 3) {
+        return None;
+    }
+    let per = liquid_area / nv as Real;
+    let shape = 3.0 * (3.0 as Real).sqrt() / 4.0 - 9.0 * arc::shape(alpha0).g;
+    let s_target = (per / shape).sqrt();
+    let mut positions = Vec::with_capacity(3 * nv);
+    // corner[v][slot] = new vertex index; slot order = order in inc[v] sorted by angle.
+    let mut corner_of_end: Vec<[u32; 2]> = vec![[0; 2]; dry.edges.len()];
+    let mut edges = Vec::new();
+    let mut is_side = Vec::new();
+    for v in 0..nv {
+        let mut dirs: Vec<(Real, usize, bool, crate::math::Vec2)> = inc[v]
+            .iter()
+            .map(|&(k, fwd)| {
+                let c = dry.chord(&dry.edges[k]);
+                let c = if fwd { c } else { -c };
+                (c.y.atan2(c.x), k, fwd, c)
+            })
+            .collect();
+        dirs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let min_len = dirs.iter().map(|d| d.3.norm()).fold(Real::INFINITY, Real::min);
+        let s = s_target.min(MAX_CORNER_FRACTION * min_len);
+        let base = positions.len() as u32;
+        for (slot, &(_, k, fwd, c)) in dirs.iter().enumerate() {
+            positions.push(dry.positions[v] + c.normalize() * s);
+            corner_of_end[k][usize::from(!fwd)] = base + slot as u32;
+        }
+        // Sides: corner slot i -> slot i+1 (counter-clockwise around v), bulging into the
+        // border, i.e. to the left of the counter-clockwise border loop.
+        for slot in 0..3u32 {
+            edges.push(GraphEdge {
+                tail: base + slot,
+                head: base + (slot + 1) % 3,
+                shift: Shift::ZERO,
+                alpha: alpha0,
+            });
+            is_side.push(true);
+        }
+    }
+    for (k, e) in dry.edges.iter().enumerate() {
+        edges.push(GraphEdge {
+            tail: corner_of_end[k][0],
+            head: corner_of_end[k][1],
+            shift: e.shift,
+            alpha: e.alpha,
+        });
+        is_side.push(false);
+    }
+    // Sides first, films after: reorder not needed, but keep corners' positions consistent.
+    Some(Decorated { graph: PeriodicGraph { lattice: dry.lattice, positions, edges }, is_side })
+}
+
+use super::{FaceKind, HalfEdgeId, Network};
+
+/// A wet network from a dry one: scale the box so that the liquid fraction is `phi` with
+/// the dry network's bubble targets, decorate every vertex with a triangular border, and
+/// keep each bubble's target. Returns `None` if a vertex is not three-fold or `phi` is not
+/// in `(0, 1)`.
+pub fn wet_from_dry(dry: &Network, phi: Real, alpha0: Real) -> Option<Network> {
+    if !(phi > 0.0 && phi < 1.0) {
+        return None;
+    }
+    let targets: Vec<Option<Real>> = dry.faces.iter().map(|f| f.target()).collect();
+    let sum_a: Real = targets.iter().flatten().sum();
+    let mut graph = dry.to_graph();
+    let lambda = (sum_a / ((1.0 - phi) * graph.lattice.area())).sqrt();
+    graph.scale(lambda);
+    let liquid = graph.lattice.area() - sum_a;
+    let nv = graph.positions.len();
+    let dec = decorate(&graph, liquid, alpha0)?;
+    let n_sides = 3 * nv;
+    let net = Network::from_graph(&dec.graph, |hs, _area| {
+        match hs.iter().find(|h| h.edge().idx() >= n_sides) {
+            None => FaceKind::Border,
+            Some(h) => {
+                let dry_h = HalfEdgeId(2 * (h.edge().0 - n_sides as u32) + h.dir() as u32);
+                match targets[dry.face(dry_h).idx()] {
+                    Some(target) => FaceKind::Bubble { target },
+                    None => FaceKind::Border,
+                }
+            }
+        }
+    });
+    Some(net)
+}

@@ -1,0 +1,486 @@
+//! The half-edge network on the torus (DESIGN.md section 4).
+//!
+//! Vertices carry positions; edge `e` carries its tail and head vertices, the image shift of
+//! the head and its signed half-angle; it owns the half-edges `2e` (tail -> head) and
+//! `2e + 1` (head -> tail). Each half-edge has the face on its left and the next half-edge
+//! around that face. Faces are **bubbles** (with a target area) or **borders** of liquid and
+//! have one or more boundary loops.
+//!
+//! Entry points: [`Network::from_graph`] (from a [`graph::PeriodicGraph`]), the geometric
+//! queries ([`Network::chord`], [`Network::face_area`], ...) and
+//! [`Network::check_invariants`]. Builders live in [`hex`] and [`decorate`].
+
+pub mod decorate;
+pub mod graph;
+pub mod hex;
+pub mod perturb;
+pub mod voronoi;
+
+use crate::geometry::arc;
+use crate::math::{cross, Lattice, Real, Shift, Vec2};
+use graph::PeriodicGraph;
+use serde::{Deserialize, Serialize};
+
+macro_rules! id_type {
+    ($name:ident, $doc:literal) => {
+        #[doc = $doc]
+        #[derive(
+            Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize,
+        )]
+        pub struct $name(pub u32);
+        impl $name {
+            #[inline]
+            pub fn idx(self) -> usize {
+                self.0 as usize
+            }
+        }
+    };
+}
+
+id_type!(VertexId, "Index of a vertex.");
+id_type!(EdgeId, "Index of an edge.");
+id_type!(HalfEdgeId, "Index of a half-edge: `2e` runs tail -> head, `2e + 1` head -> tail.");
+id_type!(FaceId, "Index of a face (bubble or border).");
+
+impl HalfEdgeId {
+    #[inline]
+    pub fn edge(self) -> EdgeId {
+        EdgeId(self.0 >> 1)
+    }
+    #[inline]
+    pub fn twin(self) -> HalfEdgeId {
+        HalfEdgeId(self.0 ^ 1)
+    }
+    /// 0 for the forward half-edge, 1 for the reverse.
+    #[inline]
+    pub fn dir(self) -> usize {
+        (self.0 & 1) as usize
+    }
+}
+
+impl EdgeId {
+    #[inline]
+    pub fn half(self, dir: usize) -> HalfEdgeId {
+        HalfEdgeId(2 * self.0 + dir as u32)
+    }
+}
+
+/// What a face is.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum FaceKind {
+    /// A gas bubble with a fixed target area.
+    Bubble { target: Real },
+    /// A liquid-filled Plateau border (shares the liquid pressure, no area constraint).
+    Border,
+}
+
+/// A face and the first half-edge of each of its boundary loops.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Face {
+    pub kind: FaceKind,
+    pub loops: Vec<HalfEdgeId>,
+}
+
+impl Face {
+    pub fn is_bubble(&self) -> bool {
+        matches!(self.kind, FaceKind::Bubble { .. })
+    }
+    pub fn target(&self) -> Option<Real> {
+        match self.kind {
+            FaceKind::Bubble { target } => Some(target),
+            FaceKind::Border => None,
+        }
+    }
+}
+
+/// One edge: an arc from `tail` to the image `head + shift`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Edge {
+    pub tail: VertexId,
+    pub head: VertexId,
+    pub shift: Shift,
+    pub alpha: Real,
+}
+
+/// Interface kind of an edge, from its two faces.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EdgeKind {
+    /// Between two bubbles: tension `2 gamma_f = 1`.
+    Film,
+    /// Between a bubble and a border: tension `gamma`.
+    Side,
+}
+
+/// The periodic network of arcs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Network {
+    pub lattice: Lattice,
+    pub positions: Vec<Vec2>,
+    pub edges: Vec<Edge>,
+    /// Next half-edge around the face on the left, per half-edge.
+    pub next: Vec<HalfEdgeId>,
+    /// Face on the left, per half-edge.
+    pub face_of: Vec<FaceId>,
+    pub faces: Vec<Face>,
+}
+
+/// A failed network invariant, with where it failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum InvariantError {
+    #[error("half-edge {he}: next starts at vertex {got}, expected {expected}")]
+    NextMismatch { he: u32, got: u32, expected: u32 },
+    #[error("half-edge {he}: next lies on face {got}, expected {expected}")]
+    FaceMismatch { he: u32, got: u32, expected: u32 },
+    #[error("vertex {vertex} has degree {degree}")]
+    Degree { vertex: u32, degree: usize },
+    #[error("vertex {vertex}: rotation around it does not close")]
+    Rotation { vertex: u32 },
+    #[error("edge {edge} separates two borders")]
+    BorderBorder { edge: u32 },
+    #[error("half-edge {he} is not on any loop of its face {face}")]
+    LoopCover { he: u32, face: u32 },
+    #[error("face areas sum to {sum}, box area is {box_area}")]
+    AreaSum { sum: Real, box_area: Real },
+}
+
+/// Relative tolerance of the face-area sum against the box area: each face area is a sum of
+/// `O(10)` terms of size `O(area)`, each exact to a few ulps.
+pub const AREA_SUM_RTOL: Real = 1e-12;
+
+impl Network {
+    /// Build the half-edge network of a straight periodic graph. `classify` gets the
+    /// half-edges of each traced loop and the loop's signed polygon area and returns its face
+    /// kind (each loop becomes one face). Next pointers come from sorting the chords by angle
+    /// around each vertex.
+    pub fn from_graph(
+        graph: &PeriodicGraph,
+        mut classify: impl FnMut(&[HalfEdgeId], Real) -> FaceKind,
+    ) -> Network {
+        let nv = graph.positions.len();
+        let edges: Vec<Edge> = graph
+            .edges
+            .iter()
+            .map(|e| Edge {
+                tail: VertexId(e.tail),
+                head: VertexId(e.head),
+                shift: e.shift,
+                alpha: e.alpha,
+            })
+            .collect();
+        let nh = 2 * edges.len();
+        let mut net = Network {
+            lattice: graph.lattice,
+            positions: graph.positions.clone(),
+            edges,
+            next: vec![HalfEdgeId(0); nh],
+            face_of: vec![FaceId(u32::MAX); nh],
+            faces: Vec::new(),
+        };
+        // Outgoing half-edges per vertex, sorted counter-clockwise by chord angle.
+        let mut out: Vec<Vec<(Real, HalfEdgeId)>> = vec![Vec::new(); nv];
+        for h in 0..nh as u32 {
+            let h = HalfEdgeId(h);
+            let c = net.chord(h);
+            out[net.origin(h).idx()].push((c.y.atan2(c.x), h));
+        }
+        for list in &mut out {
+            list.sort_by(|a, b| a.0.total_cmp(&b.0));
+        }
+        // next(h) = outgoing half-edge at target(h) immediately clockwise of twin(h).
+        for h in 0..nh as u32 {
+            let h = HalfEdgeId(h);
+            let v = net.target(h).idx();
+            let list = &out[v];
+            let pos = list.iter().position(|&(_, o)| o == h.twin()).expect("twin is outgoing");
+            let cw = (pos + list.len() - 1) % list.len();
+            net.next[h.idx()] = list[cw].1;
+        }
+        // Trace loops: one face per loop.
+        for h in 0..nh as u32 {
+            if net.face_of[h as usize].0 != u32::MAX {
+                continue;
+            }
+            let start = HalfEdgeId(h);
+            let f = FaceId(net.faces.len() as u32);
+            let mut hs = Vec::new();
+            let mut cur = start;
+            loop {
+                net.face_of[cur.idx()] = f;
+                hs.push(cur);
+                cur = net.next[cur.idx()];
+                if cur == start {
+                    break;
+                }
+            }
+            let area = net.loop_polygon_area(start);
+            let kind = classify(&hs, area);
+            net.faces.push(Face { kind, loops: vec![start] });
+        }
+        net
+    }
+
+    pub fn n_vertices(&self) -> usize {
+        self.positions.len()
+    }
+    pub fn n_edges(&self) -> usize {
+        self.edges.len()
+    }
+    pub fn n_bubbles(&self) -> usize {
+        self.faces.iter().filter(|f| f.is_bubble()).count()
+    }
+
+    #[inline]
+    pub fn origin(&self, h: HalfEdgeId) -> VertexId {
+        let e = &self.edges[h.edge().idx()];
+        if h.dir() == 0 {
+            e.tail
+        } else {
+            e.head
+        }
+    }
+    #[inline]
+    pub fn target(&self, h: HalfEdgeId) -> VertexId {
+        self.origin(h.twin())
+    }
+    /// Image shift from origin to target of `h`.
+    #[inline]
+    pub fn shift(&self, h: HalfEdgeId) -> Shift {
+        let s = self.edges[h.edge().idx()].shift;
+        if h.dir() == 0 {
+            s
+        } else {
+            -s
+        }
+    }
+    /// Half-angle of `h` (positive bulging left of `h`).
+    #[inline]
+    pub fn alpha(&self, h: HalfEdgeId) -> Real {
+        let a = self.edges[h.edge().idx()].alpha;
+        if h.dir() == 0 {
+            a
+        } else {
+            -a
+        }
+    }
+    /// Chord of half-edge `h`.
+    #[inline]
+    pub fn chord(&self, h: HalfEdgeId) -> Vec2 {
+        self.positions[self.target(h).idx()] + self.lattice.shift(self.shift(h))
+            - self.positions[self.origin(h).idx()]
+    }
+    /// Chord of edge `e` (tail to head image).
+    #[inline]
+    pub fn edge_chord(&self, e: EdgeId) -> Vec2 {
+        self.chord(e.half(0))
+    }
+    #[inline]
+    pub fn face(&self, h: HalfEdgeId) -> FaceId {
+        self.face_of[h.idx()]
+    }
+    /// Film or PB side.
+    pub fn edge_kind(&self, e: EdgeId) -> EdgeKind {
+        let f0 = &self.faces[self.face(e.half(0)).idx()];
+        let f1 = &self.faces[self.face(e.half(1)).idx()];
+        if f0.is_bubble() && f1.is_bubble() {
+            EdgeKind::Film
+        } else {
+            EdgeKind::Side
+        }
+    }
+
+    /// Arc length of edge `e`.
+    pub fn edge_length(&self, e: EdgeId) -> Real {
+        let c = self.edge_chord(e);
+        c.norm() * arc::shape(self.edges[e.idx()].alpha).f
+    }
+
+    /// Half-edges of the loop starting at `start`.
+    pub fn loop_iter(&self, start: HalfEdgeId) -> impl Iterator<Item = HalfEdgeId> + '_ {
+        let mut cur = Some(start);
+        std::iter::from_fn(move || {
+            let h = cur?;
+            let n = self.next[h.idx()];
+            cur = if n == start { None } else { Some(n) };
+            Some(h)
+        })
+    }
+
+    /// Sum of the image shifts around a loop: zero iff the loop is contractible.
+    pub fn loop_winding(&self, start: HalfEdgeId) -> Shift {
+        self.loop_iter(start).fold(Shift::ZERO, |acc, h| acc + self.shift(h))
+    }
+
+    /// Shoelace area of the chord polygon of a loop, computed relative to its first vertex
+    /// (unwrapped by chords, so coordinates stay of the size of the face).
+    pub fn loop_polygon_area(&self, start: HalfEdgeId) -> Real {
+        let mut p = Vec2::zeros();
+        let mut twice = 0.0;
+        for h in self.loop_iter(start) {
+            let c = self.chord(h);
+            twice += cross(&p, &c);
+            p += c;
+        }
+        0.5 * twice
+    }
+
+    /// Area enclosed by a loop: chord polygon minus the arc segments bulging into it.
+    pub fn loop_area(&self, start: HalfEdgeId) -> Real {
+        let mut a = self.loop_polygon_area(start);
+        for h in self.loop_iter(start) {
+            let c = self.chord(h);
+            a -= c.norm_squared() * arc::shape(self.alpha(h)).g;
+        }
+        a
+    }
+
+    /// Area of face `f`: the sum over its loops. A face with a loop that winds around the
+    /// torus gets the remainder of the box.
+    pub fn face_area(&self, f: FaceId) -> Real {
+        let face = &self.faces[f.idx()];
+        if face.loops.iter().any(|&h| self.loop_winding(h) != Shift::ZERO) {
+            let others: Real = (0..self.faces.len() as u32)
+                .filter(|&g| g != f.0)
+                .map(|g| self.contractible_face_area(FaceId(g)))
+                .sum();
+            return self.lattice.area() - others;
+        }
+        self.contractible_face_area(f)
+    }
+
+    fn contractible_face_area(&self, f: FaceId) -> Real {
+        self.faces[f.idx()].loops.iter().map(|&h| self.loop_area(h)).sum()
+    }
+
+    /// All face areas.
+    pub fn face_areas(&self) -> Vec<Real> {
+        (0..self.faces.len() as u32).map(|f| self.face_area(FaceId(f))).collect()
+    }
+
+    /// Outgoing half-edges at each vertex.
+    pub fn outgoing(&self) -> Vec<Vec<HalfEdgeId>> {
+        let mut out = vec![Vec::new(); self.n_vertices()];
+        for h in 0..2 * self.n_edges() as u32 {
+            out[self.origin(HalfEdgeId(h)).idx()].push(HalfEdgeId(h));
+        }
+        out
+    }
+
+    /// Check the invariants of DESIGN.md section 4.
+    pub fn check_invariants(&self) -> Result<(), InvariantError> {
+        let nh = 2 * self.n_edges();
+        for h in 0..nh as u32 {
+            let h = HalfEdgeId(h);
+            let n = self.next[h.idx()];
+            if self.origin(n) != self.target(h) {
+                return Err(InvariantError::NextMismatch {
+                    he: h.0,
+                    got: self.origin(n).0,
+                    expected: self.target(h).0,
+                });
+            }
+            if self.face(n) != self.face(h) {
+                return Err(InvariantError::FaceMismatch {
+                    he: h.0,
+                    got: self.face(n).0,
+                    expected: self.face(h).0,
+                });
+            }
+        }
+        let out = self.outgoing();
+        for (v, list) in out.iter().enumerate() {
+            let d = list.len();
+            if d != 3 && d != 2 {
+                return Err(InvariantError::Degree { vertex: v as u32, degree: d });
+            }
+            // Rotation: o -> next(twin(o)) visits all outgoing half-edges once.
+            let mut o = list[0];
+            for _ in 0..d {
+                o = self.next[o.twin().idx()];
+            }
+            let mut seen = 0;
+            let mut o2 = list[0];
+            loop {
+                seen += 1;
+                o2 = self.next[o2.twin().idx()];
+                if o2 == list[0] || seen > d {
+                    break;
+                }
+            }
+            if o != list[0] || seen != d {
+                return Err(InvariantError::Rotation { vertex: v as u32 });
+            }
+        }
+        for e in 0..self.n_edges() as u32 {
+            let e = EdgeId(e);
+            let a = &self.faces[self.face(e.half(0)).idx()];
+            let b = &self.faces[self.face(e.half(1)).idx()];
+            if !a.is_bubble() && !b.is_bubble() {
+                return Err(InvariantError::BorderBorder { edge: e.0 });
+            }
+        }
+        let mut covered = vec![false; nh];
+        for face in &self.faces {
+            for &l in &face.loops {
+                for h in self.loop_iter(l) {
+                    covered[h.idx()] = true;
+                }
+            }
+        }
+        if let Some(h) = covered.iter().position(|c| !c) {
+            return Err(InvariantError::LoopCover {
+                he: h as u32,
+                face: self.face(HalfEdgeId(h as u32)).0,
+            });
+        }
+        let sum: Real = self.face_areas().iter().sum();
+        let box_area = self.lattice.area();
+        if (sum - box_area).abs() > AREA_SUM_RTOL * box_area {
+            return Err(InvariantError::AreaSum { sum, box_area });
+        }
+        Ok(())
+    }
+}
+
+impl Network {
+    /// The straight periodic graph of this network (positions, edges with shifts and
+    /// half-angles); faces are not kept.
+    pub fn to_graph(&self) -> PeriodicGraph {
+        PeriodicGraph {
+            lattice: self.lattice,
+            positions: self.positions.clone(),
+            edges: self
+                .edges
+                .iter()
+                .map(|e| graph::GraphEdge {
+                    tail: e.tail.0,
+                    head: e.head.0,
+                    shift: e.shift,
+                    alpha: e.alpha,
+                })
+                .collect(),
+        }
+    }
+
+    /// A dry network from a straight graph: every loop is a bubble whose target is its
+    /// current area (`target_of` may override it per loop).
+    pub fn dry_from_graph(graph: &PeriodicGraph) -> Network {
+        Network::from_graph(graph, |_, area| FaceKind::Bubble { target: area })
+    }
+
+    /// Mean length of the films.
+    pub fn mean_film_length(&self) -> Real {
+        let (mut s, mut k) = (0.0, 0usize);
+        for e in 0..self.n_edges() {
+            let e = EdgeId(e as u32);
+            if self.edge_kind(e) == EdgeKind::Film {
+                s += self.edge_length(e);
+                k += 1;
+            }
+        }
+        if k == 0 {
+            0.0
+        } else {
+            s / k as Real
+        }
+    }
+}

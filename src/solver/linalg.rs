@@ -1,0 +1,195 @@
+//! Sparse symmetric factorisations (faer) used by the solver.
+//!
+//! * [`SymmetricSolver::solve_kkt`]: supernodal `LDL^T` with AMD ordering and signed dynamic
+//!   regularisation (+ on primal pivots, - on multiplier pivots), followed by iterative
+//!   refinement against the assembled matrix; the symbolic analysis is cached while the
+//!   sparsity pattern is unchanged.
+//! * [`is_positive_definite`]: sparse Cholesky `LL^T`; failure (`NonPositivePivot`) is the test
+//!   of definiteness used to certify minima.
+//!
+//! Matrices are given as lower-triangle triplets `(i, j, v)`, `i >= j`; duplicates are summed.
+
+use crate::math::Real;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::prelude::*;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, LdltRef, SymbolicCholesky, SymmetricOrdering,
+};
+use faer::sparse::{SparseColMat, Triplet};
+use faer::{Conj, Side};
+
+/// Refinement stops once the relative residual is below this (a few ulps of the entries).
+const REFINE_RTOL: Real = 1e-15;
+/// At most this many refinement steps.
+const MAX_REFINE: usize = 4;
+
+/// Why a linear solve failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LinalgError {
+    #[error("sparse matrix assembly failed: {0}")]
+    Assembly(String),
+    #[error("symbolic factorisation failed: {0}")]
+    Symbolic(String),
+    #[error("LDL^T factorisation hit a zero pivot at index {pivot}")]
+    ZeroPivot { pivot: usize },
+    #[error("solve residual {residual:e} (relative) after refinement")]
+    Inaccurate { residual: Real },
+}
+
+/// `y = A x` for a symmetric `A` given by its lower triangle.
+pub fn sym_matvec(n: usize, lower: &[(usize, usize, Real)], x: &[Real]) -> Vec<Real> {
+    let mut y = vec![0.0; n];
+    for &(i, j, v) in lower {
+        y[i] += v * x[j];
+        if i != j {
+            y[j] += v * x[i];
+        }
+    }
+    y
+}
+
+fn pattern_hash(n: usize, lower: &[(usize, usize, Real)]) -> u64 {
+    // FNV-1a over the index pattern.
+    let mut h: u64 = 0xcbf29ce484222325 ^ n as u64;
+    for &(i, j, _) in lower {
+        h = (h ^ i as u64).wrapping_mul(0x100000001b3);
+        h = (h ^ j as u64).wrapping_mul(0x100000001b3);
+    }
+    h
+}
+
+fn to_faer(
+    n: usize,
+    lower: &[(usize, usize, Real)],
+) -> Result<SparseColMat<usize, Real>, LinalgError> {
+    let trip: Vec<Triplet<usize, usize, Real>> =
+        lower.iter().map(|&(i, j, v)| Triplet::new(i, j, v)).collect();
+    SparseColMat::try_new_from_triplets(n, n, &trip)
+        .map_err(|e| LinalgError::Assembly(format!("{e:?}")))
+}
+
+/// Diagnostics of one KKT solve.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SolveInfo {
+    pub refinements: usize,
+    pub residual: Real,
+}
+
+/// A symmetric indefinite solver with a cached symbolic analysis.
+#[derive(Default)]
+pub struct SymmetricSolver {
+    cached: Option<(u64, SymbolicCholesky<usize>)>,
+}
+
+impl SymmetricSolver {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Solve `K x = b` for the KKT matrix `K` (lower triplets), whose first `n_primal`
+    /// unknowns are primal (positive pivots expected) and the rest multipliers (negative).
+    pub fn solve_kkt(
+        &mut self,
+        n: usize,
+        n_primal: usize,
+        lower: &[(usize, usize, Real)],
+        b: &[Real],
+    ) -> Result<(Vec<Real>, SolveInfo), LinalgError> {
+        let a = to_faer(n, lower)?;
+        let key = pattern_hash(n, lower);
+        if self.cached.as_ref().map(|c| c.0) != Some(key) {
+            let sym = factorize_symbolic_cholesky(
+                a.symbolic(),
+                Side::Lower,
+                SymmetricOrdering::Amd,
+                Default::default(),
+            )
+            .map_err(|e| LinalgError::Symbolic(format!("{e:?}")))?;
+            self.cached = Some((key, sym));
+        }
+        let sym = &self.cached.as_ref().expect("cached above").1;
+        let par = faer::get_global_parallelism();
+        let mut l_vals = vec![0.0; sym.len_val()];
+        let mut mem = MemBuffer::new(
+            sym.factorize_numeric_ldlt_scratch::<Real>(par, Default::default())
+                .or(sym.solve_in_place_scratch::<Real>(1, par)),
+        );
+        let signs: Vec<i8> = (0..n).map(|i| if i < n_primal { 1 } else { -1 }).collect();
+        let reg = LdltRegularization {
+            dynamic_regularization_signs: Some(&signs),
+            dynamic_regularization_delta: 1e-10,
+            dynamic_regularization_epsilon: 1e-13,
+        };
+        sym.factorize_numeric_ldlt(
+            &mut l_vals,
+            a.as_ref(),
+            Side::Lower,
+            reg,
+            par,
+            MemStack::new(&mut mem),
+            Default::default(),
+        )
+        .map_err(|e| match e {
+            faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index } => {
+                LinalgError::ZeroPivot { pivot: index }
+            }
+        })?;
+        let ldlt = LdltRef::new(sym, &l_vals);
+        let bnorm = b.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(Real::MIN_POSITIVE);
+        let mut x = vec![0.0; n];
+        let mut r = b.to_vec();
+        let mut info = SolveInfo::default();
+        for step in 0..=MAX_REFINE {
+            let mut dx = Mat::<Real>::from_fn(n, 1, |i, _| r[i]);
+            ldlt.solve_in_place_with_conj(Conj::No, dx.as_mut(), par, MemStack::new(&mut mem));
+            for (i, xi) in x.iter_mut().enumerate() {
+                *xi += dx[(i, 0)];
+            }
+            let ax = sym_matvec(n, lower, &x);
+            r = b.iter().zip(&ax).map(|(bi, ai)| bi - ai).collect();
+            let scale = bnorm.max(ax.iter().fold(0.0f64, |m, v| m.max(v.abs())));
+            info.residual = r.iter().fold(0.0f64, |m, v| m.max(v.abs())) / scale;
+            info.refinements = step;
+            if info.residual <= REFINE_RTOL {
+                break;
+            }
+        }
+        if !info.residual.is_finite() || info.residual > 1e-8 {
+            return Err(LinalgError::Inaccurate { residual: info.residual });
+        }
+        Ok((x, info))
+    }
+}
+
+/// Whether the symmetric matrix (lower triplets) is positive definite, by sparse Cholesky.
+pub fn is_positive_definite(n: usize, lower: &[(usize, usize, Real)]) -> Result<bool, LinalgError> {
+    let a = to_faer(n, lower)?;
+    let sym = factorize_symbolic_cholesky(
+        a.symbolic(),
+        Side::Lower,
+        SymmetricOrdering::Amd,
+        Default::default(),
+    )
+    .map_err(|e| LinalgError::Symbolic(format!("{e:?}")))?;
+    let par = faer::get_global_parallelism();
+    let mut l_vals = vec![0.0; sym.len_val()];
+    let mut mem =
+        MemBuffer::new(sym.factorize_numeric_llt_scratch::<Real>(par, Default::default()));
+    let reg = LltRegularization {
+        dynamic_regularization_delta: 0.0,
+        dynamic_regularization_epsilon: 0.0,
+    };
+    Ok(sym
+        .factorize_numeric_llt(
+            &mut l_vals,
+            a.as_ref(),
+            Side::Lower,
+            reg,
+            par,
+            MemStack::new(&mut mem),
+            Default::default(),
+        )
+        .is_ok())
+}

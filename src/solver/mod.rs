@@ -1,0 +1,113 @@
+//! Energy minimisation at fixed bubble areas (DESIGN.md section 5).
+//!
+//! [`minimise`] runs a sparse KKT Newton method on vertex positions and half-angles with
+//! one area constraint per bubble, translation pinned by fixing one vertex:
+//!
+//! ```text
+//! [ W   J^T ] [ dz ]     [ grad E - J^T p ]
+//! [ J    0  ] [ -dp ] = -[ A(z) - A^0     ]      W = hess E - sum_i p_i hess A_i
+//! ```
+//!
+//! with inertia control by a curvature test (`W + delta I` until `dz^T W dz > 0`), a step
+//! guard (no chord collapses, no `|alpha|` reaches pi) and an l1 merit-function line search.
+//! Every solve returns a [`SolveReport`] saying why it stopped. [`certify`] decides whether a
+//! converged state is a strict constrained local minimum; [`validity`] whether the state is a
+//! physical foam (no crossing arcs, positive borders).
+
+pub mod certify;
+pub mod linalg;
+pub mod newton;
+pub mod validity;
+
+use crate::math::Real;
+use serde::{Deserialize, Serialize};
+
+pub use newton::minimise;
+
+/// Tuning of the minimiser (physics lives elsewhere).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SolverParams {
+    /// Force tolerance: converged when `|grad E - J^T p|_inf <= tolerance * E / N`.
+    /// Range `(0, 1)`; default `1e-12`.
+    pub tolerance: Real,
+    /// Area tolerance: converged when every `|A_i - A_i^0| <= area_tolerance * A_i^0`.
+    /// Default `1e-13`.
+    pub area_tolerance: Real,
+    /// Newton iteration cap (default 200).
+    pub max_iterations: usize,
+    /// Largest change of a half-angle in one step, radians (default 0.5).
+    pub max_alpha_step: Real,
+    /// Largest change of a chord in one step, as a fraction of its length (default 0.5).
+    pub max_chord_change: Real,
+    /// Certify the final state as a strict local minimum (default true).
+    pub certify: bool,
+}
+
+impl Default for SolverParams {
+    fn default() -> Self {
+        SolverParams {
+            tolerance: 1e-12,
+            area_tolerance: 1e-13,
+            max_iterations: 200,
+            max_alpha_step: 0.5,
+            max_chord_change: 0.5,
+            certify: true,
+        }
+    }
+}
+
+/// Why a solve stopped.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Termination {
+    /// Force and area residuals below tolerance.
+    Converged,
+    /// Iteration cap reached.
+    MaxIterations,
+    /// The line search could not decrease the merit function.
+    LineSearchFailed { step: Real },
+    /// The KKT system could not be solved.
+    LinearSolveFailed { message: String },
+    /// A non-finite value appeared.
+    NonFinite,
+}
+
+/// Outcome of a certification.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Certification {
+    /// `W + rho J^T J - sigma I` factorised by Cholesky on the pinned space.
+    pub strict_minimum: bool,
+    /// The penalty that was used.
+    pub rho: Real,
+    /// The margin `sigma` (a lower bound on the smallest eigenvalue when certified).
+    pub sigma: Real,
+}
+
+/// What a solve did.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SolveReport {
+    pub termination: Termination,
+    pub iterations: usize,
+    pub energy: Real,
+    /// `|grad E - J^T p|_inf`.
+    pub max_force_residual: Real,
+    /// `max_i |A_i - A_i^0| / A_i^0`.
+    pub max_area_error: Real,
+    /// Bubble pressures (over the liquid) per constraint row.
+    pub pressures: Vec<Real>,
+    /// Number of regularised (`W + delta I`) factorisations.
+    pub regularisations: usize,
+    pub certification: Option<Certification>,
+    pub wall_time_s: Real,
+    /// Force residual after each iteration (for convergence plots).
+    pub history: Vec<Real>,
+}
+
+impl SolveReport {
+    pub fn converged(&self) -> bool {
+        self.termination == Termination::Converged
+    }
+    pub fn certified(&self) -> bool {
+        self.certification.as_ref().is_some_and(|c| c.strict_minimum)
+    }
+}
