@@ -3,7 +3,7 @@
 use super::scene::{FoamSpec, Scene};
 use crate::energy::Tensions;
 use crate::math::Real;
-use crate::network::{hex, perturb::perturb, Network};
+use crate::network::{hex, order::repair_vertex_order, perturb::perturb, Network};
 use crate::observe::{observe, Observables};
 use crate::solver::{self, validity, SolveReport};
 use serde::Serialize;
@@ -43,6 +43,10 @@ pub struct RunOutcome {
     pub summary: RunSummary,
 }
 
+/// Opening left between swapped tangents of a perturbed start when they are put back in
+/// order (radians): small against the perturbation, large against round-off.
+const START_GAP: Real = 1e-3;
+
 /// Initial PB-side half-angle for decorated three-fold vertices: the sides leave the
 /// 120-degree films at the contact angle, `alpha0 = pi/6 - theta`.
 pub fn decoration_alpha(theta: Real) -> Real {
@@ -70,6 +74,7 @@ pub fn run(scene: &Scene) -> Result<RunOutcome, String> {
     if scene.perturb.amplitude > 0.0 || scene.perturb.alpha_amplitude > 0.0 {
         let d = scene.perturb.amplitude * net.mean_film_length();
         perturb(&mut net, d, scene.perturb.alpha_amplitude, scene.perturb.seed);
+        repair_vertex_order(&mut net, START_GAP);
     }
     let report = solver::minimise(&mut net, &tensions, &scene.solver);
     let validity = validity::check(&net);

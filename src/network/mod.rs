@@ -13,6 +13,7 @@
 pub mod decorate;
 pub mod graph;
 pub mod hex;
+pub mod order;
 pub mod perturb;
 pub mod voronoi;
 
@@ -482,5 +483,52 @@ impl Network {
         } else {
             s / k as Real
         }
+    }
+}
+
+/// Tolerance of the cyclic-order test: the clockwise gaps of a correctly ordered vertex sum
+/// to exactly `2 pi` up to round-off of a few atan2 evaluations.
+const ORDER_SUM_TOL: Real = 1e-9;
+
+impl Network {
+    /// Tangent direction (angle) of the outgoing half-edge `o` at its origin: the chord
+    /// angle rotated counter-clockwise by the half-angle.
+    pub fn tangent_angle(&self, o: HalfEdgeId) -> Real {
+        let c = self.chord(o);
+        c.y.atan2(c.x) + self.alpha(o)
+    }
+
+    /// The outgoing half-edges at `v` in the clockwise rotation order of the topology,
+    /// starting from `first` (`o -> next(twin(o))`).
+    pub fn rotation(&self, first: HalfEdgeId) -> Vec<HalfEdgeId> {
+        let mut out = vec![first];
+        let mut o = self.next[first.twin().idx()];
+        while o != first && out.len() < 16 {
+            out.push(o);
+            o = self.next[o.twin().idx()];
+        }
+        out
+    }
+
+    /// Whether the arc tangents at a vertex of degree >= 3 follow its topological rotation
+    /// (clockwise gaps summing to `2 pi`); arcs leaving a vertex in swapped order cross next
+    /// to it. `out` are the vertex's outgoing half-edges in rotation order.
+    pub fn vertex_order_ok(&self, out: &[HalfEdgeId]) -> bool {
+        if out.len() < 3 {
+            return true;
+        }
+        let two_pi = std::f64::consts::TAU;
+        let t: Vec<Real> = out.iter().map(|&o| self.tangent_angle(o)).collect();
+        let sum: Real = (0..t.len()).map(|k| (t[k] - t[(k + 1) % t.len()]).rem_euclid(two_pi)).sum();
+        (sum - two_pi).abs() < ORDER_SUM_TOL
+    }
+
+    /// Vertices whose arc tangents are out of rotation order.
+    pub fn inverted_vertices(&self) -> Vec<VertexId> {
+        let out = self.outgoing();
+        (0..self.n_vertices())
+            .filter(|&v| !out[v].is_empty() && !self.vertex_order_ok(&self.rotation(out[v][0])))
+            .map(|v| VertexId(v as u32))
+            .collect()
     }
 }

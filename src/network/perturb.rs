@@ -27,3 +27,4 @@ pub fn perturb(net: &mut Network, displacement: Real, alpha_amplitude: Real, see
         }
     }
 }
+

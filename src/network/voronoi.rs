@@ -102,7 +102,7 @@ pub struct VoronoiDiagram {
     /// For each point `i`, the corners of its cell in counter-clockwise order as
     /// `(vertex, shift)`: `graph.positions[vertex] + lattice.shift(shift)` are the unwrapped
     /// corners around `points[i]`. Consecutive corners are joined by a graph edge.
-    pub cells: Vec<Vec<(u32, Shift)>>,
+    pub cells: Vec<CellLoop>,
 }
 
 impl VoronoiDiagram {
@@ -233,6 +233,9 @@ fn wrap_bin(b: i64, n: usize) -> (usize, i32) {
     let n = n as i64;
     (b.rem_euclid(n) as usize, b.div_euclid(n) as i32)
 }
+
+/// Corners of one cell: `(vertex, shift)` pairs, counter-clockwise.
+pub type CellLoop = Vec<(u32, Shift)>;
 
 /// A vertex of the finite triangulation: a periodic image of input point `idx`.
 #[derive(Clone, Copy, Debug)]
@@ -365,13 +368,12 @@ fn face_sites(face: &spade::handles::FaceHandle<'_, InnerTag, Site, (), (), ()>)
 }
 
 /// One attempt with image band width `d`; `Ok(None)` if the band proved too narrow.
-#[allow(clippy::type_complexity)]
 fn build(
     lattice: &Lattice,
     wrapped: &[Vec2],
     d: Real,
     spacing: Real,
-) -> Result<Option<(PeriodicGraph, Vec<Vec<(u32, Shift)>>)>, VoronoiError> {
+) -> Result<Option<(PeriodicGraph, Vec<CellLoop>)>, VoronoiError> {
     let n = wrapped.len();
     let area = lattice.area();
     let (h1, h2) = (area / lattice.l2.norm(), area / lattice.l1.norm());
@@ -495,7 +497,7 @@ fn build(
 
     // Voronoi edges, one per periodic Delaunay edge, in key order.
     let mut keyed_edges: Vec<((u32, u32, i32, i32), GraphEdge)> = Vec::with_capacity(3 * n);
-    let mut cells: Vec<Vec<(u32, Shift)>> = vec![Vec::new(); n];
+    let mut cells: Vec<CellLoop> = vec![Vec::new(); n];
     for &vh in &central {
         let v = dt.vertex(vh);
         let a = v.data().idx;
@@ -570,13 +572,19 @@ mod tests {
         Lattice::new(Vec2::new(a, 0.0), Vec2::new(0.5 * a, a * (3.0 as Real).sqrt() / 2.0))
     }
 
+    /// Exact minimum-image distance for any lattice: from the fractional difference reduced
+    /// to `[-1/2, 1/2]^2`, at distance `d0`, a nearer image differs by at most
+    /// `d0 / h + 1/2` cells in each direction (`h` the cell width across that direction).
     fn min_image_dist(lat: &Lattice, a: &Vec2, b: &Vec2) -> Real {
         let (u, v) = lat.to_fractional(&(b - a));
-        let base = Shift::new(-(u.round() as i32), -(v.round() as i32));
-        let mut best = Real::INFINITY;
-        for j in -2..=2 {
-            for i in -2..=2 {
-                let d = b + lat.shift(base + Shift::new(i, j)) - a;
+        let (u, v) = (u - u.round(), v - v.round());
+        let d0 = (lat.l1 * u + lat.l2 * v).norm();
+        let (h1, h2) = (lat.area() / lat.l2.norm(), lat.area() / lat.l1.norm());
+        let (ku, kv) = ((d0 / h1 + 0.5) as i32, (d0 / h2 + 0.5) as i32);
+        let mut best = d0;
+        for j in -kv..=kv {
+            for i in -ku..=ku {
+                let d = lat.l1 * (u + Real::from(i)) + lat.l2 * (v + Real::from(j));
                 best = best.min(d.norm());
             }
         }
@@ -615,9 +623,8 @@ mod tests {
             lat.area()
         );
         // Wrapping is consistent with the input.
-        for i in 0..n {
-            let back = vd.points[i] + lat.shift(vd.point_shifts[i]);
-            assert!((back - pts[i]).norm() <= 1e-12 * (1.0 + pts[i].norm()));
+        for ((w, &k), p) in vd.points.iter().zip(&vd.point_shifts).zip(pts) {
+            assert!((w + lat.shift(k) - p).norm() <= 1e-12 * (1.0 + p.norm()));
         }
         // Each cell convex, counter-clockwise, containing its point; every cell side is a graph
         // edge with the matching shift, used once in each direction over all cells.
@@ -801,11 +808,11 @@ mod tests {
                 let pts = hard_core_points(&lat, n, f, 1).unwrap();
                 assert_eq!(pts.len(), n);
                 let dmin = f * (lat.area() / n as Real).sqrt();
-                for i in 0..n {
-                    let (u, v) = lat.to_fractional(&pts[i]);
+                for (i, p) in pts.iter().enumerate() {
+                    let (u, v) = lat.to_fractional(p);
                     assert!((0.0..1.0 + 1e-12).contains(&u) && (0.0..1.0 + 1e-12).contains(&v));
-                    for j in 0..i {
-                        assert!(min_image_dist(&lat, &pts[i], &pts[j]) >= dmin);
+                    for q in &pts[..i] {
+                        assert!(min_image_dist(&lat, p, q) >= dmin);
                     }
                 }
             }

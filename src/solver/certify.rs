@@ -9,7 +9,7 @@
 
 use super::linalg::is_positive_definite;
 use super::Certification;
-use crate::energy::{Assembly, Dofs};
+use crate::energy::Dofs;
 use crate::math::Real;
 
 /// Margin on the smallest eigenvalue, relative to the largest diagonal entry of `W`: well
@@ -18,13 +18,13 @@ const SIGMA_REL: Real = 1e-9;
 /// Penalty ladder, relative to `max diag W / mean |J_i|^2`.
 const RHO_LADDER: [Real; 3] = [1e1, 1e3, 1e5];
 
-/// Certify the state described by `asm` (assembled at [`crate::energy::Level::Hessian`]).
-pub fn certify(_net: &crate::network::Network, dofs: &Dofs, asm: &Assembly) -> Certification {
+/// Certify a KKT point with Lagrangian Hessian `hess` (lower triplets) and the Jacobian
+/// `jac` of its `m` active constraints (areas, and contacts held at a vertex).
+pub fn certify(dofs: &Dofs, hess: &[(usize, usize, Real)], jac: &[(usize, usize, Real)], m: usize) -> Certification {
     let n = dofs.n;
-    let m = dofs.m();
     // Sum duplicates of J per row.
     let mut rows: Vec<Vec<(usize, Real)>> = vec![Vec::new(); m];
-    for &(r, c, v) in &asm.jac {
+    for &(r, c, v) in jac {
         rows[r].push((c, v));
     }
     for row in &mut rows {
@@ -39,7 +39,7 @@ pub fn certify(_net: &crate::network::Network, dofs: &Dofs, asm: &Assembly) -> C
         *row = merged;
     }
     let mut diag = vec![0.0; n];
-    for &(i, j, v) in &asm.hess {
+    for &(i, j, v) in hess {
         if i == j {
             diag[i] += v;
         }
@@ -55,7 +55,7 @@ pub fn certify(_net: &crate::network::Network, dofs: &Dofs, asm: &Assembly) -> C
     for rel in RHO_LADDER {
         let rho = rel * wmax / jnorm2.max(1e-300);
         last_rho = rho;
-        let mut t = asm.hess.clone();
+        let mut t = hess.to_vec();
         for i in 0..n {
             t.push((i, i, -sigma));
         }

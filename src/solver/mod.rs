@@ -97,6 +97,8 @@ pub struct SolveReport {
     pub pressures: Vec<Real>,
     /// Number of regularised (`W + delta I`) factorisations.
     pub regularisations: usize,
+    /// Tangency contacts active at the end (pairs of arcs held from swapping at a vertex).
+    pub active_contacts: usize,
     pub certification: Option<Certification>,
     pub wall_time_s: Real,
     /// Force residual after each iteration (for convergence plots).

@@ -4,7 +4,8 @@ use super::linalg::{sym_matvec, SymmetricSolver};
 use super::{certify, SolveReport, SolverParams, Termination};
 use crate::energy::{assemble, Assembly, Dofs, Level, Tensions};
 use crate::math::Real;
-use crate::network::{Network, VertexId};
+use crate::network::order::repair_vertex_order;
+use crate::network::{HalfEdgeId, Network, VertexId};
 use std::time::Instant;
 
 /// Armijo constant of the merit line search.
@@ -18,6 +19,12 @@ const MIN_STEP: Real = 1e-12;
 const CURVATURE: Real = 1e-10;
 /// First regularisation when the curvature test fails (units of the tensions over lengths).
 const DELTA_MIN: Real = 1e-6;
+/// Opening left by the projection of a trial step whose tangents swapped at a vertex:
+/// a few hundred ulps of an angle, so that the projected state is on the valid side.
+const PROJECTION_GAP: Real = 1e-13;
+/// A contact is satisfied when its tangent difference is within this of the target gap
+/// (radians; a few hundred ulps).
+const CONTACT_TOL: Real = 1e-13;
 /// Keep `|alpha|` this far from pi.
 const ALPHA_MARGIN: Real = 1e-3;
 
@@ -25,35 +32,24 @@ fn max_abs(v: &[Real]) -> Real {
     v.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
 
-struct State<'a> {
-    targets: &'a [Real],
-}
-
-impl State<'_> {
-    fn violation(&self, areas: &[Real]) -> Vec<Real> {
-        areas.iter().zip(self.targets).map(|(a, t)| a - t).collect()
-    }
-    fn rel_area_error(&self, areas: &[Real]) -> Real {
-        areas.iter().zip(self.targets).fold(0.0, |m, (a, t)| m.max((a - t).abs() / t.abs()))
-    }
-    fn merit(&self, asm: &Assembly, mu: Real) -> Real {
-        asm.energy + mu * self.violation(&asm.areas).iter().map(|c| c.abs()).sum::<Real>()
-    }
-}
-
-/// KKT lower triplets for `W + delta I` and `J`, in a fixed order (the pattern depends only
-/// on the topology).
-fn kkt_triplets(asm: &Assembly, dofs: &Dofs, delta: Real) -> Vec<(usize, usize, Real)> {
-    let n = dofs.n;
-    let mut t = Vec::with_capacity(asm.hess.len() + asm.jac.len() + n + dofs.m());
-    t.extend_from_slice(&asm.hess);
+/// KKT lower triplets for `W + delta I` and `J` (`nc` rows), in a fixed order: the pattern
+/// depends only on the topology and the active contacts.
+fn kkt_triplets(
+    hess: &[(usize, usize, Real)],
+    jac: &[(usize, usize, Real)],
+    n: usize,
+    nc: usize,
+    delta: Real,
+) -> Vec<(usize, usize, Real)> {
+    let mut t = Vec::with_capacity(hess.len() + jac.len() + n + nc);
+    t.extend_from_slice(hess);
     for i in 0..n {
         t.push((i, i, delta));
     }
-    for &(r, c, v) in &asm.jac {
+    for &(r, c, v) in jac {
         t.push((n + r, c, v));
     }
-    for r in 0..dofs.m() {
+    for r in 0..nc {
         t.push((n + r, n + r, 0.0));
     }
     t
@@ -106,13 +102,101 @@ fn step_guard(net: &Network, dofs: &Dofs, z: &[Real], dz: &[Real], params: &Solv
     t
 }
 
+/// A tangency constraint that keeps two arcs at a vertex from swapping: the tangent of
+/// outgoing half-edge `a` minus that of `b` (its clockwise neighbour) stays at
+/// [`PROJECTION_GAP`]. Activated when a trial step had to be projected (the solution lies on
+/// the boundary of the valid set, as at theta = 0 where PB sides leave a corner tangentially),
+/// released when its multiplier turns negative.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Contact {
+    a: HalfEdgeId,
+    b: HalfEdgeId,
+}
+
+/// Gradient of the tangent angle of outgoing half-edge `o`, as `(dof, value)` entries.
+fn tangent_gradient(net: &Network, dofs: &Dofs, o: HalfEdgeId, sign: Real, out: &mut Vec<(usize, Real)>) {
+    let c = net.chord(o);
+    let l2 = c.norm_squared();
+    // d atan2(c) / dc = (-c_y, c_x) / |c|^2; c = x_target + shift - x_origin.
+    let g = nalgebra::Vector2::new(-c.y, c.x) / l2;
+    if let Some(i) = dofs.vertex[net.origin(o).idx()] {
+        out.push((i, -sign * g.x));
+        out.push((i + 1, -sign * g.y));
+    }
+    if let Some(i) = dofs.vertex[net.target(o).idx()] {
+        out.push((i, sign * g.x));
+        out.push((i + 1, sign * g.y));
+    }
+    let da = if o.dir() == 0 { 1.0 } else { -1.0 };
+    out.push((dofs.edge[o.edge().idx()], sign * da));
+}
+
+impl Contact {
+    /// `t_a - t_b - gap`, wrapped to `(-pi, pi]`.
+    fn value(&self, net: &Network) -> Real {
+        let d = net.tangent_angle(self.a) - net.tangent_angle(self.b);
+        let two_pi = std::f64::consts::TAU;
+        let w = (d + std::f64::consts::PI).rem_euclid(two_pi) - std::f64::consts::PI;
+        w - PROJECTION_GAP
+    }
+    fn gradient(&self, net: &Network, dofs: &Dofs) -> Vec<(usize, Real)> {
+        let mut g = Vec::with_capacity(10);
+        tangent_gradient(net, dofs, self.a, 1.0, &mut g);
+        tangent_gradient(net, dofs, self.b, -1.0, &mut g);
+        g
+    }
+}
+
+/// The swapped pair at a vertex (consecutive clockwise half-edges with the second just
+/// counter-clockwise of the first), if any.
+fn swapped_pair(net: &Network, rot: &[HalfEdgeId]) -> Option<Contact> {
+    if net.vertex_order_ok(rot) {
+        return None;
+    }
+    let k = rot.len();
+    let t: Vec<Real> = rot.iter().map(|&o| net.tangent_angle(o)).collect();
+    (0..k)
+        .map(|i| (i, (t[(i + 1) % k] - t[i]).rem_euclid(std::f64::consts::TAU)))
+        .min_by(|x, y| x.1.total_cmp(&y.1))
+        .map(|(i, _)| Contact { a: rot[i], b: rot[(i + 1) % k] })
+}
+
+/// Constraint values and Jacobian of areas and active contacts.
+struct Constraints {
+    /// `A_i - A_i^0` then contact values.
+    viol: Vec<Real>,
+    /// Triplets `(row, col, value)`: the area rows then the contact rows.
+    jac: Vec<(usize, usize, Real)>,
+}
+
+fn constraints(net: &Network, dofs: &Dofs, asm: &Assembly, targets: &[Real], contacts: &[Contact]) -> Constraints {
+    let m = dofs.m();
+    let mut viol: Vec<Real> = asm.areas.iter().zip(targets).map(|(a, t)| a - t).collect();
+    let mut jac = asm.jac.clone();
+    for (k, c) in contacts.iter().enumerate() {
+        viol.push(c.value(net));
+        for (i, v) in c.gradient(net, dofs) {
+            jac.push((m + k, i, v));
+        }
+    }
+    Constraints { viol, jac }
+}
+
+/// `grad E - J^T p`.
+fn residual(grad: &[Real], jac: &[(usize, usize, Real)], p: &[Real]) -> Vec<Real> {
+    let mut r = grad.to_vec();
+    for &(i, j, v) in jac {
+        r[j] -= p[i] * v;
+    }
+    r
+}
+
 /// Minimise the energy of `net` at fixed bubble areas, in place. The final state is left in
 /// `net` whatever the outcome; the report says how it ended.
 pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -> SolveReport {
     let start = Instant::now();
     let dofs = Dofs::new(net, tensions, VertexId(0));
     let targets = dofs.targets.clone();
-    let st = State { targets: &targets };
     let n = dofs.n;
     let m = dofs.m();
     let nb = m.max(1) as Real;
@@ -125,6 +209,7 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
         max_area_error: Real::NAN,
         pressures: Vec::new(),
         regularisations: 0,
+        active_contacts: 0,
         certification: None,
         wall_time_s: 0.0,
         history: Vec::new(),
@@ -141,21 +226,56 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
     let mut solver = SymmetricSolver::new();
     let mut mu: Real = 0.0;
     let mut delta_prev: Real = 0.0;
-    let mut asm = assemble(net, &dofs, Level::Hessian, Some(&p));
+    // Rotation order at every vertex: a step may not swap the arcs at a vertex (they would
+    // cross next to it), the local half of the validity check, cheap enough for every trial.
+    let outgoing = net.outgoing();
+    let rotations: Vec<Vec<HalfEdgeId>> =
+        outgoing.iter().filter(|l| l.len() >= 3).map(|l| net.rotation(l[0])).collect();
+    let count_inverted =
+        |net: &Network| rotations.iter().filter(|r| !net.vertex_order_ok(r)).count();
+    let mut inverted = count_inverted(net);
+    let mut contacts: Vec<Contact> = Vec::new();
+    let mut asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
     loop {
-        let r = asm.force_residual(&p);
-        let viol = st.violation(&asm.areas);
+        // Release contacts whose multiplier says the arcs want to open.
+        if !contacts.is_empty() {
+            let lam_tol = params.tolerance * asm.energy.abs() / nb;
+            let keep: Vec<bool> = p[m..].iter().map(|&l| l >= -lam_tol).collect();
+            if keep.iter().any(|k| !k) {
+                let mut q = p[..m].to_vec();
+                let mut kept = Vec::new();
+                for (k, c) in contacts.iter().enumerate() {
+                    if keep[k] {
+                        kept.push(*c);
+                        q.push(p[m + k]);
+                    }
+                }
+                contacts = kept;
+                p = q;
+            }
+        }
+        let cons = constraints(net, &dofs, &asm, &targets, &contacts);
+        let nc = cons.viol.len();
+        let r = residual(&asm.grad, &cons.jac, &p);
         report.energy = asm.energy;
         report.max_force_residual = max_abs(&r);
-        report.max_area_error = st.rel_area_error(&asm.areas);
-        report.pressures = p.clone();
+        report.max_area_error = asm
+            .areas
+            .iter()
+            .zip(&targets)
+            .fold(0.0, |acc, (a, t)| acc.max((a - t).abs() / t.abs()));
+        report.pressures = p[..m].to_vec();
+        report.active_contacts = contacts.len();
         report.history.push(report.max_force_residual);
         if !asm.energy.is_finite() || !report.max_force_residual.is_finite() {
             report.termination = Termination::NonFinite;
             break;
         }
         let force_tol = params.tolerance * asm.energy.abs() / nb;
-        if report.max_force_residual <= force_tol && report.max_area_error <= params.area_tolerance
+        let contact_ok = cons.viol[m..].iter().all(|c| c.abs() <= CONTACT_TOL);
+        if report.max_force_residual <= force_tol
+            && report.max_area_error <= params.area_tolerance
+            && contact_ok
         {
             report.termination = Termination::Converged;
             break;
@@ -167,14 +287,14 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
         report.iterations += 1;
         // Newton step with inertia control by the curvature test.
         let mut rhs: Vec<Real> = r.iter().map(|v| -v).collect();
-        rhs.extend(viol.iter().map(|v| -v));
+        rhs.extend(cons.viol.iter().map(|v| -v));
         let mut delta = if delta_prev > 0.0 { delta_prev * 0.25 } else { 0.0 };
         if delta < DELTA_MIN {
             delta = 0.0;
         }
         let (dz, p_new) = loop {
-            let t = kkt_triplets(&asm, &dofs, delta);
-            match solver.solve_kkt(n + m, n, &t, &rhs) {
+            let t = kkt_triplets(&asm.hess, &cons.jac, n, nc, delta);
+            match solver.solve_kkt(n + nc, n, &t, &rhs) {
                 Ok((x, _)) => {
                     let dz = x[..n].to_vec();
                     let wdz = sym_matvec(n, &asm.hess, &dz);
@@ -198,22 +318,46 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
             report.regularisations += 1;
         };
         delta_prev = delta;
-        // Merit line search.
+        // Merit line search on E + mu |constraints|_1.
         mu = mu.max(2.0 * max_abs(&p_new)).max(1.0);
-        let merit0 = st.merit(&asm, mu);
-        let slope: Real = asm.grad.iter().zip(&dz).map(|(g, d)| g * d).sum::<Real>()
-            - mu * viol.iter().map(|c| c.abs()).sum::<Real>();
+        let l1 = |v: &[Real]| v.iter().map(|c| c.abs()).sum::<Real>();
+        let merit0 = asm.energy + mu * l1(&cons.viol);
+        let slope: Real =
+            asm.grad.iter().zip(&dz).map(|(g, d)| g * d).sum::<Real>() - mu * l1(&cons.viol);
         let mut t = step_guard(net, &dofs, &z, &dz, params);
         let z0 = z.clone();
+        let mut new_contacts: Vec<Contact> = Vec::new();
         let accepted = loop {
             for i in 0..n {
                 z[i] = z0[i] + t * dz[i];
             }
             dofs.scatter(&z, net);
+            new_contacts.clear();
+            let mut now = count_inverted(net);
+            if now > inverted {
+                // Project back onto the valid side (swapped tangents turned apart) and hold
+                // those pairs in contact from now on.
+                for rot in &rotations {
+                    if let Some(c) = swapped_pair(net, rot) {
+                        if !contacts.contains(&c) {
+                            new_contacts.push(c);
+                        }
+                    }
+                }
+                repair_vertex_order(net, PROJECTION_GAP);
+                z = dofs.gather(net);
+                now = count_inverted(net);
+            }
             let trial = assemble(net, &dofs, Level::Value, None);
-            let merit = st.merit(&trial, mu);
+            let mut viol: Vec<Real> = trial.areas.iter().zip(&targets).map(|(a, t)| a - t).collect();
+            viol.extend(contacts.iter().map(|c| c.value(net)));
+            let merit = trial.energy + mu * l1(&viol);
             let noise = MERIT_NOISE * merit0.abs();
-            if merit.is_finite() && merit <= merit0 + ARMIJO * t * slope.min(0.0) + noise {
+            if merit.is_finite()
+                && merit <= merit0 + ARMIJO * t * slope.min(0.0) + noise
+                && now <= inverted
+            {
+                inverted = now;
                 break true;
             }
             t *= 0.5;
@@ -230,10 +374,15 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
         for (pi, pn) in p.iter_mut().zip(&p_new) {
             *pi += t * (pn - *pi);
         }
-        asm = assemble(net, &dofs, Level::Hessian, Some(&p));
+        for c in new_contacts.drain(..) {
+            contacts.push(c);
+            p.push(0.0);
+        }
+        asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
     }
     if params.certify && report.converged() {
-        report.certification = Some(certify::certify(net, &dofs, &asm));
+        let cons = constraints(net, &dofs, &asm, &targets, &contacts);
+        report.certification = Some(certify::certify(&dofs, &asm.hess, &cons.jac, cons.viol.len()));
     }
     report.wall_time_s = start.elapsed().as_secs_f64();
     report
