@@ -519,7 +519,8 @@ impl Network {
         }
         let two_pi = std::f64::consts::TAU;
         let t: Vec<Real> = out.iter().map(|&o| self.tangent_angle(o)).collect();
-        let sum: Real = (0..t.len()).map(|k| (t[k] - t[(k + 1) % t.len()]).rem_euclid(two_pi)).sum();
+        let sum: Real =
+            (0..t.len()).map(|k| (t[k] - t[(k + 1) % t.len()]).rem_euclid(two_pi)).sum();
         (sum - two_pi).abs() < ORDER_SUM_TOL
     }
 

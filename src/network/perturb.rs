@@ -27,4 +27,3 @@ pub fn perturb(net: &mut Network, displacement: Real, alpha_amplitude: Real, see
         }
     }
 }
-

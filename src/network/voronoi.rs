@@ -708,6 +708,17 @@ mod tests {
     }
 
     #[test]
+    fn clustered_points_need_a_wider_band() {
+        // All points in a small corner: the empty circles span the rest of the box, far wider
+        // than the initial band of MARGIN_INITIAL spacings, so the band must be widened.
+        for lat in [square(1.0), rhombic(1.0)] {
+            let p: Vec<Vec2> =
+                poisson_points(&lat, 40, 11).iter().map(|x| x * 0.15 + lat.l2 * 0.4).collect();
+            check(&lat, &p, true);
+        }
+    }
+
+    #[test]
     fn large_foam() {
         let lat = square(1.0);
         let p = poisson_points(&lat, 100_000, 5);

@@ -20,7 +20,12 @@ const RHO_LADDER: [Real; 3] = [1e1, 1e3, 1e5];
 
 /// Certify a KKT point with Lagrangian Hessian `hess` (lower triplets) and the Jacobian
 /// `jac` of its `m` active constraints (areas, and contacts held at a vertex).
-pub fn certify(dofs: &Dofs, hess: &[(usize, usize, Real)], jac: &[(usize, usize, Real)], m: usize) -> Certification {
+pub fn certify(
+    dofs: &Dofs,
+    hess: &[(usize, usize, Real)],
+    jac: &[(usize, usize, Real)],
+    m: usize,
+) -> Certification {
     let n = dofs.n;
     // Sum duplicates of J per row.
     let mut rows: Vec<Vec<(usize, Real)>> = vec![Vec::new(); m];

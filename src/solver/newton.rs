@@ -25,6 +25,12 @@ const PROJECTION_GAP: Real = 1e-13;
 /// A contact is satisfied when its tangent difference is within this of the target gap
 /// (radians; a few hundred ulps).
 const CONTACT_TOL: Real = 1e-13;
+/// Opening given to a released contact, radians.
+const RELEASE_KICK: Real = 1e-2;
+/// An accepted step shorter than this marks the Newton model as poor.
+const BLOCKED_STEP: Real = 0.1;
+/// Regularisation after a poor step (units of the tensions over lengths, `W ~ 1`).
+const BLOCKED_DELTA: Real = 1e-1;
 /// Keep `|alpha|` this far from pi.
 const ALPHA_MARGIN: Real = 1e-3;
 
@@ -114,7 +120,13 @@ struct Contact {
 }
 
 /// Gradient of the tangent angle of outgoing half-edge `o`, as `(dof, value)` entries.
-fn tangent_gradient(net: &Network, dofs: &Dofs, o: HalfEdgeId, sign: Real, out: &mut Vec<(usize, Real)>) {
+fn tangent_gradient(
+    net: &Network,
+    dofs: &Dofs,
+    o: HalfEdgeId,
+    sign: Real,
+    out: &mut Vec<(usize, Real)>,
+) {
     let c = net.chord(o);
     let l2 = c.norm_squared();
     // d atan2(c) / dc = (-c_y, c_x) / |c|^2; c = x_target + shift - x_origin.
@@ -139,6 +151,63 @@ impl Contact {
         let w = (d + std::f64::consts::PI).rem_euclid(two_pi) - std::f64::consts::PI;
         w - PROJECTION_GAP
     }
+    /// Turn the two tangents apart by `angle` in all (half each way).
+    fn open(&self, net: &mut Network, angle: Real) {
+        for (o, d) in [(self.a, 0.5 * angle), (self.b, -0.5 * angle)] {
+            let e = &mut net.edges[o.edge().idx()];
+            e.alpha += if o.dir() == 0 { d } else { -d };
+        }
+    }
+
+    /// Add `scale * hess(c)` (lower triplets) for this contact.
+    fn add_hessian(
+        &self,
+        net: &Network,
+        dofs: &Dofs,
+        scale: Real,
+        out: &mut Vec<(usize, usize, Real)>,
+    ) {
+        for (o, sign) in [(self.a, 1.0), (self.b, -1.0)] {
+            let c = net.chord(o);
+            let r4 = c.norm_squared().powi(2);
+            // Hessian of atan2(c_y, c_x) in c: [[2xy, y^2 - x^2], [y^2 - x^2, -2xy]] / r^4.
+            let (x, y) = (c.x, c.y);
+            let h = [
+                [2.0 * x * y / r4, (y * y - x * x) / r4],
+                [(y * y - x * x) / r4, -2.0 * x * y / r4],
+            ];
+            let va = dofs.vertex[net.origin(o).idx()];
+            let vb = dofs.vertex[net.target(o).idx()];
+            // c = b - a: blocks (a,a) = H, (b,b) = H, (a,b) = -H.
+            let blocks = [(va, va, 1.0), (vb, vb, 1.0), (vb, va, -1.0)];
+            for (bi, bj, sgn) in blocks {
+                if let (Some(i0), Some(j0)) = (bi, bj) {
+                    for (di, row) in h.iter().enumerate() {
+                        for (dj, hv) in row.iter().enumerate() {
+                            let (i, j) = (i0 + di, j0 + dj);
+                            let v = scale * sign * sgn * hv;
+                            if i0 == j0 && sgn < 0.0 {
+                                // An arc from a vertex to its own image: both cross blocks
+                                // land on the diagonal block.
+                                if i >= j {
+                                    out.push((i, j, 2.0 * v));
+                                }
+                            } else if i0 == j0 {
+                                if i >= j {
+                                    out.push((i, j, v));
+                                }
+                            } else if i >= j {
+                                out.push((i, j, v));
+                            } else {
+                                out.push((j, i, v));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     fn gradient(&self, net: &Network, dofs: &Dofs) -> Vec<(usize, Real)> {
         let mut g = Vec::with_capacity(10);
         tangent_gradient(net, dofs, self.a, 1.0, &mut g);
@@ -169,7 +238,13 @@ struct Constraints {
     jac: Vec<(usize, usize, Real)>,
 }
 
-fn constraints(net: &Network, dofs: &Dofs, asm: &Assembly, targets: &[Real], contacts: &[Contact]) -> Constraints {
+fn constraints(
+    net: &Network,
+    dofs: &Dofs,
+    asm: &Assembly,
+    targets: &[Real],
+    contacts: &[Contact],
+) -> Constraints {
     let m = dofs.m();
     let mut viol: Vec<Real> = asm.areas.iter().zip(targets).map(|(a, t)| a - t).collect();
     let mut jac = asm.jac.clone();
@@ -237,23 +312,6 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
     let mut contacts: Vec<Contact> = Vec::new();
     let mut asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
     loop {
-        // Release contacts whose multiplier says the arcs want to open.
-        if !contacts.is_empty() {
-            let lam_tol = params.tolerance * asm.energy.abs() / nb;
-            let keep: Vec<bool> = p[m..].iter().map(|&l| l >= -lam_tol).collect();
-            if keep.iter().any(|k| !k) {
-                let mut q = p[..m].to_vec();
-                let mut kept = Vec::new();
-                for (k, c) in contacts.iter().enumerate() {
-                    if keep[k] {
-                        kept.push(*c);
-                        q.push(p[m + k]);
-                    }
-                }
-                contacts = kept;
-                p = q;
-            }
-        }
         let cons = constraints(net, &dofs, &asm, &targets, &contacts);
         let nc = cons.viol.len();
         let r = residual(&asm.grad, &cons.jac, &p);
@@ -277,8 +335,31 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
             && report.max_area_error <= params.area_tolerance
             && contact_ok
         {
-            report.termination = Termination::Converged;
-            break;
+            // Converged on the active set: release contacts whose multiplier says the arcs
+            // want to open, and go on if any was released.
+            let keep: Vec<bool> = p[m..].iter().map(|&l| l >= -force_tol).collect();
+            if keep.iter().all(|k| *k) {
+                report.termination = Termination::Converged;
+                break;
+            }
+            let mut q = p[..m].to_vec();
+            let mut kept = Vec::new();
+            for (k, c) in contacts.clone().iter().enumerate() {
+                if keep[k] {
+                    kept.push(*c);
+                    q.push(p[m + k]);
+                } else {
+                    // Open the released pair a little: at the contact the energy is nearly
+                    // flat along the opening mode (an inflection at small theta), so Newton
+                    // from there is poor.
+                    c.open(net, RELEASE_KICK);
+                }
+            }
+            contacts = kept;
+            p = q;
+            z = dofs.gather(net);
+            asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
+            continue;
         }
         if report.iterations >= params.max_iterations {
             report.termination = Termination::MaxIterations;
@@ -288,16 +369,20 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
         // Newton step with inertia control by the curvature test.
         let mut rhs: Vec<Real> = r.iter().map(|v| -v).collect();
         rhs.extend(cons.viol.iter().map(|v| -v));
+        let mut hess = asm.hess.clone();
+        for (k, c) in contacts.iter().enumerate() {
+            c.add_hessian(net, &dofs, -p[m + k], &mut hess);
+        }
         let mut delta = if delta_prev > 0.0 { delta_prev * 0.25 } else { 0.0 };
         if delta < DELTA_MIN {
             delta = 0.0;
         }
         let (dz, p_new) = loop {
-            let t = kkt_triplets(&asm.hess, &cons.jac, n, nc, delta);
+            let t = kkt_triplets(&hess, &cons.jac, n, nc, delta);
             match solver.solve_kkt(n + nc, n, &t, &rhs) {
                 Ok((x, _)) => {
                     let dz = x[..n].to_vec();
-                    let wdz = sym_matvec(n, &asm.hess, &dz);
+                    let wdz = sym_matvec(n, &hess, &dz);
                     let dz2: Real = dz.iter().map(|v| v * v).sum();
                     let curv: Real =
                         dz.iter().zip(&wdz).map(|(a, b)| a * b).sum::<Real>() + delta * dz2;
@@ -349,7 +434,8 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
                 now = count_inverted(net);
             }
             let trial = assemble(net, &dofs, Level::Value, None);
-            let mut viol: Vec<Real> = trial.areas.iter().zip(&targets).map(|(a, t)| a - t).collect();
+            let mut viol: Vec<Real> =
+                trial.areas.iter().zip(&targets).map(|(a, t)| a - t).collect();
             viol.extend(contacts.iter().map(|c| c.value(net)));
             let merit = trial.energy + mu * l1(&viol);
             let noise = MERIT_NOISE * merit0.abs();
@@ -371,8 +457,26 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
             report.termination = Termination::LineSearchFailed { step: t };
             break;
         }
+        if t < BLOCKED_STEP {
+            // A short step means the quadratic model is poor: the direction runs into the
+            // boundary of the valid set (typically just after a contact was released, where
+            // the model points at the swapped equilibrium) or along a nearly singular mode
+            // that the step guard cuts. Make the next direction more like steepest descent
+            // (a trust-region-like shrink).
+            delta_prev = (10.0 * delta_prev).max(BLOCKED_DELTA);
+        }
         for (pi, pn) in p.iter_mut().zip(&p_new) {
             *pi += t * (pn - *pi);
+        }
+        if std::env::var_os("WETFOAM_TRACE").is_some() {
+            eprintln!(
+                "iter {} t {t:.3e} delta {delta:.1e} contacts {} new {} res {:.3e} viol {:.3e}",
+                report.iterations,
+                contacts.len(),
+                new_contacts.len(),
+                report.max_force_residual,
+                max_abs(&cons.viol)
+            );
         }
         for c in new_contacts.drain(..) {
             contacts.push(c);
