@@ -72,7 +72,7 @@ pub fn run(scene: &Scene) -> Result<RunOutcome, String> {
     let mut net = build(scene)?;
     let tensions = Tensions::from_theta(scene.theta());
     if scene.perturb.amplitude > 0.0 || scene.perturb.alpha_amplitude > 0.0 {
-        let d = scene.perturb.amplitude * net.mean_film_length();
+        let d = scene.perturb.amplitude * net.shortest_chord();
         perturb(&mut net, d, scene.perturb.alpha_amplitude, scene.perturb.seed);
         repair_vertex_order(&mut net, START_GAP);
     }

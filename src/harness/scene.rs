@@ -12,8 +12,9 @@
 //! theta_deg = 10.0          # or gamma = 0.5077 (2 gamma_f = 1); theta in [0, 30)
 //! phi = 0.05                # liquid fraction > 0, or dry = true
 //! [perturb]
-//! amplitude = 0.05          # vertex displacement, fraction of the mean film length
-//! alpha_amplitude = 0.05    # half-angle perturbation, radians (default: amplitude)
+//! amplitude = 0.05          # vertex displacement, fraction of the shortest edge (film or PB side)
+//! alpha_amplitude = 0.05    # half-angle perturbation, radians on the shortest edge, scaled by
+//!                           # shortest / chord on the others (default: amplitude / 5)
 //! seed = 1
 //! [solver]
 //! tolerance = 1e-12         # force residual relative to E / N
@@ -85,6 +86,13 @@ impl Scene {
         0.5 / self.theta().cos()
     }
 }
+
+/// Default half-angle perturbation as a fraction of `perturb.amplitude` (radians on the
+/// shortest edge). Near `phim(theta)` the metastable hexagonal state keeps its film only
+/// against small bends: at theta = 6.26 deg, phi = 0.995 phim, a 0.05 rad bend of the
+/// 0.0017-long film takes the solve out of its basin toward the collapsed film (measured),
+/// while 0.01 rad returns.
+pub const ALPHA_AMPLITUDE_FACTOR: Real = 0.2;
 
 const KNOWN: &[&str] = &[
     "name",
@@ -338,13 +346,13 @@ pub fn parse(file: &str, text: &str, sets: &[String]) -> Result<Scene, SceneErro
         }
     };
     let amplitude = r
-        .real("perturb.amplitude", "a fraction of the film length, 0 <= a < 0.5", |x| {
+        .real("perturb.amplitude", "a fraction of the shortest edge, 0 <= a < 0.5", |x| {
             (0.0..0.5).contains(&x)
         })?
         .unwrap_or(0.0);
     let alpha_amplitude = r
         .real("perturb.alpha_amplitude", "radians, 0 <= a < 0.5", |x| (0.0..0.5).contains(&x))?
-        .unwrap_or(amplitude);
+        .unwrap_or(ALPHA_AMPLITUDE_FACTOR * amplitude);
     let seed = r.int("perturb.seed", "a non-negative integer", |s| s >= 0)?.unwrap_or(0) as u64;
     let mut solver = SolverParams::default();
     if let Some(t) =

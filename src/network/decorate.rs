@@ -54,6 +54,9 @@ pub fn decorate(dry: &PeriodicGraph, liquid_area: Real, alpha0: Real) -> Option<
         dirs.sort_by(|a, b| a.0.total_cmp(&b.0));
         let min_len = dirs.iter().map(|d| d.3.norm()).fold(Real::INFINITY, Real::min);
         let s = s_target.min(MAX_CORNER_FRACTION * min_len);
+        // A capped corner distance holds the border area with flatter sides instead:
+        // solve s^2 (3 sqrt3 / 4 - 9 g(alpha)) = per for alpha (g is increasing).
+        let alpha_v = if s < s_target { flatter_alpha(per / (s * s), alpha0) } else { alpha0 };
         let base = positions.len() as u32;
         for (slot, &(_, k, fwd, c)) in dirs.iter().enumerate() {
             positions.push(dry.positions[v] + c.normalize() * s);
@@ -66,7 +69,7 @@ pub fn decorate(dry: &PeriodicGraph, liquid_area: Real, alpha0: Real) -> Option<
                 tail: base + slot,
                 head: base + (slot + 1) % 3,
                 shift: Shift::ZERO,
-                alpha: alpha0,
+                alpha: alpha_v,
             });
             is_side.push(true);
         }
@@ -85,6 +88,28 @@ pub fn decorate(dry: &PeriodicGraph, liquid_area: Real, alpha0: Real) -> Option<
 }
 
 use super::{FaceKind, HalfEdgeId, Network};
+
+/// The half-angle `alpha <= alpha0` with `3 sqrt3 / 4 - 9 g(alpha) = ratio`, by bisection
+/// (`g` increases with `alpha`; the result is clamped to `[-pi/3, alpha0]`).
+fn flatter_alpha(ratio: Real, alpha0: Real) -> Real {
+    let h = |a: Real| 3.0 * (3.0 as Real).sqrt() / 4.0 - 9.0 * arc::shape(a).g - ratio;
+    let (mut lo, mut hi) = (-std::f64::consts::FRAC_PI_3, alpha0);
+    if h(hi) >= 0.0 {
+        return alpha0;
+    }
+    if h(lo) <= 0.0 {
+        return lo;
+    }
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if h(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
 
 /// A wet network from a dry one: scale the box so that the liquid fraction is `phi` with
 /// the dry network's bubble targets, decorate every vertex with a triangular border, and

@@ -468,6 +468,13 @@ impl Network {
         Network::from_graph(graph, |_, area| FaceKind::Bubble { target: area })
     }
 
+    /// Length of the shortest chord (film or PB side).
+    pub fn shortest_chord(&self) -> Real {
+        (0..self.n_edges())
+            .map(|e| self.edge_chord(EdgeId(e as u32)).norm())
+            .fold(Real::INFINITY, Real::min)
+    }
+
     /// Mean length of the films.
     pub fn mean_film_length(&self) -> Real {
         let (mut s, mut k) = (0.0, 0usize);

@@ -1,7 +1,9 @@
 //! Seeded random perturbation of a state: every vertex moves by a uniform random vector in
-//! a disc of radius `displacement`, every half-angle by a uniform amount in
-//! `[-alpha_amplitude, alpha_amplitude]`. ChaCha8 from the seed: same seed, same start, bit
-//! for bit.
+//! a disc of radius `displacement`; the half-angle of an edge of chord `l` changes by a
+//! uniform amount in `[-a, a]` with `a = alpha_amplitude * l_min / l` (`l_min` the shortest
+//! chord), so that no arc's sagitta moves by more than `alpha_amplitude * l_min / 2`: short
+//! films next to long border sides are not swamped. ChaCha8 from the seed: same seed, same
+//! start, bit for bit.
 
 use super::Network;
 use crate::math::{Real, Vec2};
@@ -22,8 +24,12 @@ pub fn perturb(net: &mut Network, displacement: Real, alpha_amplitude: Real, see
         *x += d * displacement;
     }
     if alpha_amplitude > 0.0 {
-        for e in &mut net.edges {
-            e.alpha += rng.random_range(-alpha_amplitude..=alpha_amplitude);
+        let chords: Vec<Real> =
+            (0..net.n_edges()).map(|e| net.edge_chord(super::EdgeId(e as u32)).norm()).collect();
+        let l_min = chords.iter().copied().fold(Real::INFINITY, Real::min);
+        for (e, l) in net.edges.iter_mut().zip(&chords) {
+            let a = alpha_amplitude * l_min / l;
+            e.alpha += rng.random_range(-1.0..=1.0) * a;
         }
     }
 }

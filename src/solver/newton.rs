@@ -13,6 +13,9 @@ const ARMIJO: Real = 1e-4;
 /// Relative slack of the merit comparison: the merit is a sum of `O(edges)` terms, each
 /// exact to an ulp, so differences below `~100 eps |merit|` are noise.
 const MERIT_NOISE: Real = 100.0 * Real::EPSILON;
+/// A full Newton step that fails the merit test is still taken when it cuts the KKT
+/// residual to this fraction.
+const FILTER_DECREASE: Real = 0.5;
 /// Smallest line-search step before giving up.
 const MIN_STEP: Real = 1e-12;
 /// Curvature test: accept a step when `dz^T (W + delta I) dz > CURVATURE * |dz|^2`.
@@ -27,10 +30,15 @@ const PROJECTION_GAP: Real = 1e-13;
 const CONTACT_TOL: Real = 1e-13;
 /// Opening given to a released contact, radians.
 const RELEASE_KICK: Real = 1e-2;
-/// An accepted step shorter than this marks the Newton model as poor.
+/// An accepted step shorter than this fraction of the guarded step marks the Newton model as
+/// poor.
 const BLOCKED_STEP: Real = 0.1;
 /// Regularisation after a poor step (units of the tensions over lengths, `W ~ 1`).
 const BLOCKED_DELTA: Real = 1e-1;
+/// Iterations without halving the residual that count as a stall.
+const STALL_WINDOW: usize = 10;
+/// Arcs at a vertex closer than this (radians) are held in contact.
+const CONTACT_CLOSE: Real = 1e-3;
 /// Keep `|alpha|` this far from pi.
 const ALPHA_MARGIN: Real = 1e-3;
 
@@ -230,6 +238,21 @@ fn swapped_pair(net: &Network, rot: &[HalfEdgeId]) -> Option<Contact> {
         .map(|(i, _)| Contact { a: rot[i], b: rot[(i + 1) % k] })
 }
 
+/// The consecutive pair at a vertex whose clockwise tangent gap is below [`CONTACT_CLOSE`]
+/// (but still in order), if any.
+fn closing_pair(net: &Network, rot: &[HalfEdgeId]) -> Option<Contact> {
+    if !net.vertex_order_ok(rot) {
+        return None;
+    }
+    let k = rot.len();
+    let t: Vec<Real> = rot.iter().map(|&o| net.tangent_angle(o)).collect();
+    (0..k)
+        .map(|i| (i, (t[i] - t[(i + 1) % k]).rem_euclid(std::f64::consts::TAU)))
+        .filter(|&(_, g)| g < CONTACT_CLOSE)
+        .min_by(|x, y| x.1.total_cmp(&y.1))
+        .map(|(i, _)| Contact { a: rot[i], b: rot[(i + 1) % k] })
+}
+
 /// Constraint values and Jacobian of areas and active contacts.
 struct Constraints {
     /// `A_i - A_i^0` then contact values.
@@ -310,8 +333,23 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
         |net: &Network| rotations.iter().filter(|r| !net.vertex_order_ok(r)).count();
     let mut inverted = count_inverted(net);
     let mut contacts: Vec<Contact> = Vec::new();
+    let mut last_release = 0usize;
     let mut asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
     loop {
+        // Hold arcs that are about to touch at a vertex (a border corner closing into a cusp
+        // at theta = 0): their opening mode is degenerate there.
+        let before = contacts.len();
+        for rot in &rotations {
+            if let Some(c) = closing_pair(net, rot) {
+                if !contacts.contains(&c) {
+                    contacts.push(c);
+                    p.push(0.0);
+                }
+            }
+        }
+        if contacts.len() != before {
+            solver = SymmetricSolver::new();
+        }
         let cons = constraints(net, &dofs, &asm, &targets, &contacts);
         let nc = cons.viol.len();
         let r = residual(&asm.grad, &cons.jac, &p);
@@ -331,35 +369,46 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
         }
         let force_tol = params.tolerance * asm.energy.abs() / nb;
         let contact_ok = cons.viol[m..].iter().all(|c| c.abs() <= CONTACT_TOL);
-        if report.max_force_residual <= force_tol
+        let converged_on_set = report.max_force_residual <= force_tol
             && report.max_area_error <= params.area_tolerance
-            && contact_ok
-        {
-            // Converged on the active set: release contacts whose multiplier says the arcs
-            // want to open, and go on if any was released.
+            && contact_ok;
+        // A stall (no halving of the residual in STALL_WINDOW iterations) with contacts held
+        // is also a reason to review them.
+        let h = &report.history;
+        let stalled = !contacts.is_empty()
+            && report.iterations >= last_release + STALL_WINDOW
+            && h.len() > STALL_WINDOW
+            && h[h.len() - 1] > 0.5 * h[h.len() - 1 - STALL_WINDOW];
+        if converged_on_set || stalled {
+            // Release contacts whose multiplier says the arcs want to open, and go on if any
+            // was released.
             let keep: Vec<bool> = p[m..].iter().map(|&l| l >= -force_tol).collect();
             if keep.iter().all(|k| *k) {
-                report.termination = Termination::Converged;
-                break;
-            }
-            let mut q = p[..m].to_vec();
-            let mut kept = Vec::new();
-            for (k, c) in contacts.clone().iter().enumerate() {
-                if keep[k] {
-                    kept.push(*c);
-                    q.push(p[m + k]);
-                } else {
-                    // Open the released pair a little: at the contact the energy is nearly
-                    // flat along the opening mode (an inflection at small theta), so Newton
-                    // from there is poor.
-                    c.open(net, RELEASE_KICK);
+                if converged_on_set {
+                    report.termination = Termination::Converged;
+                    break;
                 }
+            } else {
+                last_release = report.iterations;
+                let mut q = p[..m].to_vec();
+                let mut kept = Vec::new();
+                for (k, c) in contacts.clone().iter().enumerate() {
+                    if keep[k] {
+                        kept.push(*c);
+                        q.push(p[m + k]);
+                    } else {
+                        // Open the released pair a little: at the contact the energy is nearly
+                        // flat along the opening mode (an inflection at small theta), so Newton
+                        // from there is poor.
+                        c.open(net, RELEASE_KICK);
+                    }
+                }
+                contacts = kept;
+                p = q;
+                z = dofs.gather(net);
+                asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
+                continue;
             }
-            contacts = kept;
-            p = q;
-            z = dofs.gather(net);
-            asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
-            continue;
         }
         if report.iterations >= params.max_iterations {
             report.termination = Termination::MaxIterations;
@@ -403,13 +452,28 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
             report.regularisations += 1;
         };
         delta_prev = delta;
+        if std::env::var_os("WETFOAM_TRACE").is_some() {
+            let nvd = dofs.edge[0];
+            eprintln!(
+                "  |dx| {:.2e} |dalpha| {:.2e} argmax alpha {:?} r {:.2e}",
+                max_abs(&dz[..nvd]),
+                max_abs(&dz[nvd..]),
+                dz[nvd..]
+                    .iter()
+                    .enumerate()
+                    .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+                    .map(|x| (x.0, *x.1, z[nvd + x.0])),
+                max_abs(&r)
+            );
+        }
         // Merit line search on E + mu |constraints|_1.
         mu = mu.max(2.0 * max_abs(&p_new)).max(1.0);
         let l1 = |v: &[Real]| v.iter().map(|c| c.abs()).sum::<Real>();
         let merit0 = asm.energy + mu * l1(&cons.viol);
         let slope: Real =
             asm.grad.iter().zip(&dz).map(|(g, d)| g * d).sum::<Real>() - mu * l1(&cons.viol);
-        let mut t = step_guard(net, &dofs, &z, &dz, params);
+        let t_guard = step_guard(net, &dofs, &z, &dz, params);
+        let mut t = t_guard;
         let z0 = z.clone();
         let mut new_contacts: Vec<Contact> = Vec::new();
         let accepted = loop {
@@ -446,6 +510,23 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
                 inverted = now;
                 break true;
             }
+            if t == t_guard && now <= inverted && merit.is_finite() {
+                // The full (guarded) Newton step failed the merit test. Near a nearly
+                // degenerate minimum (small contact angles: the opening of a border corner has
+                // curvature ~ theta but an O(1) cubic term) the quadratic model is right about
+                // where the minimum is but not about the merit on the way; accept the step
+                // when it reduces the KKT residual markedly (a residual filter).
+                let ta = assemble(net, &dofs, Level::Gradient, None);
+                let tc = constraints(net, &dofs, &ta, &targets, &contacts);
+                let pt: Vec<Real> = p.iter().zip(&p_new).map(|(a, b)| a + t * (b - a)).collect();
+                let rt = residual(&ta.grad, &tc.jac, &pt);
+                let kkt_now = max_abs(&rt).max(max_abs(&tc.viol));
+                let kkt_before = report.max_force_residual.max(max_abs(&cons.viol));
+                if kkt_now <= FILTER_DECREASE * kkt_before {
+                    inverted = now;
+                    break true;
+                }
+            }
             t *= 0.5;
             if t < MIN_STEP {
                 break false;
@@ -457,12 +538,13 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
             report.termination = Termination::LineSearchFailed { step: t };
             break;
         }
-        if t < BLOCKED_STEP {
-            // A short step means the quadratic model is poor: the direction runs into the
-            // boundary of the valid set (typically just after a contact was released, where
-            // the model points at the swapped equilibrium) or along a nearly singular mode
-            // that the step guard cuts. Make the next direction more like steepest descent
-            // (a trust-region-like shrink).
+        if t < BLOCKED_STEP * t_guard {
+            // A step cut back by the line search means the quadratic model is poor: the
+            // direction runs into the boundary of the valid set (typically just after a
+            // contact was released, where the model points at the swapped equilibrium) or
+            // along a nearly singular mode. Make the next direction more like steepest
+            // descent (a trust-region-like shrink). Steps limited only by the guard (a short
+            // film shrinking by half) do not count.
             delta_prev = (10.0 * delta_prev).max(BLOCKED_DELTA);
         }
         for (pi, pn) in p.iter_mut().zip(&p_new) {

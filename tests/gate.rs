@@ -1,0 +1,10 @@
+//! The correctness gate (`cargo test --release`): one test binary, one module per concern.
+
+mod gate {
+    pub mod arc;
+    pub mod assembly;
+    pub mod cli;
+    pub mod common;
+    pub mod network;
+    pub mod princen;
+}
