@@ -49,7 +49,7 @@ pub struct Dofs {
     pub n: usize,
     /// Constraint row of each face (`None` for borders).
     pub row: Vec<Option<usize>>,
-    /// The bubble of each constraint row.
+    /// The bubble of each constraint row (all bubbles, except one in a dry foam).
     pub bubbles: Vec<FaceId>,
     /// Target area per constraint row.
     pub targets: Vec<Real>,
@@ -75,7 +75,15 @@ impl Dofs {
         let mut row = vec![None; net.faces.len()];
         let mut bubbles = Vec::new();
         let mut targets = Vec::new();
+        // Without borders the bubble areas sum to the box area identically: one constraint is
+        // redundant (and the pressures are defined up to a constant). The last bubble then
+        // has no row; its pressure is the gauge, 0.
+        let dry = net.faces.iter().all(|f| f.is_bubble());
+        let last_bubble = net.faces.iter().rposition(|f| f.is_bubble());
         for (f, face) in net.faces.iter().enumerate() {
+            if dry && Some(f) == last_bubble {
+                continue;
+            }
             if let Some(t) = face.target() {
                 row[f] = Some(bubbles.len());
                 bubbles.push(FaceId(f as u32));

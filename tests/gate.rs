@@ -3,7 +3,6 @@
 mod gate {
     pub mod arc;
     pub mod assembly;
-    pub mod cli;
     pub mod common;
     pub mod network;
     pub mod princen;

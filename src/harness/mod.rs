@@ -5,6 +5,7 @@
 //! * [`run`]: build a scene's foam, perturb, solve, check, and summarise as JSON;
 //! * [`report`]: regenerate `REPORT.md`.
 
+pub mod princen;
 pub mod report;
 pub mod run;
 pub mod scene;
