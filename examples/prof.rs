@@ -8,10 +8,14 @@ fn main() {
     let mut net = hex::wet_network(1.0, 16, 16, 0.05, std::f64::consts::PI / 6.0 - th).unwrap();
     let d = 0.05 * net.mean_film_length();
     wetfoam::network::perturb::perturb(&mut net, d, 0.05, 1);
-    let t0 = Instant::now();
     let mut p = wetfoam::solver::SolverParams::default();
     p.certify = false;
-    let rep = wetfoam::solver::minimise(&mut net, &t, &p);
+    let reps: usize = std::env::var("REPS").ok().and_then(|s| s.parse().ok()).unwrap_or(1);
+    let base = net.clone();
+    let t0 = Instant::now();
+    let mut rep = wetfoam::solver::minimise(&mut net, &t, &p);
+    for _ in 1..reps { net = base.clone(); rep = wetfoam::solver::minimise(&mut net, &t, &p); }
+    eprintln!("per solve {:?}", t0.elapsed() / reps as u32);
     println!("solve {:?} iters {} regs {}", t0.elapsed(), rep.iterations, rep.regularisations);
     let t0 = Instant::now();
     let dofs = Dofs::new(&net, &t, VertexId(0));

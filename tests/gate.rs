@@ -3,7 +3,10 @@
 mod gate {
     pub mod arc;
     pub mod assembly;
+    pub mod cli;
     pub mod common;
+    pub mod disordered;
+    pub mod interop;
     pub mod network;
     pub mod princen;
 }

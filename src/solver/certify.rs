@@ -2,7 +2,8 @@
 //!
 //! At a KKT point, the state is a strict local minimum at fixed areas iff `W` is positive
 //! definite on the null space of `J`. For `rho` large enough that is equivalent to
-//! `W + rho J^T J` being positive definite (Finsler's lemma); we factorise
+//! `W + rho J^T J` being positive definite (Finsler's lemma). We first try `W - sigma I`
+//! alone (sufficient, and without the fill of `J^T J`), then factorise
 //! `W + rho J^T J - sigma I` by sparse Cholesky on the pinned space for a ladder of `rho`,
 //! and certify when one succeeds. `sigma > 0` is a margin so that round-off cannot certify a
 //! zero mode.
@@ -56,6 +57,14 @@ pub fn certify(
         1.0
     };
     let sigma = SIGMA_REL * wmax;
+    // W itself positive definite is sufficient (and cheap: no J^T J fill).
+    let mut t = hess.to_vec();
+    for i in 0..n {
+        t.push((i, i, -sigma));
+    }
+    if let Ok(true) = is_positive_definite(n, &t) {
+        return Certification { strict_minimum: true, rho: 0.0, sigma };
+    }
     let mut last_rho = 0.0;
     for rel in RHO_LADDER {
         let rho = rel * wmax / jnorm2.max(1e-300);

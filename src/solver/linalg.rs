@@ -17,7 +17,7 @@ use faer::prelude::*;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, LdltRef, SymbolicCholesky, SymmetricOrdering,
 };
-use faer::sparse::{SparseColMat, Triplet};
+use faer::sparse::{Argsort, Pair, SparseColMat, SymbolicSparseColMat, Triplet};
 use faer::{Conj, Side};
 
 /// Refinement stops once the relative residual is below this (a few ulps of the entries).
@@ -77,10 +77,50 @@ pub struct SolveInfo {
     pub residual: Real,
 }
 
+/// The cached analysis of one sparsity pattern: the CSC structure, the order in which the
+/// triplet values fill it (duplicates summed), and the symbolic Cholesky factorisation.
+struct Pattern {
+    key: u64,
+    matrix: SymbolicSparseColMat<usize>,
+    order: Argsort<usize>,
+    cholesky: SymbolicCholesky<usize>,
+}
+
+impl Pattern {
+    fn new(n: usize, lower: &[(usize, usize, Real)]) -> Result<Pattern, LinalgError> {
+        let pairs: Vec<Pair<usize, usize>> =
+            lower.iter().map(|&(i, j, _)| Pair { row: i, col: j }).collect();
+        let (matrix, order) = SymbolicSparseColMat::try_new_from_indices(n, n, &pairs)
+            .map_err(|e| LinalgError::Assembly(format!("{e:?}")))?;
+        let params = faer::sparse::linalg::cholesky::CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: supernodal_threshold(),
+            ..Default::default()
+        };
+        let cholesky =
+            factorize_symbolic_cholesky(matrix.as_ref(), Side::Lower, SymmetricOrdering::Amd, params)
+        .map_err(|e| LinalgError::Symbolic(format!("{e:?}")))?;
+        Ok(Pattern { key: pattern_hash(n, lower), matrix, order, cholesky })
+    }
+
+    fn numeric(&self, lower: &[(usize, usize, Real)]) -> Result<SparseColMat<usize, Real>, LinalgError> {
+        let vals: Vec<Real> = lower.iter().map(|t| t.2).collect();
+        SparseColMat::new_from_argsort(self.matrix.clone(), &self.order, &vals)
+            .map_err(|e| LinalgError::Assembly(format!("{e:?}")))
+    }
+}
+
+fn supernodal_threshold() -> faer::sparse::linalg::SupernodalThreshold {
+    match std::env::var("WETFOAM_SUPERNODAL").ok().as_deref() {
+        Some("1") => faer::sparse::linalg::SupernodalThreshold::FORCE_SUPERNODAL,
+        Some("0") => faer::sparse::linalg::SupernodalThreshold::FORCE_SIMPLICIAL,
+        _ => faer::sparse::linalg::SupernodalThreshold::AUTO,
+    }
+}
+
 /// A symmetric indefinite solver with a cached symbolic analysis.
 #[derive(Default)]
 pub struct SymmetricSolver {
-    cached: Option<(u64, SymbolicCholesky<usize>)>,
+    cached: Option<Pattern>,
 }
 
 impl SymmetricSolver {
@@ -97,28 +137,25 @@ impl SymmetricSolver {
         lower: &[(usize, usize, Real)],
         b: &[Real],
     ) -> Result<(Vec<Real>, SolveInfo), LinalgError> {
-        let a = to_faer(n, lower)?;
         let key = pattern_hash(n, lower);
-        if self.cached.as_ref().map(|c| c.0) != Some(key) {
-            let sym = factorize_symbolic_cholesky(
-                a.symbolic(),
-                Side::Lower,
-                SymmetricOrdering::Amd,
-                Default::default(),
-            )
-            .map_err(|e| LinalgError::Symbolic(format!("{e:?}")))?;
-            self.cached = Some((key, sym));
+        if self.cached.as_ref().map(|c| c.key) != Some(key) {
+            self.cached = Some(Pattern::new(n, lower)?);
         }
-        let sym = &self.cached.as_ref().expect("cached above").1;
+        let pattern = self.cached.as_ref().expect("cached above");
+        let a = pattern.numeric(lower)?;
+        let sym = &pattern.cholesky;
         let par = faer::get_global_parallelism();
         let mut l_vals = vec![0.0; sym.len_val()];
         let mut mem = MemBuffer::new(
             sym.factorize_numeric_ldlt_scratch::<Real>(par, Default::default())
                 .or(sym.solve_in_place_scratch::<Real>(1, par)),
         );
-        let signs: Vec<i8> = (0..n).map(|i| if i < n_primal { 1 } else { -1 }).collect();
+        // No expected signs: W may be indefinite (it need only be positive on the null space
+        // of J), and a sign-driven regularisation would replace its legitimate negative
+        // pivots. Only pivots that vanish are regularised; refinement removes the error.
+        let _ = n_primal;
         let reg = LdltRegularization {
-            dynamic_regularization_signs: Some(&signs),
+            dynamic_regularization_signs: None,
             dynamic_regularization_delta: 1e-10,
             dynamic_regularization_epsilon: 1e-13,
         };

@@ -20,8 +20,11 @@ const FILTER_DECREASE: Real = 0.5;
 const MIN_STEP: Real = 1e-12;
 /// Curvature test: accept a step when `dz^T (W + delta I) dz > CURVATURE * |dz|^2`.
 const CURVATURE: Real = 1e-10;
-/// First regularisation when the curvature test fails (units of the tensions over lengths).
-const DELTA_MIN: Real = 1e-6;
+/// Smallest regularisation when the curvature test fails (units of the tensions over
+/// lengths, `W ~ 1`).
+const DELTA_MIN: Real = 1e-4;
+/// Growth of the regularisation between attempts.
+const DELTA_GROWTH: Real = 8.0;
 /// Opening left by the projection of a trial step whose tangents swapped at a vertex:
 /// a few hundred ulps of an angle, so that the projected state is on the valid side.
 const PROJECTION_GAP: Real = 1e-13;
@@ -324,6 +327,7 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
     let mut solver = SymmetricSolver::new();
     let mut mu: Real = 0.0;
     let mut delta_prev: Real = 0.0;
+    let mut delta_floor: Real = 0.0;
     // Rotation order at every vertex: a step may not swap the arcs at a vertex (they would
     // cross next to it), the local half of the validity check, cheap enough for every trial.
     let outgoing = net.outgoing();
@@ -422,10 +426,12 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
         for (k, c) in contacts.iter().enumerate() {
             c.add_hessian(net, &dofs, -p[m + k], &mut hess);
         }
-        let mut delta = if delta_prev > 0.0 { delta_prev * 0.25 } else { 0.0 };
-        if delta < DELTA_MIN {
-            delta = 0.0;
+        // First try: no regularisation unless a poor step asked for a floor (which decays).
+        delta_floor *= 0.25;
+        if delta_floor < DELTA_MIN {
+            delta_floor = 0.0;
         }
+        let mut delta = delta_floor;
         let (dz, p_new) = loop {
             let t = kkt_triplets(&hess, &cons.jac, n, nc, delta);
             match solver.solve_kkt(n + nc, n, &t, &rhs) {
@@ -435,9 +441,16 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
                     let dz2: Real = dz.iter().map(|v| v * v).sum();
                     let curv: Real =
                         dz.iter().zip(&wdz).map(|(a, b)| a * b).sum::<Real>() + delta * dz2;
-                    if curv > CURVATURE * dz2 || dz2 == 0.0 || delta > 1e12 {
-                        let p_new: Vec<Real> =
-                            p.iter().zip(&x[n..]).map(|(pi, q)| pi - q).collect();
+                    let p_new: Vec<Real> =
+                        p.iter().zip(&x[n..]).map(|(pi, q)| pi - q).collect();
+                    // The Newton step may meet negative curvature of W in the range of J^T
+                    // (W need only be positive on the null space of J); it is still good when
+                    // it descends the merit function.
+                    let mu_trial = mu.max(2.0 * max_abs(&p_new)).max(1.0);
+                    let slope = asm.grad.iter().zip(&dz).map(|(g, d)| g * d).sum::<Real>()
+                        - mu_trial * cons.viol.iter().map(|c| c.abs()).sum::<Real>();
+                    let descends = slope < -CURVATURE * dz2;
+                    if curv > CURVATURE * dz2 || descends || dz2 == 0.0 || delta > 1e12 {
                         break (dz, p_new);
                     }
                 }
@@ -448,10 +461,18 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
                 }
                 Err(_) => {}
             }
-            delta = (delta * 10.0).max(DELTA_MIN);
+            // Inertia correction (as in interior-point codes): restart from a third of the last
+            // successful regularisation, then grow geometrically.
+            delta = if delta == delta_floor {
+                (delta_prev / 3.0).max(DELTA_MIN).max(delta * DELTA_GROWTH)
+            } else {
+                delta * DELTA_GROWTH
+            };
             report.regularisations += 1;
         };
-        delta_prev = delta;
+        if delta > 0.0 {
+            delta_prev = delta;
+        }
         if std::env::var_os("WETFOAM_TRACE").is_some() {
             let nvd = dofs.edge[0];
             eprintln!(
@@ -545,7 +566,7 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
             // along a nearly singular mode. Make the next direction more like steepest
             // descent (a trust-region-like shrink). Steps limited only by the guard (a short
             // film shrinking by half) do not count.
-            delta_prev = (10.0 * delta_prev).max(BLOCKED_DELTA);
+            delta_floor = (10.0 * delta_floor).max(BLOCKED_DELTA);
         }
         for (pi, pn) in p.iter_mut().zip(&p_new) {
             *pi += t * (pn - *pi);

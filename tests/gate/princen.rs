@@ -18,13 +18,9 @@ const PHI0_ENERGY_TOL: f64 = 1e-6;
 /// phim(theta) where the simulated film length reaches zero (issue bound).
 const PHIM_TOL: f64 = 1e-9;
 
-/// Cases that fail today, each explained; the gate fails if one of them starts passing
-/// (update the list) or another case fails (a regression).
-///
-/// * theta = 0, phi = 1e-4, seed 1: the borders are ~0.01 across and all six corners are
-///   cusps; the perturbed start releases its held contacts after a stall and then converges
-///   only linearly (force residual 6e-7 after 200 iterations). Seeds 2-5 converge.
-const EXPECTED_FAILURES: &[(f64, f64)] = &[(0.0, 1e-4)];
+/// Cases that fail today, each with its explanation; the gate fails if one of them starts
+/// passing (update the list) or another case fails (a regression). Empty: every case passes.
+const EXPECTED_FAILURES: &[(f64, f64)] = &[];
 
 fn is_expected_failure(theta: f64, phi: f64) -> bool {
     EXPECTED_FAILURES.iter().any(|&(t, p)| t == theta && (p - phi).abs() < 1e-15)

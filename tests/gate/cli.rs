@@ -1,0 +1,1 @@
+//! The command-line contract: exit statuses, JSON fields, bad input.

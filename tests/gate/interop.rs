@@ -1,0 +1,1 @@
+//! Interoperability (issue 6): state files and the Surface Evolver cross-check.
