@@ -1,1 +1,75 @@
-fn main() {}
+//! Hot paths of the Princen scenes: assembly, one KKT factorisation, whole solves of the
+//! minimal cell and of the 16 x 16 lattice from a 5 % perturbation (issue 2 targets: 1 ms and
+//! 50 ms on one core).
+
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
+use std::hint::black_box;
+use wetfoam::energy::{assemble, Dofs, Level, Tensions};
+use wetfoam::harness::princen;
+use wetfoam::harness::run;
+use wetfoam::network::{perturb::perturb, Network, VertexId};
+use wetfoam::solver::{self, SolverParams};
+
+fn start(cells: u32, theta_deg: f64, phi: f64) -> (Network, Tensions) {
+    let sc = princen::hex_scene(theta_deg, Some(phi), cells, Some((0.05, 1)));
+    let mut net = run::build(&sc).expect("builds");
+    let d = sc.perturb.amplitude * net.shortest_chord();
+    perturb(&mut net, d, sc.perturb.alpha_amplitude, sc.perturb.seed);
+    (net, Tensions::from_theta(theta_deg.to_radians()))
+}
+
+fn solves(c: &mut Criterion) {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let mut g = c.benchmark_group("solve");
+    for (name, cells) in [("cell", 1u32), ("lattice16", 16)] {
+        let (net, t) = start(cells, 6.26, 0.05);
+        for certify in [false, true] {
+            let params = SolverParams { certify, ..SolverParams::default() };
+            let id = format!("{name}/{}", if certify { "certified" } else { "to_tolerance" });
+            g.bench_function(id, |b| {
+                b.iter_batched(
+                    || net.clone(),
+                    |mut n| {
+                        let r = solver::minimise(&mut n, &t, &params);
+                        assert!(r.converged());
+                        black_box(r.energy)
+                    },
+                    BatchSize::SmallInput,
+                )
+            });
+        }
+    }
+    g.finish();
+}
+
+fn kernels(c: &mut Criterion) {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let (net, t) = start(16, 6.26, 0.05);
+    let dofs = Dofs::new(&net, &t, VertexId(0));
+    let p = vec![0.3; dofs.m()];
+    c.bench_function("assemble_hessian/lattice16", |b| {
+        b.iter(|| black_box(assemble(&net, &dofs, Level::Hessian, Some(&p)).energy))
+    });
+    let asm = assemble(&net, &dofs, Level::Hessian, Some(&p));
+    let n = dofs.n;
+    let m = dofs.m();
+    let mut t3 = asm.hess.clone();
+    for &(r, col, v) in &asm.jac {
+        t3.push((n + r, col, v));
+    }
+    for r in 0..m {
+        t3.push((n + r, n + r, 0.0));
+    }
+    let rhs = vec![1.0; n + m];
+    let mut s = wetfoam::solver::linalg::SymmetricSolver::new();
+    c.bench_function("kkt_factor_solve/lattice16", |b| {
+        b.iter(|| black_box(s.solve_kkt(n + m, n, &t3, &rhs).map(|x| x.1.residual)))
+    });
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(20);
+    targets = solves, kernels
+}
+criterion_main!(benches);

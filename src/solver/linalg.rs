@@ -96,13 +96,20 @@ impl Pattern {
             supernodal_flop_ratio_threshold: supernodal_threshold(),
             ..Default::default()
         };
-        let cholesky =
-            factorize_symbolic_cholesky(matrix.as_ref(), Side::Lower, SymmetricOrdering::Amd, params)
+        let cholesky = factorize_symbolic_cholesky(
+            matrix.as_ref(),
+            Side::Lower,
+            SymmetricOrdering::Amd,
+            params,
+        )
         .map_err(|e| LinalgError::Symbolic(format!("{e:?}")))?;
         Ok(Pattern { key: pattern_hash(n, lower), matrix, order, cholesky })
     }
 
-    fn numeric(&self, lower: &[(usize, usize, Real)]) -> Result<SparseColMat<usize, Real>, LinalgError> {
+    fn numeric(
+        &self,
+        lower: &[(usize, usize, Real)],
+    ) -> Result<SparseColMat<usize, Real>, LinalgError> {
         let vals: Vec<Real> = lower.iter().map(|t| t.2).collect();
         SparseColMat::new_from_argsort(self.matrix.clone(), &self.order, &vals)
             .map_err(|e| LinalgError::Assembly(format!("{e:?}")))
@@ -229,4 +236,19 @@ pub fn is_positive_definite(n: usize, lower: &[(usize, usize, Real)]) -> Result<
             Default::default(),
         )
         .is_ok())
+}
+
+/// Solve `A x = b` for a symmetric positive definite `A` (lower triplets) by sparse Cholesky.
+pub fn spd_solve(
+    n: usize,
+    lower: &[(usize, usize, Real)],
+    b: &[Real],
+) -> Result<Vec<Real>, LinalgError> {
+    let a = to_faer(n, lower)?;
+    let llt = a
+        .sp_cholesky(Side::Lower)
+        .map_err(|e| LinalgError::Assembly(format!("Cholesky: {e:?}")))?;
+    let rhs = Mat::<Real>::from_fn(n, 1, |i, _| b[i]);
+    let x = llt.solve(&rhs);
+    Ok((0..n).map(|i| x[(i, 0)]).collect())
 }

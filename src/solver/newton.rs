@@ -72,21 +72,30 @@ fn kkt_triplets(
     t
 }
 
-/// Least-squares multipliers `p = argmin |grad E - J^T p|`, from `[I J^T; J 0]`.
+/// Least-squares multipliers `p = argmin |grad E - J^T p|`: the normal equations
+/// `(J J^T) p = J grad E`, sparse and small (one row per bubble, coupling neighbours).
 fn initial_pressures(asm: &Assembly, dofs: &Dofs) -> Result<Vec<Real>, String> {
-    let n = dofs.n;
     let m = dofs.m();
-    let mut t: Vec<(usize, usize, Real)> = (0..n).map(|i| (i, i, 1.0)).collect();
+    if m == 0 {
+        return Ok(Vec::new());
+    }
+    let mut by_col: Vec<Vec<(usize, Real)>> = vec![Vec::new(); dofs.n];
+    let mut jg = vec![0.0; m];
     for &(r, c, v) in &asm.jac {
-        t.push((n + r, c, v));
+        by_col[c].push((r, v));
+        jg[r] += v * asm.grad[c];
     }
-    for r in 0..m {
-        t.push((n + r, n + r, 0.0));
+    let mut jjt = Vec::new();
+    for col in &by_col {
+        for &(r1, v1) in col {
+            for &(r2, v2) in col {
+                if r1 >= r2 {
+                    jjt.push((r1, r2, v1 * v2));
+                }
+            }
+        }
     }
-    let mut b = asm.grad.clone();
-    b.resize(n + m, 0.0);
-    let (x, _) = SymmetricSolver::new().solve_kkt(n + m, n, &t, &b).map_err(|e| e.to_string())?;
-    Ok(x[n..].to_vec())
+    super::linalg::spd_solve(m, &jjt, &jg).map_err(|e| e.to_string())
 }
 
 /// Largest step fraction in `(0, 1]` that keeps every chord from collapsing and every
@@ -441,8 +450,7 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
                     let dz2: Real = dz.iter().map(|v| v * v).sum();
                     let curv: Real =
                         dz.iter().zip(&wdz).map(|(a, b)| a * b).sum::<Real>() + delta * dz2;
-                    let p_new: Vec<Real> =
-                        p.iter().zip(&x[n..]).map(|(pi, q)| pi - q).collect();
+                    let p_new: Vec<Real> = p.iter().zip(&x[n..]).map(|(pi, q)| pi - q).collect();
                     // The Newton step may meet negative curvature of W in the range of J^T
                     // (W need only be positive on the null space of J); it is still good when
                     // it descends the merit function.
