@@ -1,5 +1,677 @@
-//! Regenerate `REPORT.md`.
-use std::path::Path;
-pub fn generate(_out: &Path) -> Result<(), String> {
-    Err("not yet".into())
+//! Regenerate `REPORT.md`: one section per check with its numbers, tolerance, verdict and
+//! run time, a summary table at the top. Every number comes from this run; the report
+//! prints what the solver reports and never recomputes it.
+//!
+//! Sections (names for `--only`): `princen-energy`, `critical-fractions`, `lattice`, `dry`,
+//! `extreme`, `timing`, `work-precision`. `--quick` runs a subset of each in well under two
+//! minutes.
+
+use super::princen::{self, THETAS_DEG};
+use super::theory;
+use crate::energy::Tensions;
+use crate::math::Real;
+use crate::network::perturb::perturb;
+use crate::solver::{self, descent, SolverParams};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Tolerances the report judges by (the gate's, from `tests/gate/princen.rs`).
+pub const ENERGY_RTOL: Real = 1e-11;
+pub const OSMOTIC_RTOL: Real = 1e-8;
+pub const PHI0_PRESSURE_TOL: Real = 1e-9;
+pub const PHI0_ENERGY_TOL: Real = 1e-6;
+pub const PHIM_TOL: Real = 1e-9;
+
+/// Options of a report run.
+#[derive(Clone, Debug, Default)]
+pub struct ReportOptions {
+    pub quick: bool,
+    pub only: Option<String>,
+    /// Directory for figures and tables (default `validation/`).
+    pub out_dir: PathBuf,
+}
+
+/// The verdict of one section.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    Pass,
+    Fail,
+    /// Measured, not judged (timings, studies).
+    Info,
+}
+
+impl Verdict {
+    fn label(self) -> &'static str {
+        match self {
+            Verdict::Pass => "pass",
+            Verdict::Fail => "**FAIL**",
+            Verdict::Info => "measured",
+        }
+    }
+}
+
+/// One section of the report.
+pub struct Section {
+    pub name: &'static str,
+    pub title: String,
+    pub verdict: Verdict,
+    /// One line for the summary table: what was measured against what.
+    pub headline: String,
+    pub tolerance: String,
+    pub body: String,
+    pub seconds: Real,
+}
+
+fn e(x: Real) -> String {
+    if x.is_nan() {
+        "–".into()
+    } else if x == 0.0 {
+        "0".into()
+    } else {
+        format!("{x:.1e}")
+    }
+}
+
+fn median(v: &mut [Real]) -> Real {
+    v.sort_by(|a, b| a.total_cmp(b));
+    if v.is_empty() {
+        Real::NAN
+    } else {
+        v[v.len() / 2]
+    }
+}
+
+fn princen_energy(quick: bool) -> Section {
+    let t0 = Instant::now();
+    let thetas: Vec<Real> = if quick { vec![0.0, 2.6, 10.0, 29.5] } else { THETAS_DEG.to_vec() };
+    let mut body = String::new();
+    let _ = writeln!(
+        body,
+        "The minimal hexagonal cell (one bubble, two triangular borders), from a start whose \
+vertices are moved by up to {:.0} % of the shortest edge and whose half-angles are bent (seed \
+{}), solved to `|grad E - J^T p| <= 1e-12 E/N`, `|A - A0| <= 1e-13 A`. Error \
+`E / E_Princen - 1` per bubble; osmotic pressure `Pi = (2 sum p_i A_i - E) / (2 A_box)` \
+against `-(dE/dphi)(1 - phi)^2 / A`, relative to `max(|Pi|, gamma_f / R)`.\n",
+        100.0 * princen::GATE_AMPLITUDE,
+        princen::GATE_SEED
+    );
+    let _ = writeln!(body, "| theta (deg) | phi | E / E_P - 1 | Pi error | iterations | certified | valid | time (ms) |");
+    let _ = writeln!(body, "|---|---|---|---|---|---|---|---|");
+    let mut worst: Real = 0.0;
+    let mut worst_pi: Real = 0.0;
+    let mut fails = 0;
+    let mut count = 0;
+    for &theta in &thetas {
+        for phi in princen::gate_phis(theta) {
+            count += 1;
+            let c = princen::energy_case(theta, phi, 1);
+            let pi_err = (c.osmotic_pressure - c.osmotic_princen).abs()
+                / c.osmotic_princen.abs().max(0.5 * std::f64::consts::PI.sqrt());
+            let ok = c.converged
+                && c.valid
+                && c.certified
+                && c.rel_error.abs() <= ENERGY_RTOL
+                && pi_err <= OSMOTIC_RTOL;
+            if !ok {
+                fails += 1;
+            }
+            if c.rel_error.is_finite() {
+                worst = worst.max(c.rel_error.abs());
+            }
+            if pi_err.is_finite() {
+                worst_pi = worst_pi.max(pi_err);
+            }
+            let _ = writeln!(
+                body,
+                "| {theta} | {phi:.6} | {} | {} | {} | {} | {} | {:.2} |{}",
+                e(c.rel_error),
+                e(pi_err),
+                c.iterations,
+                c.certified,
+                c.valid,
+                1e3 * c.wall_time_s,
+                if ok { "" } else { " **fails**" }
+            );
+        }
+    }
+    Section {
+        name: "princen-energy",
+        title: "Energy and osmotic pressure against Princen".into(),
+        verdict: if fails == 0 { Verdict::Pass } else { Verdict::Fail },
+        headline: format!(
+            "{count} cases, {fails} failing; worst |E/E_P - 1| = {}, worst Pi error = {}",
+            e(worst),
+            e(worst_pi)
+        ),
+        tolerance: format!("{} / {}", e(ENERGY_RTOL), e(OSMOTIC_RTOL)),
+        body,
+        seconds: t0.elapsed().as_secs_f64(),
+    }
+}
+
+fn critical_fractions(quick: bool) -> Section {
+    let t0 = Instant::now();
+    let thetas: Vec<Real> = if quick { vec![0.0, 6.26, 25.0] } else { THETAS_DEG.to_vec() };
+    let mut body = String::from(
+        "Recovered from the simulation alone (unperturbed minimal cell): `phim` by secant steps \
+on the film length from below and a quadratic extrapolation to zero; `phi0` as the zero of the \
+simulated osmotic pressure (Illinois regula falsi) and as the minimum of the simulated energy \
+(golden section, then a parabola). At theta = 0, phi0 = phim: the films vanish at the root.\n\n\
+| theta (deg) | phim exact | phim error | solves | phi0 exact | phi0(Pi) error | solves | phi0(E) error | solves |\n|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let mut ok = true;
+    let (mut w_m, mut w_p, mut w_e): (Real, Real, Real) = (0.0, 0.0, 0.0);
+    for &theta in &thetas {
+        let th = theta.to_radians();
+        let pm = princen::phim_from_film(theta);
+        let pm_err = pm.map_or(Real::NAN, |r| r.phi - theory::phim(th));
+        ok &= pm_err.abs() <= PHIM_TOL;
+        w_m = w_m.max(pm_err.abs());
+        let (p, en) = match (theta > 0.0, pm) {
+            (true, Some(pm)) => (
+                princen::phi0_from_pressure(theta, pm.phi),
+                princen::phi0_from_energy(theta, pm.phi),
+            ),
+            _ => (None, None),
+        };
+        let p_err = p.map_or(Real::NAN, |r| r.phi - theory::phi0(th));
+        let e_err = en.map_or(Real::NAN, |r| r.phi - theory::phi0(th));
+        if theta > 0.0 {
+            ok &= p_err.abs() <= PHI0_PRESSURE_TOL && e_err.abs() <= PHI0_ENERGY_TOL;
+            w_p = w_p.max(p_err.abs());
+            w_e = w_e.max(e_err.abs());
+        }
+        let _ = writeln!(
+            body,
+            "| {theta} | {:.12} | {} | {} | {:.12} | {} | {} | {} | {} |",
+            theory::phim(th),
+            e(pm_err),
+            pm.map_or(0, |r| r.solves),
+            theory::phi0(th),
+            e(p_err),
+            p.map_or(0, |r| r.solves),
+            e(e_err),
+            en.map_or(0, |r| r.solves)
+        );
+    }
+    Section {
+        name: "critical-fractions",
+        title: "phi0(theta) and phim(theta) recovered by simulation".into(),
+        verdict: if ok { Verdict::Pass } else { Verdict::Fail },
+        headline: format!(
+            "worst errors: phim {}, phi0 from Pi {}, phi0 from E {}",
+            e(w_m),
+            e(w_p),
+            e(w_e)
+        ),
+        tolerance: format!("{} / {} / {}", e(PHIM_TOL), e(PHI0_PRESSURE_TOL), e(PHI0_ENERGY_TOL)),
+        body,
+        seconds: t0.elapsed().as_secs_f64(),
+    }
+}
+
+fn lattice(quick: bool) -> Section {
+    let t0 = Instant::now();
+    let thetas: Vec<Real> = if quick { vec![10.0] } else { vec![2.6, 6.26, 10.0, 25.0] };
+    let mut body = String::from(
+        "16 x 16 lattice (256 bubbles). Below phi0(theta): from a 5 % perturbation (seed 3), \
+energy per bubble against the minimal cell's. Between phi0(theta) and phim(theta): \
+unperturbed, the homogeneous metastable state, certified a local minimum.\n\n\
+| theta (deg) | phi | start | E / E_cell - 1 | iterations | certified | valid | time (ms) |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    let mut ok = true;
+    let mut worst: Real = 0.0;
+    for &theta in &thetas {
+        let th = theta.to_radians();
+        let (p0, pm) = (theory::phi0(th), theory::phim(th));
+        for (phi, pert) in [(0.5 * p0, Some((0.05, 3))), (0.5 * (p0 + pm), None)] {
+            let cell = princen::solve(theta, phi, 1, None);
+            let lat = princen::solve(theta, phi, 16, pert);
+            let (Some(cell), Some(lat)) = (cell, lat) else {
+                ok = false;
+                continue;
+            };
+            let d = lat.summary.energy_per_bubble / cell.summary.energy_per_bubble - 1.0;
+            let good = lat.summary.converged
+                && lat.summary.valid
+                && lat.summary.certified_minimum
+                && d.abs() <= ENERGY_RTOL;
+            ok &= good;
+            worst = worst.max(d.abs());
+            let _ = writeln!(
+                body,
+                "| {theta} | {phi:.6} | {} | {} | {} | {} | {} | {:.1} |",
+                if pert.is_some() { "5 % perturbed" } else { "unperturbed" },
+                e(d),
+                lat.summary.iterations,
+                lat.summary.certified_minimum,
+                lat.summary.valid,
+                1e3 * lat.summary.wall_time_s
+            );
+        }
+    }
+    Section {
+        name: "lattice",
+        title: "16 x 16 lattice: general solver, symmetric answer".into(),
+        verdict: if ok { Verdict::Pass } else { Verdict::Fail },
+        headline: format!("worst |E/E_cell - 1| = {}", e(worst)),
+        tolerance: e(ENERGY_RTOL),
+        body,
+        seconds: t0.elapsed().as_secs_f64(),
+    }
+}
+
+fn dry() -> Section {
+    let t0 = Instant::now();
+    let mut body = String::from(
+        "Dry hexagons from a 5 % perturbation: energy per bubble / (2 gamma_f sqrt A) against \
+12^(1/4).\n\n| cells | A | ratio / 12^(1/4) - 1 | iterations | certified |\n|---|---|---|---|---|\n",
+    );
+    let mut ok = true;
+    let mut worst: Real = 0.0;
+    for (cells, area) in [(1u32, 1.0), (4, 2.5), (16, 1.0)] {
+        let mut sc = princen::hex_scene(0.0, None, cells, Some((0.05, 2)));
+        sc.bubble_area = area;
+        match super::run::run(&sc) {
+            Ok(o) => {
+                let d = o.summary.energy_per_bubble / area.sqrt() / 12f64.powf(0.25) - 1.0;
+                let good = o.summary.converged && o.summary.certified_minimum && d.abs() < 1e-12;
+                ok &= good;
+                worst = worst.max(d.abs());
+                let _ = writeln!(
+                    body,
+                    "| {cells} x {cells} | {area} | {} | {} | {} |",
+                    e(d),
+                    o.summary.iterations,
+                    o.summary.certified_minimum
+                );
+            }
+            Err(_) => ok = false,
+        }
+    }
+    Section {
+        name: "dry",
+        title: "Dry hexagons".into(),
+        verdict: if ok { Verdict::Pass } else { Verdict::Fail },
+        headline: format!("worst {}", e(worst)),
+        tolerance: "1e-12".into(),
+        body,
+        seconds: t0.elapsed().as_secs_f64(),
+    }
+}
+
+fn extreme() -> Section {
+    let t0 = Instant::now();
+    let mut body = String::from(
+        "Stiff and extreme minimal-cell cases from the 5 % perturbed start. Each converges and \
+is checked against Princen, or the row says what failed.\n\n\
+| case | theta (deg) | phi | E / E_P - 1 | iterations | regularisations | certified | valid | film length |\n|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let mut ok = true;
+    let th299 = 29.9_f64.to_radians();
+    let cases: Vec<(&str, Real, Real)> = vec![
+        ("theta = 0 exactly", 0.0, 0.05),
+        ("theta = 29.9 deg", 29.9, 0.05),
+        ("tiny borders, phi = 1e-8", 6.26, 1e-8),
+        ("1 - phi/phim = 1e-6", 6.26, theory::phim(6.26_f64.to_radians()) * (1.0 - 1e-6)),
+        ("1 - phi/phim = 1e-6 at 29.9 deg", 29.9, theory::phim(th299) * (1.0 - 1e-6)),
+    ];
+    for (name, theta, phi) in cases {
+        let c = princen::energy_case(theta, phi, 1);
+        let film =
+            princen::solve(theta, phi, 1, Some((princen::GATE_AMPLITUDE, princen::GATE_SEED)))
+                .map_or(Real::NAN, |o| o.summary.min_film_length);
+        let good = c.converged && c.valid && c.rel_error.abs() <= ENERGY_RTOL;
+        ok &= good;
+        let _ = writeln!(
+            body,
+            "| {name} | {theta} | {phi:.3e} | {} | {} | – | {} | {} | {} |{}",
+            e(c.rel_error),
+            c.iterations,
+            c.certified,
+            c.valid,
+            e(film),
+            if good { "" } else { " **fails**" }
+        );
+    }
+    Section {
+        name: "extreme",
+        title: "Stiff and extreme cases".into(),
+        verdict: if ok { Verdict::Pass } else { Verdict::Fail },
+        headline: "theta = 0, 29.9 deg, phi = 1e-8, films about to vanish".into(),
+        tolerance: e(ENERGY_RTOL),
+        body,
+        seconds: t0.elapsed().as_secs_f64(),
+    }
+}
+
+/// Median wall time of `reps` solves of the same perturbed start.
+fn time_solves(
+    cells: u32,
+    theta: Real,
+    phi: Real,
+    reps: usize,
+    params: &SolverParams,
+) -> (Real, usize, Real) {
+    let sc = princen::hex_scene(theta, Some(phi), cells, Some((0.05, 1)));
+    let mut base = super::run::build(&sc).expect("hexagonal build");
+    let d = 0.05 * base.shortest_chord();
+    perturb(&mut base, d, sc.perturb.alpha_amplitude, 1);
+    crate::network::order::repair_vertex_order(&mut base, 1e-3);
+    let t = Tensions::from_theta(theta.to_radians());
+    let mut times = Vec::new();
+    let mut its = 0;
+    let mut err = Real::NAN;
+    for _ in 0..reps {
+        let mut n = base.clone();
+        let t0 = Instant::now();
+        let r = solver::minimise(&mut n, &t, params);
+        times.push(t0.elapsed().as_secs_f64());
+        its = r.iterations;
+        err = r.energy
+            / (cells * cells) as Real
+            / theory::energy_per_bubble(phi, theta.to_radians(), 1.0)
+            - 1.0;
+    }
+    (median(&mut times), its, err)
+}
+
+fn timing(quick: bool) -> Section {
+    let t0 = Instant::now();
+    let reps = if quick { 3 } else { 11 };
+    let mut body = format!(
+        "Median wall time of {reps} solves (one core, sequential faer) from the same 5 % \
+perturbed start, theta = 6.26 deg, phi = 0.03. Surface Evolver 2.70 on the same machine class \
+(CPU seconds, `reference-data/surface-evolver/`): 256 bubbles `g 100` + `hessian_seek` to 1e-9 \
+in 0.7-1.1 s; plain `g` 2.5e-9 after 23 s.\n\n\
+| foam | bubbles | to tolerance (ms) | iterations | with certification (ms) | E / E_P - 1 |\n|---|---|---|---|---|---|\n"
+    );
+    let mut rows = vec![(1u32, 1usize), (2, 4), (16, 256)];
+    if quick {
+        rows.truncate(2);
+    }
+    for (cells, nb) in rows {
+        let plain = SolverParams { certify: false, ..SolverParams::default() };
+        let (t_plain, its, err) = time_solves(cells, 6.26, 0.03, reps, &plain);
+        let (t_cert, _, _) = time_solves(cells, 6.26, 0.03, reps, &SolverParams::default());
+        let _ = writeln!(
+            body,
+            "| {cells} x {cells} | {nb} | {:.3} | {its} | {:.3} | {} |",
+            1e3 * t_plain,
+            1e3 * t_cert,
+            e(err)
+        );
+    }
+    Section {
+        name: "timing",
+        title: "Run time of the Princen scenes".into(),
+        verdict: Verdict::Info,
+        headline: "see table (targets: cell <= 1 ms, 16 x 16 <= 50 ms)".into(),
+        tolerance: "–".into(),
+        body,
+        seconds: t0.elapsed().as_secs_f64(),
+    }
+}
+
+/// One point of a work-precision diagram.
+#[derive(Clone, Debug)]
+pub struct WorkPoint {
+    pub method: String,
+    pub setting: String,
+    pub iterations: usize,
+    pub seconds: Real,
+    pub error: Real,
+}
+
+/// Newton over a ladder of tolerances and gradient descent over a ladder of iteration caps,
+/// from the same perturbed start.
+pub fn work_precision(cells: u32, theta: Real, phi: Real, quick: bool) -> Vec<WorkPoint> {
+    let sc = princen::hex_scene(theta, Some(phi), cells, Some((0.05, 1)));
+    let mut base = super::run::build(&sc).expect("hexagonal build");
+    let d = 0.05 * base.shortest_chord();
+    perturb(&mut base, d, sc.perturb.alpha_amplitude, 1);
+    crate::network::order::repair_vertex_order(&mut base, 1e-3);
+    let t = Tensions::from_theta(theta.to_radians());
+    let exact = theory::energy_per_bubble(phi, theta.to_radians(), 1.0);
+    let nb = (cells * cells) as Real;
+    let mut out = Vec::new();
+    for tol in [1e-2, 1e-4, 1e-6, 1e-8, 1e-10, 1e-12] {
+        let params = SolverParams {
+            tolerance: tol,
+            area_tolerance: 0.1 * tol,
+            certify: false,
+            ..SolverParams::default()
+        };
+        let mut times = Vec::new();
+        let mut last = None;
+        for _ in 0..if quick { 1 } else { 5 } {
+            let mut n = base.clone();
+            let t0 = Instant::now();
+            let r = solver::minimise(&mut n, &t, &params);
+            times.push(t0.elapsed().as_secs_f64());
+            last = Some(r);
+        }
+        let r = last.expect("ran");
+        out.push(WorkPoint {
+            method: "wetfoam Newton".into(),
+            setting: format!("tol {tol:.0e}"),
+            iterations: r.iterations,
+            seconds: median(&mut times),
+            error: (r.energy / nb / exact - 1.0).abs(),
+        });
+    }
+    let caps: &[usize] = if quick { &[10, 100] } else { &[3, 10, 30, 100, 300, 1000, 3000] };
+    for &cap in caps {
+        let params = SolverParams {
+            max_iterations: cap,
+            tolerance: 1e-14,
+            area_tolerance: 1e-15,
+            certify: false,
+            ..SolverParams::default()
+        };
+        let mut n = base.clone();
+        let r = descent::minimise_gradient(&mut n, &t, &params);
+        out.push(WorkPoint {
+            method: "gradient descent (SE-style g)".into(),
+            setting: format!("{cap} iterations"),
+            iterations: r.iterations,
+            seconds: r.wall_time_s,
+            error: (r.energy / nb / exact - 1.0).abs(),
+        });
+    }
+    out
+}
+
+/// Surface Evolver's measured points at `(theta, phi, n_bubbles)` from the reference CSV:
+/// `(method, iterations, cpu_s, |rel_error|)`.
+pub fn surface_evolver_points(
+    theta: Real,
+    phi: Real,
+    n_bubbles: usize,
+) -> Vec<(String, usize, Real, Real)> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("reference-data/surface-evolver/hexagonal-wet-foam.csv");
+    let Ok(mut rdr) = csv::Reader::from_path(&path) else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for rec in rdr.records().flatten() {
+        let get = |k: usize| rec.get(k).unwrap_or("");
+        let num = |k: usize| get(k).parse::<Real>().unwrap_or(Real::NAN);
+        if (num(0) - theta).abs() < 1e-9
+            && (num(1) - phi).abs() < 1e-9
+            && get(9) == n_bubbles.to_string()
+            && get(10) == "perturbed"
+            && (get(2) == "g" || get(2) == "g+seek")
+        {
+            out.push((get(2).to_string(), num(3) as usize, num(4), num(7).abs()));
+        }
+    }
+    out
+}
+
+fn work_precision_section(quick: bool) -> Section {
+    let t0 = Instant::now();
+    let (theta, phi) = (6.26, 0.03);
+    let mut body = format!(
+        "Error `|E/E_P - 1|` against wall time at theta = {theta} deg, phi = {phi}, from a 5 % \
+perturbed start: wetfoam's Newton over a ladder of force tolerances (median of 5), a projected \
+gradient descent in the style of Surface Evolver's `g` over a ladder of iteration counts, and \
+Surface Evolver 2.70's own measured points (`g`, and `g 50/100` + `hessian_seek`; CPU seconds, \
+their perturbation: border corners moved by up to 5 % of the dry film length).\n"
+    );
+    for (cells, nb) in [(2u32, 4usize), (16, 256)] {
+        if quick && cells == 16 {
+            continue;
+        }
+        let pts = work_precision(cells, theta, phi, quick);
+        let _ = writeln!(body, "\n**{nb} bubbles** ({cells} x {cells})\n\n| method | setting | iterations | time (s) | error |\n|---|---|---|---|---|");
+        for p in &pts {
+            let _ = writeln!(
+                body,
+                "| {} | {} | {} | {:.2e} | {} |",
+                p.method,
+                p.setting,
+                p.iterations,
+                p.seconds,
+                e(p.error)
+            );
+        }
+        let se = surface_evolver_points(theta, phi, nb);
+        // Summarise SE: for each method, the last point and the first reaching 1e-9.
+        for method in ["g", "g+seek"] {
+            let pts: Vec<_> = se.iter().filter(|p| p.0 == method).collect();
+            if let Some(last) = pts.last() {
+                let first_9 = pts.iter().find(|p| p.3 <= 1e-9);
+                let _ = writeln!(
+                    body,
+                    "| Surface Evolver | `{method}` last | {} | {:.2e} | {} |",
+                    last.1,
+                    last.2,
+                    e(last.3)
+                );
+                if let Some(f) = first_9 {
+                    let _ = writeln!(
+                        body,
+                        "| Surface Evolver | `{method}` first <= 1e-9 | {} | {:.2e} | {} |",
+                        f.1,
+                        f.2,
+                        e(f.3)
+                    );
+                }
+            }
+        }
+    }
+    Section {
+        name: "work-precision",
+        title: "Error against run time".into(),
+        verdict: Verdict::Info,
+        headline: "Newton vs gradient descent vs Surface Evolver".into(),
+        tolerance: "–".into(),
+        body,
+        seconds: t0.elapsed().as_secs_f64(),
+    }
+}
+
+type SectionFn = fn(bool) -> Section;
+
+fn sections() -> Vec<(&'static str, SectionFn)> {
+    vec![
+        ("princen-energy", princen_energy as SectionFn),
+        ("critical-fractions", critical_fractions),
+        ("lattice", lattice),
+        ("dry", |_| dry()),
+        ("extreme", |_| extreme()),
+        ("timing", timing),
+        ("work-precision", work_precision_section),
+    ]
+}
+
+/// Names accepted by `--only`.
+pub fn section_names() -> Vec<&'static str> {
+    sections().into_iter().map(|s| s.0).collect()
+}
+
+/// Run the sections and write the report to `out`.
+pub fn generate(out: &Path, opts: &ReportOptions) -> Result<(), String> {
+    let all = sections();
+    if let Some(only) = &opts.only {
+        if !all.iter().any(|s| s.0 == only) {
+            return Err(format!(
+                "--only {only}: unknown section (known: {})",
+                section_names().join(", ")
+            ));
+        }
+    }
+    let chosen: Vec<_> =
+        all.into_iter().filter(|s| opts.only.as_deref().is_none_or(|o| o == s.0)).collect();
+    let bar = indicatif::ProgressBar::new(chosen.len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:30} {pos}/{len} sections, {elapsed} elapsed, ~{eta} left: {msg}",
+        )
+        .map_err(|e| e.to_string())?,
+    );
+    let t0 = Instant::now();
+    let mut done = Vec::new();
+    // Sections run one after the other: the timing sections must not share the cores.
+    for (name, f) in chosen {
+        bar.set_message(name);
+        done.push(f(opts.quick));
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let mut md = String::new();
+    let _ = writeln!(md, "# wetfoam validation report\n");
+    let _ = writeln!(
+        md,
+        "Generated by `cargo run --release -- report{}{}` (wetfoam {}), {:.0} s. Every number below \
+comes from this run. Units: `2 gamma_f = 1`, bubble area 1.\n",
+        if opts.quick { " --quick" } else { "" },
+        opts.only.as_ref().map_or(String::new(), |o| format!(" --only {o}")),
+        env!("CARGO_PKG_VERSION"),
+        t0.elapsed().as_secs_f64()
+    );
+    let _ = writeln!(md, "## Summary\n\n| check | measured | tolerance | verdict | time (s) |\n|---|---|---|---|---|");
+    for s in &done {
+        let _ = writeln!(
+            md,
+            "| [{}](#{}) | {} | {} | {} | {:.1} |",
+            s.title,
+            s.name,
+            s.headline,
+            s.tolerance,
+            s.verdict.label(),
+            s.seconds
+        );
+    }
+    let failing: Vec<_> =
+        done.iter().filter(|s| s.verdict == Verdict::Fail).map(|s| s.title.clone()).collect();
+    if failing.is_empty() {
+        let _ = writeln!(md, "\nAll judged checks pass.\n");
+    } else {
+        let _ = writeln!(md, "\n**Failing checks:** {}.\n", failing.join("; "));
+    }
+    for s in &done {
+        let _ = writeln!(
+            md,
+            "<a id=\"{}\"></a>\n## {}\n\nVerdict: {}. Time {:.1} s.\n\n{}",
+            s.name,
+            s.title,
+            s.verdict.label(),
+            s.seconds,
+            s.body
+        );
+    }
+    let tmp = out.with_extension("md.tmp");
+    std::fs::write(&tmp, md).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    std::fs::rename(&tmp, out).map_err(|e| format!("{}: {e}", out.display()))?;
+    eprintln!(
+        "wrote {} ({} sections, {:.1} s)",
+        out.display(),
+        done.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
 }

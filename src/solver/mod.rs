@@ -15,6 +15,7 @@
 //! physical foam (no crossing arcs, positive borders).
 
 pub mod certify;
+pub mod descent;
 pub mod linalg;
 pub mod newton;
 pub mod validity;
