@@ -19,9 +19,11 @@
 
 pub mod energy;
 pub mod geometry;
+pub mod io;
 pub mod math;
 pub mod network;
 pub mod observe;
 pub mod solver;
+pub mod topology;
 
 pub mod harness;

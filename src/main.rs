@@ -1,9 +1,15 @@
-//! The `wetfoam` command line: `run`, `report`.
+//! The `wetfoam` command line: `run`, `export`, `report`.
+//!
+//! Exit statuses: 0 success; 2 bad input (scene, override, state file, output path), with a
+//! message naming the file, the key and value and what was expected; 3 the solve failed or
+//! its state is invalid (the message gives the residuals and, with `--save-state`, the path
+//! of the saved state), or the state cannot be exported.
 
-use clap::{Parser, Subcommand};
-use std::path::PathBuf;
+use clap::{Parser, Subcommand, ValueEnum};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use wetfoam::harness::{report, run, scene};
+use wetfoam::io::{fe, state};
 
 #[derive(Parser)]
 #[command(
@@ -28,13 +34,40 @@ enum Command {
         /// Print one JSON object on stdout.
         #[arg(long)]
         json: bool,
+        /// Save the final state (versioned JSON), also when the solve fails.
+        #[arg(long = "save-state", value_name = "FILE.json")]
+        save_state: Option<PathBuf>,
+    },
+    /// Export a saved state to another program's format.
+    Export {
+        /// State file (JSON, written by `run --save-state`).
+        state: PathBuf,
+        /// Output format.
+        #[arg(long, value_enum)]
+        format: ExportFormat,
+        /// Output file.
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
     },
     /// Regenerate REPORT.md and its figures.
     Report {
         /// Output file.
         #[arg(long, default_value = "REPORT.md")]
         out: PathBuf,
+        /// A subset of every section, in well under two minutes.
+        #[arg(long)]
+        quick: bool,
+        /// Only this section (princen-energy, critical-fractions, lattice, dry, extreme, timing, work-precision).
+        #[arg(long)]
+        only: Option<String>,
     },
+}
+
+/// Formats of `export`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum ExportFormat {
+    /// Surface Evolver 2.70 datafile (string model, torus, exact circular arcs).
+    Fe,
 }
 
 /// Exit status: the state is converged and valid.
@@ -48,7 +81,7 @@ fn main() -> ExitCode {
     faer::set_global_parallelism(faer::Par::Seq);
     let cli = Cli::parse();
     match cli.command {
-        Command::Run { scene, sets, json } => {
+        Command::Run { scene, sets, json, save_state } => {
             let sc = match scene::load(&scene, &sets) {
                 Ok(s) => s,
                 Err(e) => {
@@ -56,12 +89,23 @@ fn main() -> ExitCode {
                     return ExitCode::from(EXIT_BAD_INPUT);
                 }
             };
+            if let Some(path) = &save_state {
+                if let Err(e) = check_output_path(path) {
+                    eprintln!("error: --save-state {}: {e}", path.display());
+                    return ExitCode::from(EXIT_BAD_INPUT);
+                }
+            }
             let out = match run::run(&sc) {
                 Ok(o) => o,
                 Err(e) => {
-                    eprintln!("error: {}: {e}", sc.file);
+                    let no_state = if save_state.is_some() { " (no state to save)" } else { "" };
+                    eprintln!("error: {}: {e}{no_state}", sc.file);
                     return ExitCode::from(EXIT_FAILED);
                 }
+            };
+            let saved = match &save_state {
+                None => Ok(None),
+                Some(path) => state::save(path, &state_of(&sc, &sets, &out)).map(|()| Some(path)),
             };
             let s = &out.summary;
             if json {
@@ -74,7 +118,8 @@ fn main() -> ExitCode {
                     s.certified_minimum, 1e3 * s.wall_time_s
                 );
             }
-            if !s.converged || !s.valid {
+            let failed = !s.converged || !s.valid;
+            if failed {
                 eprintln!(
                     "error: {}: solve {} (termination {}, force residual {:.3e}, area error {:.3e}){}",
                     sc.file,
@@ -84,16 +129,84 @@ fn main() -> ExitCode {
                     s.max_area_error,
                     if s.defects.is_empty() { String::new() } else { format!("; defects: {}", s.defects.join("; ")) }
                 );
-                return ExitCode::from(EXIT_FAILED);
             }
-            ExitCode::from(EXIT_OK)
+            match saved {
+                Ok(Some(path)) if failed => {
+                    eprintln!("error: {}: final state saved to {}", sc.file, path.display());
+                }
+                Ok(_) => {}
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(if failed { EXIT_FAILED } else { EXIT_BAD_INPUT });
+                }
+            }
+            ExitCode::from(if failed { EXIT_FAILED } else { EXIT_OK })
         }
-        Command::Report { out } => match report::generate(&out) {
+        Command::Export { state: path, format, out } => {
+            let st = match state::load(&path) {
+                Ok(st) => st,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(EXIT_BAD_INPUT);
+                }
+            };
+            match format {
+                ExportFormat::Fe => match fe::write(&out, &st) {
+                    Ok(()) => ExitCode::from(EXIT_OK),
+                    Err(e @ fe::FeError::Io { .. }) => {
+                        eprintln!("error: --out: {e}");
+                        ExitCode::from(EXIT_BAD_INPUT)
+                    }
+                    Err(e) => {
+                        eprintln!("error: {}: cannot export as a Surface Evolver datafile: {e}", path.display());
+                        ExitCode::from(EXIT_FAILED)
+                    }
+                },
+            }
+        }
+        Command::Report { out, quick, only } => match report::generate(
+            &out,
+            &report::ReportOptions { quick, only, out_dir: PathBuf::from("validation") },
+        ) {
             Ok(()) => ExitCode::from(EXIT_OK),
             Err(e) => {
                 eprintln!("error: {e}");
                 ExitCode::from(EXIT_FAILED)
             }
         },
+    }
+}
+
+/// The state file of a run: its final network, physics, provenance and solve record.
+fn state_of(sc: &scene::Scene, sets: &[String], out: &run::RunOutcome) -> state::State {
+    state::State {
+        network: out.network.clone(),
+        physics: state::Physics { theta_deg: sc.theta_deg, gamma: out.summary.gamma },
+        provenance: state::Provenance {
+            scene: sc.name.clone(),
+            scene_file: sc.file.clone(),
+            seed: sc.perturb.seed,
+            overrides: sets.to_vec(),
+            wetfoam_version: env!("CARGO_PKG_VERSION").to_string(),
+        },
+        solve: Some(state::SolveRecord::from_report(
+            &out.network,
+            &out.report,
+            out.validity.is_valid(),
+        )),
+    }
+}
+
+/// An output file can be created where `path` points: its directory exists and `path` is
+/// not a directory (checked before a run, so that a long solve does not end in a lost state).
+fn check_output_path(path: &Path) -> Result<(), String> {
+    if path.is_dir() {
+        return Err("is a directory, expected a file name".into());
+    }
+    match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() && !dir.is_dir() => {
+            Err(format!("directory {} does not exist", dir.display()))
+        }
+        _ => Ok(()),
     }
 }

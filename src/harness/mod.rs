@@ -9,4 +9,5 @@ pub mod princen;
 pub mod report;
 pub mod run;
 pub mod scene;
+pub mod svg;
 pub mod theory;

@@ -11,6 +11,7 @@
 //! [`Network::check_invariants`]. Builders live in [`hex`] and [`decorate`].
 
 pub mod decorate;
+pub mod disorder;
 pub mod graph;
 pub mod hex;
 pub mod order;

@@ -1,1 +1,500 @@
-//! The command-line contract: exit statuses, JSON fields, bad input.
+//! The command-line contract (issue 6): `wetfoam run` prints the JSON summary with stable
+//! fields and exits 0 on a converged valid state; bad input exits 2 with a message naming
+//! the file, the key, the value and what was expected; a failed solve exits 3 with its
+//! residuals and the saved state's path; the same scene and seed give the same output bit for
+//! bit, with 1 or 2 worker threads; no scene file, however mangled, makes it panic.
+
+use proptest::prelude::*;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+use wetfoam::harness::theory;
+use wetfoam::io::state;
+
+/// The binary under test.
+const BIN: &str = env!("CARGO_BIN_EXE_wetfoam");
+/// Exit statuses of the contract.
+const EXIT_OK: i32 = 0;
+const EXIT_BAD_INPUT: i32 = 2;
+const EXIT_FAILED: i32 = 3;
+/// Rust's exit status after a panic.
+const EXIT_PANIC: i32 = 101;
+/// Wall-clock limit of one small run (they take milliseconds; this only stops a hang).
+const RUN_TIMEOUT: Duration = Duration::from_secs(60);
+/// Fields of `wetfoam run --json` that scripts rely on.
+const JSON_FIELDS: &[&str] = &[
+    "n_bubbles",
+    "theta_deg",
+    "gamma",
+    "phi",
+    "bubble_area_mean",
+    "energy_per_bubble",
+    "osmotic_pressure",
+    "min_film_length",
+    "converged",
+    "valid",
+    "certified_minimum",
+    "iterations",
+    "max_force_residual",
+    "max_area_error",
+    "wall_time_s",
+];
+const BOOL_FIELDS: &[&str] = &["converged", "valid", "certified_minimum"];
+
+/// Wait for `child` at most `timeout`, collecting its output (read on threads, so a full pipe
+/// cannot block it). `None` if it had to be killed.
+pub fn wait_with_timeout(mut child: Child, timeout: Duration) -> Option<Output> {
+    fn drain<R: Read + Send + 'static>(r: Option<R>) -> std::thread::JoinHandle<Vec<u8>> {
+        std::thread::spawn(move || {
+            let mut buf = Vec::new();
+            if let Some(mut r) = r {
+                let _ = r.read_to_end(&mut buf);
+            }
+            buf
+        })
+    }
+    let out = drain(child.stdout.take());
+    let err = drain(child.stderr.take());
+    let start = Instant::now();
+    let status = loop {
+        match child.try_wait() {
+            Ok(Some(status)) => break status,
+            Ok(None) if start.elapsed() < timeout => std::thread::sleep(Duration::from_millis(2)),
+            _ => {
+                let _ = child.kill();
+                let _ = child.wait();
+                return None;
+            }
+        }
+    };
+    Some(Output {
+        status,
+        stdout: out.join().unwrap_or_default(),
+        stderr: err.join().unwrap_or_default(),
+    })
+}
+
+/// Run the binary with `args` (and extra environment), within [`RUN_TIMEOUT`].
+fn wetfoam_env(args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut cmd = Command::new(BIN);
+    cmd.args(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped());
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    let child = cmd.spawn().expect("start wetfoam");
+    wait_with_timeout(child, RUN_TIMEOUT)
+        .unwrap_or_else(|| panic!("wetfoam {args:?} ran longer than {RUN_TIMEOUT:?}"))
+}
+
+fn wetfoam(args: &[&str]) -> Output {
+    wetfoam_env(args, &[])
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn scene(name: &str) -> String {
+    super::common::scene_path(name).display().to_string()
+}
+
+/// A fresh scratch directory for one test.
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("wetfoam-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("scratch directory");
+    d
+}
+
+/// No panic, whatever happened.
+fn assert_no_panic(o: &Output, what: &str) {
+    assert_ne!(o.status.code(), Some(EXIT_PANIC), "{what}: panicked:\n{}", stderr(o));
+    assert!(o.status.code().is_some(), "{what}: killed by a signal ({})", o.status);
+    assert!(!stderr(o).contains("panicked"), "{what}: panicked:\n{}", stderr(o));
+}
+
+/// Exit 2 with every one of `needles` in the message.
+fn assert_bad_input(o: &Output, what: &str, needles: &[&str]) {
+    assert_no_panic(o, what);
+    let msg = stderr(o);
+    assert_eq!(o.status.code(), Some(EXIT_BAD_INPUT), "{what}: expected exit 2, stderr:\n{msg}");
+    assert!(o.stdout.is_empty(), "{what}: bad input printed a result");
+    for n in needles {
+        assert!(msg.contains(n), "{what}: message does not name `{n}`:\n{msg}");
+    }
+}
+
+#[test]
+fn json_summary_has_the_contract_fields() {
+    let o = wetfoam(&["run", &scene("hex-cell.toml"), "--json"]);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    for f in JSON_FIELDS {
+        let x = v.get(f).unwrap_or_else(|| panic!("field {f} missing"));
+        if BOOL_FIELDS.contains(f) {
+            assert_eq!(x.as_bool(), Some(true), "{f}");
+        } else {
+            assert!(x.as_f64().is_some_and(f64::is_finite), "{f} = {x} is not a finite number");
+        }
+    }
+    assert_eq!(v["n_bubbles"], 1);
+    assert_eq!(v["theta_deg"].as_f64(), Some(6.26));
+    assert!((v["phi"].as_f64().unwrap() - 0.05).abs() < 1e-12);
+    // Without --json: a human summary, exit 0, nothing on stderr.
+    let o = wetfoam(&["run", &scene("hex-cell.toml")]);
+    assert_eq!(o.status.code(), Some(EXIT_OK));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("energy per bubble"));
+    assert!(o.stderr.is_empty(), "{}", stderr(&o));
+}
+
+#[test]
+fn each_scene_error_kind_exits_2_naming_file_key_and_value() {
+    let hex = scene("hex-cell.toml");
+    let run = |sets: &[&str]| {
+        let mut args = vec!["run", hex.as_str(), "--json"];
+        for s in sets {
+            args.extend(["--set", s]);
+        }
+        wetfoam(&args)
+    };
+    // Invalid values: the contact angle range, the liquid fraction, its upper bound phim.
+    for t in ["30", "30.0", "45.5", "-1"] {
+        let o = run(&[&format!("physics.theta_deg={t}")]);
+        assert_bad_input(&o, "theta", &[&hex, "physics.theta_deg", t, "0 <= theta < 30"]);
+    }
+    for p in ["0", "0.0", "-0.1"] {
+        let o = run(&[&format!("physics.phi={p}")]);
+        assert_bad_input(&o, "phi", &[&hex, "physics.phi", p, "0 < phi < 1"]);
+    }
+    let phim = format!("{:.12}", theory::phim(10f64.to_radians()));
+    let o = run(&["physics.theta_deg=10", "physics.phi=0.2"]);
+    assert_bad_input(&o, "phi > phim", &[&hex, "physics.phi", "0.2", "phim(theta)", &phim]);
+    // Wrong type.
+    let o = run(&["physics.phi=\"much\""]);
+    assert_bad_input(&o, "type", &[&hex, "physics.phi", "much"]);
+    let o = run(&["foam.cells=[2]"]);
+    assert_bad_input(&o, "cells", &[&hex, "foam.cells", "[2]", "two integers"]);
+    // Unknown keys, from --set and from the file.
+    let o = run(&["physics.colour=1"]);
+    assert_bad_input(&o, "unknown --set key", &[&hex, "unknown key", "physics.colour"]);
+    let dir = scratch("errors");
+    let unknown = dir.join("unknown.toml");
+    std::fs::write(&unknown, "[foam]\nbuilder = \"hexagonal\"\n[physics]\nphi = 0.05\nthetadeg = 5\n")
+        .unwrap();
+    let f = unknown.display().to_string();
+    assert_bad_input(&wetfoam(&["run", &f]), "unknown key", &[&f, "unknown key", "physics.thetadeg"]);
+    // Malformed TOML, a missing file.
+    let bad = dir.join("malformed.toml");
+    std::fs::write(&bad, "name = \"x\"\n[physics\nphi = 0.05\n").unwrap();
+    let f = bad.display().to_string();
+    assert_bad_input(&wetfoam(&["run", &f]), "malformed", &[&f, "malformed TOML", "line 2"]);
+    let missing = dir.join("missing.toml").display().to_string();
+    assert_bad_input(&wetfoam(&["run", &missing]), "missing", &[&missing, "cannot read"]);
+    // Bad --set arguments.
+    for arg in ["physics.phi", "=0.1", "physics..phi=0.1", "physics.phi.x=1"] {
+        let o = run(&[arg]);
+        assert_bad_input(&o, "bad --set", &[&hex, "bad --set", arg]);
+    }
+    // --save-state where no file can be written: refused before the run.
+    let nowhere = dir.join("no/such/dir/state.json").display().to_string();
+    let o = wetfoam(&["run", &hex, "--save-state", &nowhere]);
+    assert_bad_input(&o, "save-state", &["--save-state", &nowhere, "does not exist"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn export_errors_exit_2_naming_the_file() {
+    let dir = scratch("export-errors");
+    let missing = dir.join("missing.json").display().to_string();
+    let out = dir.join("x.fe").display().to_string();
+    let o = wetfoam(&["export", &missing, "--format", "fe", "--out", &out]);
+    assert_bad_input(&o, "missing state", &[&missing, "cannot read"]);
+    // A state file of a newer format version.
+    let good = dir.join("good.json").display().to_string();
+    let o = wetfoam(&["run", &scene("hex-cell.toml"), "--save-state", &good]);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&good).unwrap();
+    let newer = dir.join("newer.json");
+    std::fs::write(&newer, text.replacen("\"version\": 1,", "\"version\": 2,", 1)).unwrap();
+    let f = newer.display().to_string();
+    let o = wetfoam(&["export", &f, "--format", "fe", "--out", &out]);
+    assert_bad_input(&o, "newer state", &[&f, "version 2", "expected version 1", "newer"]);
+    // An unknown format is a usage error (clap: exit 2).
+    let o = wetfoam(&["export", &good, "--format", "obj", "--out", &out]);
+    assert_bad_input(&o, "format", &["obj"]);
+    assert!(!Path::new(&out).exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn failed_solve_exits_3_with_residuals_and_the_saved_state() {
+    let dir = scratch("failed");
+    let path = dir.join("failed.json");
+    let p = path.display().to_string();
+    let hex = scene("hex-cell.toml");
+    let o = wetfoam(&["run", &hex, "--set", "solver.max_iterations=1", "--save-state", &p]);
+    assert_no_panic(&o, "failed solve");
+    let msg = stderr(&o);
+    assert_eq!(o.status.code(), Some(EXIT_FAILED), "{msg}");
+    for n in [hex.as_str(), "did not converge", "force residual", "area error", &p] {
+        assert!(msg.contains(n), "message does not name `{n}`:\n{msg}");
+    }
+    let st = state::load(&path).expect("the failed state was saved");
+    let rec = st.solve.expect("with its solve record");
+    assert!(!rec.converged);
+    assert_eq!(rec.iterations, 1);
+    assert_eq!(st.provenance.overrides, ["solver.max_iterations=1"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn save_state_then_export_writes_a_datafile() {
+    let dir = scratch("export");
+    let json = dir.join("cell.json").display().to_string();
+    let fe = dir.join("cell.fe").display().to_string();
+    let o = wetfoam(&["run", &scene("hex-cell.toml"), "--json", "--save-state", &json]);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    assert!(o.stderr.is_empty(), "a successful run is quiet on stderr: {}", stderr(&o));
+    let o = wetfoam(&["export", &json, "--format", "fe", "--out", &fe]);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&fe).unwrap();
+    assert!(text.contains("\nBODIES\n1 1 VOLUME 1.0\n"), "{text}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The JSON summary without its wall time.
+fn without_wall_time(stdout: &[u8]) -> serde_json::Value {
+    let mut v: serde_json::Value = serde_json::from_slice(stdout).expect("JSON");
+    v.as_object_mut().expect("an object").remove("wall_time_s").expect("wall_time_s");
+    v
+}
+
+#[test]
+fn same_scene_and_seed_give_identical_output_with_1_or_2_threads() {
+    let dir = scratch("determinism");
+    // Perturbed starts (seeded), two sizes. Nothing in a run is multi-threaded today (faer is
+    // sequential in the binary); RAYON_NUM_THREADS guards the day something is.
+    let cases: &[(&str, &[&str])] = &[
+        ("hex-cell.toml", &["foam.cells=[2,2]", "perturb.seed=5", "physics.theta_deg=3"]),
+        ("hex-lattice.toml", &["foam.cells=[6,6]"]),
+    ];
+    for (k, (name, sets)) in cases.iter().enumerate() {
+        let mut outputs = Vec::new();
+        for threads in ["1", "2", "2"] {
+            let st = dir.join(format!("{k}-{threads}-{}.json", outputs.len()));
+            let st = st.display().to_string();
+            let sc = scene(name);
+            let mut args = vec!["run", sc.as_str(), "--json", "--save-state", st.as_str()];
+            for s in *sets {
+                args.extend(["--set", s]);
+            }
+            let o = wetfoam_env(&args, &[("RAYON_NUM_THREADS", threads)]);
+            assert_eq!(o.status.code(), Some(EXIT_OK), "{name}: {}", stderr(&o));
+            let fe = format!("{st}.fe");
+            let e = wetfoam(&["export", &st, "--format", "fe", "--out", &fe]);
+            assert_eq!(e.status.code(), Some(EXIT_OK), "{}", stderr(&e));
+            outputs.push((
+                without_wall_time(&o.stdout),
+                std::fs::read(&st).unwrap(),
+                std::fs::read(&fe).unwrap(),
+            ));
+        }
+        for o in &outputs[1..] {
+            assert_eq!(o.0, outputs[0].0, "{name}: JSON summaries differ");
+            assert!(o.1 == outputs[0].1, "{name}: state files differ");
+            assert!(o.2 == outputs[0].2, "{name}: datafiles differ");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+// ---------------------------------------------------------------------------------------
+// Mangled scene files
+
+/// The scene keys (`harness::scene`'s schema) and a few that are not.
+const KEYS: &[&str] = &[
+    "name",
+    "foam.builder",
+    "foam.cells",
+    "foam.bubble_area",
+    "physics.theta_deg",
+    "physics.gamma",
+    "physics.phi",
+    "physics.dry",
+    "perturb.amplitude",
+    "perturb.alpha_amplitude",
+    "perturb.seed",
+    "solver.tolerance",
+    "solver.area_tolerance",
+    "solver.max_iterations",
+    "solver.certify",
+    "topology.enabled",
+    // Not keys, or whole tables.
+    "foam.colour",
+    "physics.thetadeg",
+    "extra",
+    "solver.tolerance.x",
+    "physics",
+    "solver",
+];
+
+/// Keys whose values are checked together (the physics and the hexagonal foam's phim
+/// bound): an error may name any of them after a change to another.
+fn coupled(key: &str) -> bool {
+    key.starts_with("physics") || key.starts_with("topology") || key.starts_with("foam")
+}
+
+/// TOML values of every type, in and out of every key's range. No valid value makes a big
+/// foam: cells stay small (a mangled scene must still run in milliseconds).
+fn values() -> Vec<toml::Value> {
+    let src = r#"
+        v = [0, 1, 2, 3, -1, 29, 30, 1001, 9223372036854775807,
+             -1.0, 0.0, -0.0, 1e-300, 0.05, 0.2, 0.49, 0.5, 0.9, 1.0, 29.999, 30.0, 1e308,
+             nan, inf, -inf,
+             "", "hexagonal", "voronoi", "x",
+             true, false,
+             [1, 1], [2, 2], [3, 1], [0, 1], [2], [1, 2, 3], ["a", 1], [], [1001, 1], [1.5, 2],
+             {}, {phi = 0.1}, 1979-05-27]
+    "#;
+    let t: toml::Table = src.parse().expect("value pool");
+    t["v"].as_array().expect("array").clone()
+}
+
+/// One change to a scene table.
+#[derive(Clone, Debug)]
+enum Mutation {
+    Set { key: &'static str, value: toml::Value, by_override: bool },
+    Remove { key: &'static str },
+}
+
+impl Mutation {
+    fn key(&self) -> &'static str {
+        match self {
+            Mutation::Set { key, .. } | Mutation::Remove { key } => key,
+        }
+    }
+}
+
+fn set_path(table: &mut toml::Table, key: &str, value: toml::Value) {
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut t = table;
+    for p in &parts[..parts.len() - 1] {
+        let entry = t.entry(p.to_string()).or_insert_with(|| toml::Value::Table(Default::default()));
+        if !entry.is_table() {
+            *entry = toml::Value::Table(Default::default());
+        }
+        t = entry.as_table_mut().expect("table");
+    }
+    t.insert(parts[parts.len() - 1].to_string(), value);
+}
+
+fn remove_path(table: &mut toml::Table, key: &str) {
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut t = table;
+    for p in &parts[..parts.len() - 1] {
+        match t.get_mut(*p).and_then(|v| v.as_table_mut()) {
+            Some(sub) => t = sub,
+            None => return,
+        }
+    }
+    t.remove(parts[parts.len() - 1]);
+}
+
+fn mutation() -> impl Strategy<Value = Mutation> {
+    let key = prop::sample::select(KEYS.to_vec());
+    prop_oneof![
+        4 => (key.clone(), prop::sample::select(values()), any::<bool>())
+            .prop_map(|(key, value, by_override)| Mutation::Set { key, value, by_override }),
+        1 => key.prop_map(|key| Mutation::Remove { key }),
+    ]
+}
+
+/// Text damage: a fragment inserted at a relative position.
+fn damage() -> impl Strategy<Value = Option<(f64, &'static str)>> {
+    prop_oneof![
+        6 => Just(None),
+        1 => (0.0f64..1.0, prop::sample::select(vec![
+            "[", "=", "\"", "[[foam]]", "\n[physics]\n", "x = ", "}", "\u{0}", "\n= 1\n",
+            "\nphysics.phi = 0.1\n", "é", "'''", "\n[foam]\ncells = [1,1]\n",
+        ])).prop_map(Some),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+    /// Random keys, values, types and ranges in a scene, by file or by `--set`, and damaged
+    /// text: the program never panics, exits 0, 2 or 3, and a bad key or value is named.
+    #[test]
+    fn mangled_scenes_never_panic_and_name_the_key(
+        muts in prop::collection::vec(mutation(), 1..=2),
+        dmg in damage(),
+        case in any::<u32>(),
+    ) {
+        let base = std::fs::read_to_string(super::common::scene_path("hex-cell.toml")).unwrap();
+        let mut table: toml::Table = base.parse().unwrap();
+        let mut sets = Vec::new();
+        for m in &muts {
+            match m {
+                Mutation::Set { key, value, by_override: true } => sets.push(format!("{key}={value}")),
+                Mutation::Set { key, value, by_override: false } => set_path(&mut table, key, value.clone()),
+                Mutation::Remove { key } => remove_path(&mut table, key),
+            }
+        }
+        let mut text = toml::to_string(&table).unwrap_or(base);
+        if let Some((at, frag)) = dmg {
+            let mut k = ((at * text.len() as f64) as usize).min(text.len());
+            while !text.is_char_boundary(k) { k -= 1; }
+            text.insert_str(k, frag);
+        }
+        let dir = std::env::temp_dir().join(format!("wetfoam-cli-{}-mangled", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join(format!("scene-{case}.toml"));
+        std::fs::write(&file, &text).unwrap();
+        let f = file.display().to_string();
+        let mut args = vec!["run".to_string(), f.clone(), "--json".to_string()];
+        for s in &sets {
+            args.push("--set".into());
+            args.push(s.clone());
+        }
+        let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = wetfoam(&argv);
+        let _ = std::fs::remove_file(&file);
+        let msg = stderr(&o);
+        let what = format!("{muts:?} {dmg:?}\n{text}");
+        prop_assert!(o.status.code().is_some(), "killed: {what}");
+        prop_assert!(o.status.code() != Some(EXIT_PANIC) && !msg.contains("panicked"), "panic: {what}\n{msg}");
+        let code = o.status.code().unwrap();
+        eprintln!("DBG {code} {muts:?} {dmg:?} :: {}", msg.lines().next().unwrap_or(""));
+        prop_assert!([EXIT_OK, EXIT_BAD_INPUT, EXIT_FAILED].contains(&code), "exit {code}: {what}\n{msg}");
+        match code {
+            EXIT_OK => {
+                let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON on success");
+                prop_assert_eq!(v["converged"].as_bool(), Some(true));
+            }
+            EXIT_BAD_INPUT => {
+                prop_assert!(msg.contains(&f), "the file is not named: {what}\n{msg}");
+                // A structured change (valid TOML) gives an error about a key: the changed
+                // one, or one checked together with it.
+                let parse_error = msg.contains("malformed TOML");
+                if !parse_error && !msg.contains("bad --set") {
+                    let named = msg
+                        .split_once("key `")
+                        .and_then(|(_, rest)| rest.split_once('`'))
+                        .map(|(k, _)| k.to_string());
+                    prop_assert!(named.is_some(), "no key named: {what}\n{msg}");
+                    let named = named.unwrap();
+                    let ok = muts.iter().any(|m| {
+                        m.key() == named || (coupled(m.key()) && coupled(&named))
+                            || named.starts_with(&format!("{}.", m.key()))
+                            || m.key().starts_with(&format!("{named}."))
+                    });
+                    prop_assert!(ok || dmg.is_some(), "names `{named}`, not a changed key: {what}\n{msg}");
+                }
+            }
+            _ => {
+                prop_assert!(msg.contains("error:"), "exit 3 without a message: {what}");
+            }
+        }
+    }
+}
