@@ -8,7 +8,7 @@
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use wetfoam::harness::{report, run, scene};
+use wetfoam::harness::{regress, report, run, scene};
 use wetfoam::io::{fe, state};
 
 #[derive(Parser)]
@@ -24,6 +24,21 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Rerun the baselines of reference-data/baselines.json and compare (exit 1 on a regression).
+    Regress {
+        /// Rewrite the baselines from this run (records a line in CHANGES.md).
+        #[arg(long)]
+        bless: bool,
+        /// Why the baselines move (required with --bless).
+        #[arg(long)]
+        reason: Option<String>,
+        /// Extra override for every scene (e.g. solver.tolerance=1e-3), to see what it changes.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Baseline file.
+        #[arg(long)]
+        baselines: Option<PathBuf>,
+    },
     /// Run one scene and print its summary.
     Run {
         /// Scene file (TOML).
@@ -72,6 +87,8 @@ enum ExportFormat {
 
 /// Exit status: the state is converged and valid.
 const EXIT_OK: u8 = 0;
+/// Exit status of `regress`: a quantity moved beyond its tolerance.
+const EXIT_REGRESSION: u8 = 1;
 /// Exit status: bad input.
 const EXIT_BAD_INPUT: u8 = 2;
 /// Exit status: the solve failed or the state is invalid.
@@ -158,10 +175,53 @@ fn main() -> ExitCode {
                         ExitCode::from(EXIT_BAD_INPUT)
                     }
                     Err(e) => {
-                        eprintln!("error: {}: cannot export as a Surface Evolver datafile: {e}", path.display());
+                        eprintln!(
+                            "error: {}: cannot export as a Surface Evolver datafile: {e}",
+                            path.display()
+                        );
                         ExitCode::from(EXIT_FAILED)
                     }
                 },
+            }
+        }
+        Command::Regress { bless, reason, sets, baselines } => {
+            let path = baselines.unwrap_or_else(regress::default_path);
+            if bless {
+                let Some(reason) = reason else {
+                    eprintln!(
+                        "error: regress --bless needs --reason TEXT (it goes into CHANGES.md)"
+                    );
+                    return ExitCode::from(EXIT_BAD_INPUT);
+                };
+                return match regress::bless(&path, &reason) {
+                    Ok(n) => {
+                        eprintln!("blessed {}: {n} values changed", path.display());
+                        ExitCode::from(EXIT_OK)
+                    }
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        ExitCode::from(EXIT_BAD_INPUT)
+                    }
+                };
+            }
+            let b = match regress::load(&path) {
+                Ok(b) => b,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(EXIT_BAD_INPUT);
+                }
+            };
+            match regress::check(&b, &sets) {
+                Ok(checks) => {
+                    print!("{}", regress::table(&checks));
+                    let bad = checks.iter().filter(|c| !c.ok).count();
+                    println!("{} quantities, {bad} regressions", checks.len());
+                    ExitCode::from(if bad == 0 { EXIT_OK } else { EXIT_REGRESSION })
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(EXIT_BAD_INPUT)
+                }
             }
         }
         Command::Report { out, quick, only } => match report::generate(

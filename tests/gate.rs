@@ -9,4 +9,5 @@ mod gate {
     pub mod interop;
     pub mod network;
     pub mod princen;
+    pub mod regression;
 }

@@ -6,6 +6,7 @@
 //! * [`report`]: regenerate `REPORT.md`.
 
 pub mod princen;
+pub mod regress;
 pub mod report;
 pub mod run;
 pub mod scene;
