@@ -24,6 +24,7 @@ pub mod math;
 pub mod network;
 pub mod observe;
 pub mod solver;
+pub mod sweep;
 pub mod topology;
 
 pub mod harness;

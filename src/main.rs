@@ -24,6 +24,26 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Sweep the liquid fraction by growing the box; one CSV row per step in DIR/sweep.csv.
+    Sweep {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Override a scene key: KEY=VALUE (VALUE in TOML), repeatable.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// First liquid fraction.
+        #[arg(long, default_value_t = 0.03)]
+        from: f64,
+        /// Last liquid fraction.
+        #[arg(long, default_value_t = 0.25)]
+        to: f64,
+        /// Step.
+        #[arg(long, default_value_t = 0.001)]
+        step: f64,
+    },
     /// Rerun the baselines of reference-data/baselines.json and compare (exit 1 on a regression).
     Regress {
         /// Rewrite the baselines from this run (records a line in CHANGES.md).
@@ -182,6 +202,34 @@ fn main() -> ExitCode {
                         ExitCode::from(EXIT_FAILED)
                     }
                 },
+            }
+        }
+        Command::Sweep { scene, sets, out, from, to, step } => {
+            let mut sets = sets;
+            // The scene's own phi is replaced by the sweep's start.
+            sets.push(format!("physics.phi={from}"));
+            let sc = match scene::load(&scene, &sets) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(EXIT_BAD_INPUT);
+                }
+            };
+            if !(from > 0.0 && to < 1.0 && from <= to && step > 0.0) {
+                eprintln!("error: --from {from} --to {to} --step {step}: expected 0 < from <= to < 1 and step > 0");
+                return ExitCode::from(EXIT_BAD_INPUT);
+            }
+            let params = wetfoam::sweep::SweepParams { phi_start: from, phi_end: to, step, ..Default::default() };
+            match wetfoam::harness::sweep_cmd::run_sweep(&sc, &params, &out) {
+                Ok(wetfoam::sweep::SweepStop::Completed) => ExitCode::from(EXIT_OK),
+                Ok(stop) => {
+                    eprintln!("error: {}: sweep stopped: {stop:?} (rows so far in {})", sc.file, out.join("sweep.csv").display());
+                    ExitCode::from(EXIT_FAILED)
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(EXIT_FAILED)
+                }
             }
         }
         Command::Regress { bless, reason, sets, baselines } => {
