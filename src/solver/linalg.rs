@@ -92,10 +92,9 @@ impl Pattern {
             lower.iter().map(|&(i, j, _)| Pair { row: i, col: j }).collect();
         let (matrix, order) = SymbolicSparseColMat::try_new_from_indices(n, n, &pairs)
             .map_err(|e| LinalgError::Assembly(format!("{e:?}")))?;
-        let params = faer::sparse::linalg::cholesky::CholeskySymbolicParams {
-            supernodal_flop_ratio_threshold: supernodal_threshold(),
-            ..Default::default()
-        };
+        // faer picks simplicial or supernodal by the flop ratio; measured equal within noise
+        // on the 16 x 16 lattice (47-54 ms per solve either way).
+        let params = faer::sparse::linalg::cholesky::CholeskySymbolicParams::default();
         let cholesky = factorize_symbolic_cholesky(
             matrix.as_ref(),
             Side::Lower,
@@ -113,14 +112,6 @@ impl Pattern {
         let vals: Vec<Real> = lower.iter().map(|t| t.2).collect();
         SparseColMat::new_from_argsort(self.matrix.clone(), &self.order, &vals)
             .map_err(|e| LinalgError::Assembly(format!("{e:?}")))
-    }
-}
-
-fn supernodal_threshold() -> faer::sparse::linalg::SupernodalThreshold {
-    match std::env::var("WETFOAM_SUPERNODAL").ok().as_deref() {
-        Some("1") => faer::sparse::linalg::SupernodalThreshold::FORCE_SUPERNODAL,
-        Some("0") => faer::sparse::linalg::SupernodalThreshold::FORCE_SIMPLICIAL,
-        _ => faer::sparse::linalg::SupernodalThreshold::AUTO,
     }
 }
 

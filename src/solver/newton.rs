@@ -481,20 +481,6 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
         if delta > 0.0 {
             delta_prev = delta;
         }
-        if std::env::var_os("WETFOAM_TRACE").is_some() {
-            let nvd = dofs.edge[0];
-            eprintln!(
-                "  |dx| {:.2e} |dalpha| {:.2e} argmax alpha {:?} r {:.2e}",
-                max_abs(&dz[..nvd]),
-                max_abs(&dz[nvd..]),
-                dz[nvd..]
-                    .iter()
-                    .enumerate()
-                    .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
-                    .map(|x| (x.0, *x.1, z[nvd + x.0])),
-                max_abs(&r)
-            );
-        }
         // Merit line search on E + mu |constraints|_1.
         mu = mu.max(2.0 * max_abs(&p_new)).max(1.0);
         let l1 = |v: &[Real]| v.iter().map(|c| c.abs()).sum::<Real>();
