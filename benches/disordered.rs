@@ -47,15 +47,14 @@ fn main() {
     println!("p {} c {} ", observe::foam_polydispersity(&net), observe::kraynik_c(&net, &t));
     net.check_invariants().unwrap();
     println!("valid {:?}", wetfoam::solver::validity::check(&net).defects.len());
-    let relaxed = net.clone();
-    let mut a = relaxed.clone();
-    for e in &mut a.edges { e.alpha = 0.0; }
-    let r = wetfoam::solver::minimise(&mut a, &t, &params);
-    println!("straightened: {:?} its {} short {}", r.termination, r.iterations, a.shortest_chord());
-    for amp in [0.0005, 0.002, 0.005, 0.01] {
-        let mut a = relaxed.clone();
-        wetfoam::network::perturb::perturb(&mut a, amp, 0.0, 3);
-        let r = wetfoam::solver::minimise(&mut a, &t, &params);
-        println!("perturbed {amp}: {:?} its {} short {} dE {:e}", r.termination, r.iterations, a.shortest_chord(), r.energy - rep.solve.energy);
+    let theta = 6.26f64.to_radians();
+    let tw = Tensions::from_theta(theta);
+    for phi in [0.03, 0.06, 0.09] {
+        let mut w = wetfoam::network::decorate::wet_from_dry(&net, phi, (std::f64::consts::PI / 6.0 - theta).max(0.0)).unwrap();
+        w.check_invariants().unwrap();
+        let r = wetfoam::solver::minimise(&mut w, &tw, &params);
+        let v = wetfoam::solver::validity::check(&w);
+        let o = observe::observe(&w, &tw, &r.pressures);
+        println!("wet phi {phi}: {:?} its {} res {:.2e} cert {} valid {} ({:?}) minfilm {:.2e} E/bubble {:.6} E(1+p)/.. {:.6} t {:.2}", r.termination, r.iterations, r.max_force_residual, r.certified(), v.is_valid(), v.defects.first(), o.min_film_length, o.energy_per_bubble, o.energy_per_bubble*(1.0+observe::foam_polydispersity(&w)), r.wall_time_s);
     }
 }

@@ -7,6 +7,7 @@ mod gate {
     pub mod common;
     pub mod disordered;
     pub mod interop;
+    pub mod merge;
     pub mod network;
     pub mod princen;
     pub mod regression;

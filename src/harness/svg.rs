@@ -8,10 +8,10 @@
 //! `r = |c| / (2 |sin alpha|)`, centre `(a + b) / 2 - n (|c| / 2) cot alpha` and midpoint
 //! `(a + b) / 2 + n (|c| / 2) tan(alpha / 2)`, with `n` the unit left normal of `c`
 //! (DESIGN.md section 3). It subtends `2 |alpha|` at its centre and turns clockwise for
-//! `alpha > 0`. The picture flips `y` (SVG's axis points down), which turns a clockwise arc
-//! counter-clockwise on screen, so the arc is the path command `A r r 0 large sweep b` with
-//! `large = |alpha| > pi/2` and `sweep = alpha < 0`. Arcs with `|alpha| < 1e-6` are drawn as
-//! straight segments `L b`.
+//! `alpha > 0`. The picture maps `y` to `-y` (SVG's axis points down), so an arc that looks
+//! clockwise turns by a positive SVG angle: the arc is the path command
+//! `A r r 0 large sweep b` with `large = |alpha| > pi/2` and `sweep = alpha > 0`. Arcs with
+//! `|alpha| < 1e-6` are drawn as straight segments `L b`.
 //!
 //! Periodic images: a vertex `v` reached with image shift `k` is drawn at
 //! `x_v + k_1 L1 + k_2 L2`; faces are walked loop by loop, accumulating the shifts of their
@@ -431,8 +431,8 @@ fn place(net: &Network, v: VertexId, s: Shift) -> Vec2 {
     net.positions[v.idx()] + net.lattice.shift(s)
 }
 
-/// The arcs of the loop from `start`, unwrapped from the image `base` of its first vertex;
-/// returns them and the image shift at which the loop ends.
+/// Push the arcs of the loop from `start`, unwrapped from the image `base` of its first
+/// vertex, onto `out`; returns the image shift at which the loop ends.
 fn loop_arcs(net: &Network, start: HalfEdgeId, base: Shift, out: &mut Vec<Arc>) -> Shift {
     let mut k = base;
     for h in net.loop_iter(start) {
@@ -618,7 +618,9 @@ impl<'a> Painter<'a> {
         } else {
             let r = a.radius() * self.frame.scale;
             let large = u8::from(a.alpha.abs() > FRAC_PI_2);
-            let sweep = u8::from(a.alpha < 0.0);
+            // Clockwise in the plane is clockwise on screen too, which is SVG's positive angle
+            // direction (its y axis points down).
+            let sweep = u8::from(a.alpha > 0.0);
             let _ = write!(d, " A{r:.3} {r:.3} 0 {large} {sweep} {x:.3} {y:.3}");
         }
     }
@@ -798,21 +800,29 @@ impl<'a> Painter<'a> {
             }
         }
         if o.show_box {
+            // Cell edges as whole lines across the tiling (each drawn once, so the dashes
+            // of neighbouring cells do not overlap).
             let (m, n) = match o.viewport {
-                Viewport::Cells { m, n } => (m.max(1) as i32, n.max(1) as i32),
+                Viewport::Cells { m, n } => (m.max(1), n.max(1)),
                 Viewport::Window { .. } => (1, 1),
             };
-            let lat = &net.lattice;
+            let (l1, l2) = (net.lattice.l1, net.lattice.l2);
+            let (fm, fn_) = (Real::from(m), Real::from(n));
             let mut d = String::new();
-            for i in 0..m {
-                for j in 0..n {
-                    let c = lat.shift(Shift::new(i, j));
-                    let corners = [c, c + lat.l1, c + lat.l1 + lat.l2, c + lat.l2];
-                    let arcs: Vec<Arc> = (0..4)
-                        .map(|q| Arc { a: corners[q], b: corners[(q + 1) % 4], alpha: 0.0 })
-                        .collect();
-                    self.closed_path(&mut d, &arcs);
+            let mut line = |p: Vec2, q: Vec2| {
+                if !d.is_empty() {
+                    d.push(' ');
                 }
+                self.move_to(&mut d, &p);
+                self.arc_to(&mut d, &Arc { a: p, b: q, alpha: 0.0 });
+            };
+            for i in 0..=m {
+                let p = l1 * Real::from(i);
+                line(p, p + l2 * fn_);
+            }
+            for j in 0..=n {
+                let p = l2 * Real::from(j);
+                line(p, p + l1 * fm);
             }
             let _ = writeln!(
                 s,
@@ -1037,7 +1047,7 @@ impl Plot {
              viewBox=\"0 0 {w:.2} {h:.2}\" font-family=\"DejaVu Sans, Arial, Helvetica, sans-serif\">"
         );
         let _ = writeln!(s, "<rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>");
-        self.render(&mut s, 0.0, 0.0, w, h, self.font_size, "p");
+        self.render(&mut s, [0.0, 0.0, w, h], self.font_size, "p");
         s.push_str("</svg>\n");
         s
     }
@@ -1049,7 +1059,9 @@ impl Plot {
             && (!self.y_log || p.1 > 0.0)
     }
 
-    fn render(&self, s: &mut String, x0: Real, y0: Real, w: Real, h: Real, font: Real, id: &str) {
+    /// Draw into the pixel rectangle `[x0, y0, w, h]` with base font size `font`; `id`
+    /// prefixes the element ids (insets get their own).
+    fn render(&self, s: &mut String, [x0, y0, w, h]: [Real; 4], font: Real, id: &str) {
         let font = if font.is_finite() && font > 0.0 { font } else { 13.0 };
         let tick_font = 0.85 * font;
         let (mut xmin, mut xmax, mut ymin, mut ymax) =
@@ -1166,7 +1178,7 @@ impl Plot {
                     let inside =
                         |v: Real, a: Real, b: Real| v >= a.min(b) - 0.5 && v <= a.max(b) + 0.5;
                     if inside(x, ax, ax + aw) && inside(y, ay, ay + ah) {
-                        marker_svg(s, m, x, y, self.marker_size, &colour);
+                        marker_svg(s, "marker", m, x, y, self.marker_size, &colour);
                     }
                 }
             }
@@ -1219,7 +1231,7 @@ impl Plot {
                     "<rect class=\"inset\" x=\"{ix:.2}\" y=\"{iy:.2}\" width=\"{iw:.2}\" height=\"{ih:.2}\" \
                      fill=\"#ffffff\" stroke=\"none\"/>"
                 );
-                inset.plot.render(s, ix, iy, iw, ih, 0.8 * font, &format!("{id}i"));
+                inset.plot.render(s, [ix, iy, iw, ih], 0.8 * font, &format!("{id}i"));
             }
         }
         s.push_str("</g>\n");
@@ -1262,7 +1274,7 @@ impl Plot {
                 );
             }
             if let Some(m) = ser.marker() {
-                marker_svg(s, m, 0.5 * (sx0 + sx1), cy, self.marker_size, &colour);
+                marker_svg(s, "legend-marker", m, 0.5 * (sx0 + sx1), cy, self.marker_size, &colour);
             }
             let _ = writeln!(
                 s,
@@ -1285,15 +1297,16 @@ fn text_width(s: &str, font: Real) -> Real {
     0.6 * font * s.chars().count() as Real
 }
 
-fn marker_svg(s: &mut String, m: Marker, x: Real, y: Real, r: Real, colour: &str) {
+/// One marker of half-size `r` at `(x, y)`; `class` tags it (`marker` or `legend-marker`).
+fn marker_svg(s: &mut String, class: &str, m: Marker, x: Real, y: Real, r: Real, colour: &str) {
     let fill = format!("fill=\"{colour}\" stroke=\"{colour}\" stroke-width=\"0.8\"");
     let _ = match m {
-        Marker::Circle => writeln!(s, "<circle class=\"marker\" cx=\"{x:.2}\" cy=\"{y:.2}\" r=\"{r:.2}\" {fill}/>"),
+        Marker::Circle => writeln!(s, "<circle class=\"{class}\" cx=\"{x:.2}\" cy=\"{y:.2}\" r=\"{r:.2}\" {fill}/>"),
         Marker::Square => {
             let a = 0.85 * r;
             writeln!(
                 s,
-                "<rect class=\"marker\" x=\"{:.2}\" y=\"{:.2}\" width=\"{:.2}\" height=\"{:.2}\" {fill}/>",
+                "<rect class=\"{class}\" x=\"{:.2}\" y=\"{:.2}\" width=\"{:.2}\" height=\"{:.2}\" {fill}/>",
                 x - a,
                 y - a,
                 2.0 * a,
@@ -1304,7 +1317,7 @@ fn marker_svg(s: &mut String, m: Marker, x: Real, y: Real, r: Real, colour: &str
             let sg = if m == Marker::Triangle { 1.0 } else { -1.0 };
             writeln!(
                 s,
-                "<path class=\"marker\" d=\"M{:.2} {:.2} L{:.2} {:.2} L{:.2} {:.2} Z\" {fill}/>",
+                "<path class=\"{class}\" d=\"M{:.2} {:.2} L{:.2} {:.2} L{:.2} {:.2} Z\" {fill}/>",
                 x,
                 y - sg * 1.15 * r,
                 x + r,
@@ -1315,7 +1328,7 @@ fn marker_svg(s: &mut String, m: Marker, x: Real, y: Real, r: Real, colour: &str
         }
         Marker::Diamond => writeln!(
             s,
-            "<path class=\"marker\" d=\"M{x:.2} {:.2} L{:.2} {y:.2} L{x:.2} {:.2} L{:.2} {y:.2} Z\" {fill}/>",
+            "<path class=\"{class}\" d=\"M{x:.2} {:.2} L{:.2} {y:.2} L{x:.2} {:.2} L{:.2} {y:.2} Z\" {fill}/>",
             y - 1.2 * r,
             x + r,
             y + 1.2 * r,
@@ -1328,7 +1341,7 @@ fn marker_svg(s: &mut String, m: Marker, x: Real, y: Real, r: Real, colour: &str
             } else {
                 format!("M{:.2} {y:.2} L{:.2} {y:.2} M{x:.2} {:.2} L{x:.2} {:.2}", x - a, x + a, y - a, y + a)
             };
-            writeln!(s, "<path class=\"marker\" d=\"{d}\" fill=\"none\" stroke=\"{colour}\" stroke-width=\"1.6\"/>")
+            writeln!(s, "<path class=\"{class}\" d=\"{d}\" fill=\"none\" stroke=\"{colour}\" stroke-width=\"1.6\"/>")
         }
     };
 }
@@ -1809,7 +1822,7 @@ mod tests {
                         alpha.abs() > FRAC_PI_2,
                         "large-arc flag of edge {e}"
                     );
-                    assert_eq!(nums[4] != 0.0, alpha < 0.0, "sweep flag of edge {e}");
+                    assert_eq!(nums[4] != 0.0, alpha > 0.0, "sweep flag of edge {e}");
                     // The arc the SVG viewer draws passes through the true arc's midpoint.
                     let mid = svg_arc_midpoint(&fr, p0, &nums);
                     let want = arc_point(&a, &(b - a), alpha, 0.5);
@@ -2026,8 +2039,9 @@ mod tests {
         }
     }
 
-    #[test]
-    fn liquid_around_an_island_is_the_background() {
+    /// A triangular bubble (sides bulging out by 0.3) in a liquid sea: the liquid face has one
+    /// contractible clockwise loop.
+    fn island() -> Network {
         let lattice = Lattice::new(Vec2::new(1.0, 0.0), Vec2::new(0.0, 1.0));
         let graph = PeriodicGraph {
             lattice,
@@ -2036,13 +2050,18 @@ mod tests {
                 .map(|k| GraphEdge { tail: k, head: (k + 1) % 3, shift: Shift::ZERO, alpha: 0.3 })
                 .collect(),
         };
-        let net = Network::from_graph(&graph, |_, area| {
+        Network::from_graph(&graph, |_, area| {
             if area > 0.0 {
                 FaceKind::Bubble { target: area }
             } else {
                 FaceKind::Border
             }
-        });
+        })
+    }
+
+    #[test]
+    fn liquid_around_an_island_is_the_background() {
+        let net = island();
         let plan = plan_faces(&net);
         assert_eq!(plan.iter().filter(|p| **p == FaceFill::Background).count(), 1);
         let opts = FoamStyle { liquid_fill: "#123456".into(), ..FoamStyle::cells(2, 2) };

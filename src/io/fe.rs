@@ -19,7 +19,8 @@
 //!   borders are neither facets nor bodies (they share one pressure, the reference 0). A dry
 //!   foam (no borders) fills the torus: `TORUS_FILLED`.
 //!
-//! Example (one hexagonal bubble, theta = 10 deg, phi = 0.05; numbers shortened):
+//! Example: the exact minimal hexagonal cell (one bubble, two triangular borders) at
+//! theta = 10 deg, phi = 0.05 (comments and most lines left out):
 //!
 //! ```text
 //! STRING
@@ -27,21 +28,27 @@
 //! QUADRATIC
 //! TORUS
 //! PERIODS
-//! 1.0745699318 0.0
-//! 0.5372849659 0.9305932683
+//! 1.1024854878525738 0.0
+//! 0.5512427439262869 0.9547804397840091
 //! length_method_name "circular_arc_length"
 //! area_method_name "circular_arc_area"
-//! PARAMETER pb_tension = 0.5077133059428725
+//! PARAMETER pb_tension = 0.5077133059428726
 //!
 //! VERTICES
-//! 1 0.5058 0.2739
+//! 1 0.5512427439262869 0.13300419722208168
+//! ...
+//! 7 0.6069617064473579 0.2860907885841627       (midpoint of edge 1)
 //! ...
 //! EDGES
-//! 1 1 2 9 * * TENSION 1
-//! 4 1 3 12 * * TENSION pb_tension COLOR blue
+//! 1 1 2 7 * * TENSION pb_tension COLOR blue
 //! ...
+//! 7 3 5 13 * * TENSION 1
+//! 8 1 6 14 + - TENSION 1
+//! 9 2 4 15 + * TENSION 1
+//!
 //! FACES
-//! 1 1 -5 3 ...
+//! 1 -1 8 -5 -7 -2 9 -6 -8 -3 7 -4 -9
+//!
 //! BODIES
 //! 1 1 VOLUME 1.0
 //! ```
@@ -94,17 +101,21 @@ pub fn to_fe(state: &State) -> Result<String, FeError> {
 
     let mut s = String::new();
     let p = &state.provenance;
-    let _ = writeln!(s, "// Surface Evolver 2.70 datafile written by wetfoam {}", env!("CARGO_PKG_VERSION"));
+    let _ = writeln!(
+        s,
+        "// Surface Evolver 2.70 datafile written by wetfoam {}",
+        env!("CARGO_PKG_VERSION")
+    );
     if !p.scene.is_empty() {
         let _ = writeln!(
             s,
-            "// scene {} (file {}, seed {}{}{}), written by wetfoam {}",
-            p.scene,
-            p.scene_file,
+            "// state of scene {} (file {}, seed {}{}{}), saved by wetfoam {}",
+            comment(&p.scene),
+            comment(&p.scene_file),
             p.seed,
             if p.overrides.is_empty() { "" } else { ", --set " },
-            p.overrides.join(" --set "),
-            p.wetfoam_version
+            comment(&p.overrides.join(" --set ")),
+            comment(&p.wetfoam_version)
         );
     }
     let _ = writeln!(
@@ -120,12 +131,27 @@ pub fn to_fe(state: &State) -> Result<String, FeError> {
         let _ = writeln!(
             s,
             "// wetfoam solve: {}, energy {:?}, {} iterations, force residual {:e}, area error {:e}, valid {}, certified minimum {}",
-            r.termination, r.energy, r.iterations, r.max_force_residual, r.max_area_error, r.valid, r.certified_minimum
+            comment(&r.termination), r.energy, r.iterations, r.max_force_residual, r.max_area_error, r.valid, r.certified_minimum
         );
     }
-    let _ = writeln!(s, "// Films: tension 1 (2 gamma_f = 1). Plateau-border sides (blue): tension pb_tension.");
-    let _ = writeln!(s, "// Every edge is the exact circular arc through its end points and its midpoint.");
-    let _ = writeln!(s, "// Bubbles are area-constrained bodies; borders are not bodies (liquid pressure 0).");
+    let _ = writeln!(
+        s,
+        "// Films: tension 1 (2 gamma_f = 1). Plateau-border sides (blue): tension pb_tension."
+    );
+    let _ = writeln!(
+        s,
+        "// Every edge is the exact circular arc through its end points and its midpoint."
+    );
+    let _ = writeln!(
+        s,
+        "// Bubbles are area-constrained bodies; borders are not bodies (liquid pressure 0)."
+    );
+    if state.physics.theta_deg == 0.0 && n_borders > 0 {
+        let _ = writeln!(
+            s,
+            "// theta = 0: border sides meet the films tangentially (cusps), a case Surface Evolver cannot run."
+        );
+    }
     let _ = writeln!(s);
     let _ = writeln!(s, "STRING");
     let _ = writeln!(s, "SPACE_DIMENSION 2");
@@ -202,6 +228,12 @@ pub fn write(path: &Path, state: &State) -> Result<(), FeError> {
     let text = to_fe(state)?;
     super::write_atomic(path, text.as_bytes())
         .map_err(|e| FeError::Io { file: path.display().to_string(), message: e.to_string() })
+}
+
+/// Text from the state for a `//` comment: control characters (a newline would end the
+/// comment and put the rest into the datafile) become spaces.
+fn comment(text: &str) -> String {
+    text.chars().map(|c| if c.is_control() { ' ' } else { c }).collect()
 }
 
 /// Surface Evolver's signed 1-based edge number of half-edge `h`.

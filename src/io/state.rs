@@ -10,7 +10,7 @@
 //!   "version": 1,
 //!   "provenance": {"scene": "hex-cell", "scene_file": "validation/scenes/hex-cell.toml",
 //!                  "seed": 1, "overrides": [], "wetfoam_version": "0.1.0"},
-//!   "physics": {"theta_deg": 10.0, "gamma": 0.5077133059428725},
+//!   "physics": {"theta_deg": 10.0, "gamma": 0.5077133059428726},
 //!   "solve": {"termination": "Converged", "converged": true, "valid": true, ...} or null,
 //!   "box": {"l1": [1.07, 0.0], "l2": [0.53, 0.93]},
 //!   "vertices": [
@@ -74,9 +74,7 @@ pub enum StateError {
     Parse { file: String, message: String },
     #[error("{file}: not a wetfoam state file: field `format` is {found}, expected \"{FORMAT}\"")]
     NotAState { file: String, found: String },
-    #[error(
-        "{file}: state format version {found}, expected version {expected}: {hint}"
-    )]
+    #[error("{file}: state format version {found}, expected version {expected}: {hint}")]
     Version { file: String, found: String, expected: u64, hint: String },
     #[error("{file}: invalid state: {what}")]
     Invalid { file: String, what: String },
@@ -192,7 +190,8 @@ impl State {
         let _ = writeln!(s, "  \"format\": {},", json(&FORMAT));
         let _ = writeln!(s, "  \"version\": {FORMAT_VERSION},");
         let _ = writeln!(s, "  \"provenance\": {},", json(&self.provenance));
-        let physics = PhysicsWire { theta_deg: X(self.physics.theta_deg), gamma: X(self.physics.gamma) };
+        let physics =
+            PhysicsWire { theta_deg: X(self.physics.theta_deg), gamma: X(self.physics.gamma) };
         let _ = writeln!(s, "  \"physics\": {},", json(&physics));
         let solve = self.solve.as_ref().map(SolveWire::from);
         let _ = writeln!(s, "  \"solve\": {},", json(&solve));
@@ -235,12 +234,20 @@ impl State {
     pub fn from_json(file: &str, text: &str) -> Result<State, StateError> {
         let parse_err = |e: serde_json::Error| StateError::Parse {
             file: file.to_string(),
-            message: format!("line {}: {e}", e.line()),
+            message: e.to_string(),
         };
         // Header first, from the text as it is: the version decides how to read the rest.
         let value: serde_json::Value = serde_json::from_str(text).map_err(parse_err)?;
         check_header(file, &value)?;
-        let wire: FileWire = serde_json::from_str(&quote_floats(text)).map_err(parse_err)?;
+        // The quoted text has the same lines but longer ones: give the line, not the column.
+        let wire: FileWire = serde_json::from_str(&quote_floats(text)).map_err(|e| {
+            let full = e.to_string();
+            let what = full.rsplit_once(" at line ").map_or(full.as_str(), |(w, _)| w);
+            StateError::Parse {
+                file: file.to_string(),
+                message: format!("{what} at line {}", e.line()),
+            }
+        })?;
         wire.into_state(file)
     }
 }
@@ -286,7 +293,12 @@ fn list(s: &mut String, name: &str, items: &[String], last: bool) {
         let sep = if k + 1 == items.len() { "" } else { "," };
         let _ = write!(s, "\n    {item}{sep}");
     }
-    let _ = writeln!(s, "{}]{}", if items.is_empty() { "" } else { "\n  " }, if last { "" } else { "," });
+    let _ = writeln!(
+        s,
+        "{}]{}",
+        if items.is_empty() { "" } else { "\n  " },
+        if last { "" } else { "," }
+    );
 }
 
 /// Rewrite every JSON number that has a fraction or an exponent as a JSON string holding
@@ -483,7 +495,9 @@ impl FileWire {
             return Err(bad(format!("physics.theta_deg = {theta_deg}: expected 0 <= theta < 90")));
         }
         let expected_gamma = Physics::from_theta_deg(theta_deg).gamma;
-        if !((gamma - expected_gamma).abs() <= GAMMA_CONSISTENCY_RTOL * expected_gamma) {
+        // Written so that a NaN gamma is refused too.
+        let consistent = (gamma - expected_gamma).abs() <= GAMMA_CONSISTENCY_RTOL * expected_gamma;
+        if !consistent {
             return Err(bad(format!(
                 "physics.gamma = {gamma} disagrees with physics.theta_deg = {theta_deg} (1 / (2 cos theta) = {expected_gamma})"
             )));
@@ -496,7 +510,8 @@ impl FileWire {
             Vec2::new(self.bx.l1[0].0, self.bx.l1[1].0),
             Vec2::new(self.bx.l2[0].0, self.bx.l2[1].0),
         );
-        if !(cross(&lattice.l1, &lattice.l2) > 0.0) {
+        let det = cross(&lattice.l1, &lattice.l2);
+        if !(det.is_finite() && det > 0.0) {
             return Err(bad("box: l1 x l2 must be positive (counter-clockwise lattice)".into()));
         }
 
@@ -622,10 +637,33 @@ impl FileWire {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// Every finite `f64` (random bit patterns: all exponents, subnormals, signed zeros)
+    /// survives writing and reading bit for bit.
+    #[test]
+    fn numbers_round_trip_bit_for_bit() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(6);
+        let mut xs: Vec<Real> = vec![0.0, -0.0, Real::MIN_POSITIVE, 5e-324, Real::MAX, -Real::MAX];
+        while xs.len() < 200_000 {
+            let x = Real::from_bits(rng.random::<u64>());
+            if x.is_finite() {
+                xs.push(x);
+            }
+        }
+        let text = json(&xs.iter().map(|&x| X(x)).collect::<Vec<_>>());
+        let back: Vec<X> = serde_json::from_str(&quote_floats(&text)).unwrap();
+        for (x, y) in xs.iter().zip(&back) {
+            assert_eq!(x.to_bits(), y.0.to_bits(), "{x:e} read back as {:e}", y.0);
+        }
+    }
 
     #[test]
     fn quoting_leaves_strings_and_integers() {
         let t = r#"{"a": "x\"1.5", "b": -2, "c": [1.5e-3, 0.25], "d": "\\"}"#;
-        assert_eq!(quote_floats(t), r#"{"a": "x\"1.5", "b": -2, "c": ["1.5e-3", "0.25"], "d": "\\"}"#);
+        assert_eq!(
+            quote_floats(t),
+            r#"{"a": "x\"1.5", "b": -2, "c": ["1.5e-3", "0.25"], "d": "\\"}"#
+        );
     }
 }

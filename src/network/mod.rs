@@ -14,6 +14,7 @@ pub mod decorate;
 pub mod disorder;
 pub mod graph;
 pub mod hex;
+pub mod merge;
 pub mod order;
 pub mod perturb;
 pub mod voronoi;

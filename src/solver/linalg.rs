@@ -22,6 +22,10 @@ use faer::{Conj, Side};
 
 /// Refinement stops once the relative residual is below this (a few ulps of the entries).
 const REFINE_RTOL: Real = 1e-15;
+/// Above this relative residual after refinement the LDL^T solve is retried by LU.
+const LU_FALLBACK_RTOL: Real = 1e-12;
+/// Above this relative residual a solve is an error (the Newton step would be garbage).
+const ACCEPT_RTOL: Real = 1e-8;
 /// At most this many refinement steps.
 const MAX_REFINE: usize = 4;
 
@@ -157,7 +161,7 @@ impl SymmetricSolver {
             dynamic_regularization_delta: 1e-10,
             dynamic_regularization_epsilon: 1e-13,
         };
-        sym.factorize_numeric_ldlt(
+        let factored = sym.factorize_numeric_ldlt(
             &mut l_vals,
             a.as_ref(),
             Side::Lower,
@@ -165,12 +169,12 @@ impl SymmetricSolver {
             par,
             MemStack::new(&mut mem),
             Default::default(),
-        )
-        .map_err(|e| match e {
-            faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index } => {
-                LinalgError::ZeroPivot { pivot: index }
-            }
-        })?;
+        );
+        if let Err(faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index }) = factored
+        {
+            // A pivot vanished in AMD order: LU with partial pivoting instead.
+            return lu_solve(n, lower, b).map_err(|_| LinalgError::ZeroPivot { pivot: index });
+        }
         let ldlt = LdltRef::new(sym, &l_vals);
         let bnorm = b.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(Real::MIN_POSITIVE);
         let mut x = vec![0.0; n];
@@ -191,7 +195,16 @@ impl SymmetricSolver {
                 break;
             }
         }
-        if !info.residual.is_finite() || info.residual > 1e-8 {
+        if !(info.residual <= LU_FALLBACK_RTOL) {
+            // Ill-conditioned or badly pivoted (LDL^T pivots in AMD order without
+            // interchanges): sparse LU with partial pivoting, refined the same way.
+            if let Ok((xl, il)) = lu_solve(n, lower, b) {
+                if !(il.residual >= info.residual) {
+                    return Ok((xl, il));
+                }
+            }
+        }
+        if !info.residual.is_finite() || info.residual > ACCEPT_RTOL {
             return Err(LinalgError::Inaccurate { residual: info.residual });
         }
         Ok((x, info))
@@ -242,4 +255,41 @@ pub fn spd_solve(
     let rhs = Mat::<Real>::from_fn(n, 1, |i, _| b[i]);
     let x = llt.solve(&rhs);
     Ok((0..n).map(|i| x[(i, 0)]).collect())
+}
+
+/// Solve `K x = b` (symmetric, lower triplets) by sparse LU with iterative refinement.
+fn lu_solve(
+    n: usize,
+    lower: &[(usize, usize, Real)],
+    b: &[Real],
+) -> Result<(Vec<Real>, SolveInfo), LinalgError> {
+    let mut full = Vec::with_capacity(2 * lower.len());
+    for &(i, j, v) in lower {
+        full.push(Triplet::new(i, j, v));
+        if i != j {
+            full.push(Triplet::new(j, i, v));
+        }
+    }
+    let a = SparseColMat::<usize, Real>::try_new_from_triplets(n, n, &full)
+        .map_err(|e| LinalgError::Assembly(format!("{e:?}")))?;
+    let lu = a.sp_lu().map_err(|e| LinalgError::Assembly(format!("LU: {e:?}")))?;
+    let bnorm = b.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(Real::MIN_POSITIVE);
+    let mut x = vec![0.0; n];
+    let mut r = b.to_vec();
+    let mut info = SolveInfo::default();
+    for step in 0..=MAX_REFINE {
+        let dx = lu.solve(&Mat::<Real>::from_fn(n, 1, |i, _| r[i]));
+        for (i, xi) in x.iter_mut().enumerate() {
+            *xi += dx[(i, 0)];
+        }
+        let ax = sym_matvec(n, lower, &x);
+        r = b.iter().zip(&ax).map(|(bi, ai)| bi - ai).collect();
+        let scale = bnorm.max(ax.iter().fold(0.0f64, |m, v| m.max(v.abs())));
+        info.residual = r.iter().fold(0.0f64, |m, v| m.max(v.abs())) / scale;
+        info.refinements = step;
+        if info.residual <= REFINE_RTOL {
+            break;
+        }
+    }
+    Ok((x, info))
 }

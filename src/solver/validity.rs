@@ -15,6 +15,10 @@ use serde::{Deserialize, Serialize};
 /// is the vertex itself: tangent arcs at theta = 0 locate their double root only to
 /// `~ sqrt(eps)`.
 const SHARED_VERTEX_RTOL: Real = 1e-6;
+/// Largest shared-vertex radius (relative to the shorter chord) when nearly straight arcs
+/// make the intersection ill-conditioned; crossings closer to a shared vertex than this are
+/// not seen.
+const SHARED_VERTEX_MAX_RTOL: Real = 1e-3;
 /// `|alpha|` closer than this to pi is degenerate.
 const ALPHA_PI_MARGIN: Real = 1e-6;
 
@@ -128,7 +132,19 @@ fn find_crossings(net: &Network, defects: &mut Vec<Defect>, max_report: usize) {
             let p = arcs[e1];
             let mut q = arcs[e2];
             q.a += off;
-            let tol = SHARED_VERTEX_RTOL * p.c.norm().min(q.c.norm());
+            let l_min = p.c.norm().min(q.c.norm());
+            // Circle-circle intersections lose accuracy like sqrt(eps) R for large radii R
+            // (nearly straight arcs): widen the shared-vertex radius accordingly, at most to
+            // SHARED_VERTEX_MAX_RTOL of the shorter chord.
+            let radius = |a: &PlacedArc| {
+                if a.alpha.abs() < crate::geometry::intersect::STRAIGHT_ALPHA {
+                    0.0
+                } else {
+                    a.circle().1
+                }
+            };
+            let cond = Real::EPSILON.sqrt() * radius(&p).max(radius(&q));
+            let tol = (SHARED_VERTEX_RTOL * l_min).max(cond.min(SHARED_VERTEX_MAX_RTOL * l_min));
             let ends = [p.a, p.end()];
             let qends = [q.a, q.end()];
             let could_share = shared(e1, e2);

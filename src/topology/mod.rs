@@ -185,7 +185,8 @@ pub fn flip_short_films(net: &mut Network, params: &TopologyParams) -> Result<Ve
         if net.edge_length(e) >= lc {
             continue;
         }
-        events.push(t1(net, e, params.new_length_factor * lc)?);
+        let ev = t1(net, e, std::env::var("NL").ok().and_then(|s| s.parse().ok()).unwrap_or(params.new_length_factor * lc))?;
+        events.push(ev);
         for v in around {
             touched[v.idx()] = true;
         }
@@ -230,8 +231,13 @@ pub fn relax_dry(
         .map(|(a, t)| (t / a).ln().abs())
         .fold(0.0, Real::max);
     let stages = ((worst / topo.max_stage_ratio.ln()).ceil() as usize).max(1);
-    let round_params =
-        SolverParams { max_iterations: topo.round_iterations, certify: false, ..params.clone() };
+    let env = |k: &str, d: Real| std::env::var(k).ok().and_then(|s| s.parse().ok()).unwrap_or(d);
+    let round_params = SolverParams {
+        max_iterations: env("RI", topo.round_iterations as Real) as usize,
+        certify: false,
+        max_chord_change: env("MCC", params.max_chord_change),
+        ..params.clone()
+    };
     let mut t1_count = 0;
     let mut rounds = 0;
     let mut iterations = 0;

@@ -48,6 +48,8 @@ pub struct T1Event {
     pub gained: [FaceId; 2],
     pub old_length: Real,
     pub new_length: Real,
+    /// The new film's end vertices: `u` (on A's side) then `v` (on B's side).
+    pub vertices: [VertexId; 2],
 }
 
 /// Re-represent vertex `v` by its image `x_v + shift(k)`: the geometry is unchanged, every
@@ -222,5 +224,6 @@ pub fn t1(net: &mut Network, e: EdgeId, new_length: Real) -> Result<T1Event, Top
         let (_, k) = net.lattice.wrap(&net.positions[w.idx()]);
         rebase_local(net, w, -k, &local);
     }
-    Ok(T1Event { edge: e, lost: [a, b], gained: [c, d], old_length, new_length })
+    Ok(T1Event { edge: e, lost: [a, b], gained: [c, d], old_length, new_length, vertices: [u, v] })
 }
+

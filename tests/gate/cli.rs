@@ -180,10 +180,17 @@ fn each_scene_error_kind_exits_2_naming_file_key_and_value() {
     assert_bad_input(&o, "unknown --set key", &[&hex, "unknown key", "physics.colour"]);
     let dir = scratch("errors");
     let unknown = dir.join("unknown.toml");
-    std::fs::write(&unknown, "[foam]\nbuilder = \"hexagonal\"\n[physics]\nphi = 0.05\nthetadeg = 5\n")
-        .unwrap();
+    std::fs::write(
+        &unknown,
+        "[foam]\nbuilder = \"hexagonal\"\n[physics]\nphi = 0.05\nthetadeg = 5\n",
+    )
+    .unwrap();
     let f = unknown.display().to_string();
-    assert_bad_input(&wetfoam(&["run", &f]), "unknown key", &[&f, "unknown key", "physics.thetadeg"]);
+    assert_bad_input(
+        &wetfoam(&["run", &f]),
+        "unknown key",
+        &[&f, "unknown key", "physics.thetadeg"],
+    );
     // Malformed TOML, a missing file.
     let bad = dir.join("malformed.toml");
     std::fs::write(&bad, "name = \"x\"\n[physics\nphi = 0.05\n").unwrap();
@@ -380,7 +387,8 @@ fn set_path(table: &mut toml::Table, key: &str, value: toml::Value) {
     let parts: Vec<&str> = key.split('.').collect();
     let mut t = table;
     for p in &parts[..parts.len() - 1] {
-        let entry = t.entry(p.to_string()).or_insert_with(|| toml::Value::Table(Default::default()));
+        let entry =
+            t.entry(p.to_string()).or_insert_with(|| toml::Value::Table(Default::default()));
         if !entry.is_table() {
             *entry = toml::Value::Table(Default::default());
         }
@@ -422,7 +430,16 @@ fn damage() -> impl Strategy<Value = Option<(f64, &'static str)>> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+    // Seeded (the same cases every run); a failure is recorded for replay in
+    // proptest-regressions/cli.txt (commit it).
+    #![proptest_config(ProptestConfig {
+        cases: 64,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(6),
+        failure_persistence: Some(Box::new(proptest::test_runner::FileFailurePersistence::Direct(
+            "proptest-regressions/cli.txt",
+        ))),
+        ..ProptestConfig::default()
+    })]
     /// Random keys, values, types and ranges in a scene, by file or by `--set`, and damaged
     /// text: the program never panics, exits 0, 2 or 3, and a bad key or value is named.
     #[test]
@@ -465,7 +482,6 @@ proptest! {
         prop_assert!(o.status.code().is_some(), "killed: {what}");
         prop_assert!(o.status.code() != Some(EXIT_PANIC) && !msg.contains("panicked"), "panic: {what}\n{msg}");
         let code = o.status.code().unwrap();
-        eprintln!("DBG {code} {muts:?} {dmg:?} :: {}", msg.lines().next().unwrap_or(""));
         prop_assert!([EXIT_OK, EXIT_BAD_INPUT, EXIT_FAILED].contains(&code), "exit {code}: {what}\n{msg}");
         match code {
             EXIT_OK => {
@@ -477,7 +493,9 @@ proptest! {
                 // A structured change (valid TOML) gives an error about a key: the changed
                 // one, or one checked together with it.
                 let parse_error = msg.contains("malformed TOML");
-                if !parse_error && !msg.contains("bad --set") {
+                if msg.contains("bad --set") {
+                    prop_assert!(sets.iter().any(|a| msg.contains(&format!("`{a}`"))), "the --set is not named: {what}\n{msg}");
+                } else if !parse_error {
                     let named = msg
                         .split_once("key `")
                         .and_then(|(_, rest)| rest.split_once('`'))

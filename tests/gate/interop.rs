@@ -199,7 +199,16 @@ fn corrupt_states_are_refused_by_name() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+    // Seeded (the same cases every run); a failure is recorded for replay in
+    // proptest-regressions/interop.txt (commit it).
+    #![proptest_config(ProptestConfig {
+        cases: 256,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(6),
+        failure_persistence: Some(Box::new(proptest::test_runner::FileFailurePersistence::Direct(
+            "proptest-regressions/interop.txt",
+        ))),
+        ..ProptestConfig::default()
+    })]
     /// Any edit of a number or index in a state file gives a state or an error, never a panic.
     #[test]
     fn state_loading_never_panics(pos in 0.0f64..1.0, repl in prop::sample::select(vec![
@@ -248,7 +257,11 @@ fn evolver_or_warn(test: &str) -> Option<PathBuf> {
     let found = evolver_binary();
     if found.is_none() {
         let bar = "!".repeat(78);
-        eprintln!(
+        // Straight to the process's stderr: the test harness captures `eprintln!` of passing
+        // tests, and this warning must be seen.
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
             "\n{bar}\n!! {test}: Surface Evolver (`evolver`) NOT FOUND: the cross-check DID NOT RUN.\n\
              !! Install it (`apt-get install -y evolver-nox`) or set EVOLVER=/path/to/evolver.\n{bar}\n"
         );
@@ -287,7 +300,9 @@ struct SeRun {
 
 /// `printf` of every body's id, area and pressure, tagged.
 fn se_print_bodies(tag: &str) -> String {
-    format!("foreach body bb do printf \"{tag} %d %.17g %.17g\\n\", bb.id, bb.volume, bb.pressure\n")
+    format!(
+        "foreach body bb do printf \"{tag} %d %.17g %.17g\\n\", bb.id, bb.volume, bb.pressure\n"
+    )
 }
 
 /// Batch commands of the probe run: energy and areas at load, pressures at our state.
@@ -416,7 +431,11 @@ fn cross_check(bin: &Path, dir: &Path, label: &str, st: &State) -> String {
     let targets: Vec<Real> = net.faces.iter().filter_map(|f| f.target()).collect();
     assert_eq!(se.areas_loaded.len(), targets.len(), "{label}: one body per bubble");
     for (k, (a, t)) in se.areas_loaded.iter().zip(&targets).enumerate() {
-        assert!((a - t).abs() <= SE_AREA_RTOL * t, "{label}: body {} area {a} at load, target {t}", k + 1);
+        assert!(
+            (a - t).abs() <= SE_AREA_RTOL * t,
+            "{label}: body {} area {a} at load, target {t}",
+            k + 1
+        );
     }
     let rel_loaded = (se.energy_loaded - e_ours) / e_ours;
     let rel_gradient = (se.energy_gradient - e_ours) / e_ours;
@@ -455,7 +474,11 @@ fn cross_check(bin: &Path, dir: &Path, label: &str, st: &State) -> String {
         "{label}: Surface Evolver lowered the energy below ours: {rel_gradient:e} after g {SE_GRADIENT_STEPS}, {rel_final:e} after hessian_seek"
     );
     for (k, (a, t)) in se.areas_final.iter().zip(&targets).enumerate() {
-        assert!((a - t).abs() <= SE_AREA_RTOL * t, "{label}: body {} area {a} at the end, target {t}", k + 1);
+        assert!(
+            (a - t).abs() <= SE_AREA_RTOL * t,
+            "{label}: body {} area {a} at the end, target {t}",
+            k + 1
+        );
     }
     assert!(
         dp <= SE_PRESSURE_RTOL,
@@ -463,7 +486,10 @@ fn cross_check(bin: &Path, dir: &Path, label: &str, st: &State) -> String {
         se.pressures_probe,
         ours.pressures
     );
-    assert!(moved <= SE_DISPLACEMENT_RTOL, "{label}: Surface Evolver moved a vertex by {moved:e} (relative)");
+    assert!(
+        moved <= SE_DISPLACEMENT_RTOL,
+        "{label}: Surface Evolver moved a vertex by {moved:e} (relative)"
+    );
     summary
 }
 
@@ -532,8 +558,13 @@ fn disordered_state() -> Result<State, String> {
     faer::set_global_parallelism(faer::Par::Seq);
     let n = DISORDERED_POINTS as Real;
     let lattice = wetfoam::math::Lattice::new(Vec2::new(n.sqrt(), 0.0), Vec2::new(0.0, n.sqrt()));
-    let pts = voronoi::hard_core_points(&lattice, DISORDERED_POINTS, DISORDERED_MIN_DIST, DISORDERED_SEED)
-        .map_err(|e| e.to_string())?;
+    let pts = voronoi::hard_core_points(
+        &lattice,
+        DISORDERED_POINTS,
+        DISORDERED_MIN_DIST,
+        DISORDERED_SEED,
+    )
+    .map_err(|e| e.to_string())?;
     let vd = voronoi::periodic_voronoi(&lattice, &pts).map_err(|e| e.to_string())?;
     let mut dry = Network::dry_from_graph(&vd.graph);
     let report = solver::minimise(&mut dry, &Tensions::from_theta(0.0), &SolverParams::default());
@@ -607,7 +638,10 @@ fn fe_datafile_structure() {
     let sides = edges.iter().filter(|l| l.contains("TENSION pb_tension")).count();
     assert_eq!((films, sides), (12, 24));
     assert_eq!(section("FACES").len(), 4);
-    assert_eq!(section("BODIES"), ["1 1 VOLUME 1.0", "2 2 VOLUME 1.0", "3 3 VOLUME 1.0", "4 4 VOLUME 1.0"]);
+    assert_eq!(
+        section("BODIES"),
+        ["1 1 VOLUME 1.0", "2 2 VOLUME 1.0", "3 3 VOLUME 1.0", "4 4 VOLUME 1.0"]
+    );
     // The midpoint of every arc is on its circle: distance to the centre equals the radius.
     for e in 0..net.n_edges() {
         let id = wetfoam::network::EdgeId(e as u32);
@@ -628,4 +662,3 @@ fn fe_datafile_structure() {
         assert!(((a - centre).norm() - r).abs() <= 1e-12 * r, "edge {e}");
     }
 }
-
