@@ -147,3 +147,55 @@ pub fn sweep(
     }
     SweepStop::Completed
 }
+
+/// Counts of topological events.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct EventCounts {
+    pub merges: usize,
+    pub splits: usize,
+    pub detachments: usize,
+}
+
+/// Why [`solve_with_merges`] could not go on.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum TopologyStop {
+    #[error("topological change not handled at film {edge}: {message}")]
+    Unhandled { edge: u32, message: String },
+    #[error("more than {max} events in one solve")]
+    TooMany { max: usize },
+}
+
+/// Largest number of merges within one solve before giving up.
+pub const MAX_EVENTS_PER_SOLVE: usize = 10_000;
+
+/// Solve, and whenever a film's chord falls below `lc` during the solve, merge the borders
+/// across it ([`crate::network::merge::wet_merge`]) and solve again. Returns the last solve's
+/// report and the events made.
+pub fn solve_with_merges(
+    net: &mut Network,
+    tensions: &Tensions,
+    params: &SolverParams,
+    lc: Real,
+) -> (solver::SolveReport, EventCounts, Option<TopologyStop>) {
+    let p = SolverParams { film_stop: lc, ..params.clone() };
+    let mut events = EventCounts::default();
+    loop {
+        let rep = solver::minimise(net, tensions, &p);
+        let solver::Termination::FilmBelowCritical { edge, .. } = rep.termination else {
+            return (rep, events, None);
+        };
+        if events.merges >= MAX_EVENTS_PER_SOLVE {
+            return (rep, events, Some(TopologyStop::TooMany { max: MAX_EVENTS_PER_SOLVE }));
+        }
+        match crate::network::merge::wet_merge(net, EdgeId(edge)) {
+            Ok(_) => events.merges += 1,
+            Err(e) => {
+                return (
+                    rep,
+                    events,
+                    Some(TopologyStop::Unhandled { edge, message: e.to_string() }),
+                )
+            }
+        }
+    }
+}

@@ -5,7 +5,8 @@
 //! `v + s u_k`; the films are shortened to run between corners and the corners are joined by
 //! PB sides curved into the border with half-angle `alpha_0`. With 120-degree films the
 //! border area is `s^2 (3 sqrt3 / 4 - 9 g(alpha_0))`; `s` is chosen so that the borders
-//! together hold the liquid area, and capped at a fraction of the shortest adjacent film.
+//! together hold the liquid area: equal borders where the shortest adjacent film allows,
+//! smaller ones where it does not (water-filling), flatter sides only if all are capped.
 
 use super::graph::{GraphEdge, PeriodicGraph};
 use crate::geometry::arc;
@@ -34,9 +35,38 @@ pub fn decorate(dry: &PeriodicGraph, liquid_area: Real, alpha0: Real) -> Option<
     if inc.iter().any(|l| l.len() != 3) {
         return None;
     }
-    let per = liquid_area / nv as Real;
     let shape = 3.0 * (3.0 as Real).sqrt() / 4.0 - 9.0 * arc::shape(alpha0).g;
-    let s_target = (per / shape).sqrt();
+    // Largest border each vertex can hold with concave sides (corners capped by the shortest
+    // adjacent film), then water-filling: every vertex gets the same border area T* unless
+    // capped, with sum_v min(T*, cap_v) = liquid. Only if even the caps cannot hold the
+    // liquid are the sides flattened (all in proportion).
+    let cap: Vec<Real> = (0..nv)
+        .map(|v| {
+            let min_len = inc[v]
+                .iter()
+                .map(|&(k, _)| dry.chord(&dry.edges[k]).norm())
+                .fold(Real::INFINITY, Real::min);
+            shape * (MAX_CORNER_FRACTION * min_len).powi(2)
+        })
+        .collect();
+    let cap_sum: Real = cap.iter().sum();
+    let per_vertex: Vec<Real> = if cap_sum <= liquid_area {
+        cap.iter().map(|c| c * liquid_area / cap_sum).collect()
+    } else {
+        let mut sorted = cap.clone();
+        sorted.sort_by(|a, b| a.total_cmp(b));
+        let mut rest = liquid_area;
+        let mut level = 0.0;
+        for (k, c) in sorted.iter().enumerate() {
+            let remaining = (nv - k) as Real;
+            if c * remaining >= rest {
+                level = rest / remaining;
+                break;
+            }
+            rest -= c;
+        }
+        cap.iter().map(|c| c.min(level)).collect()
+    };
     let mut positions = Vec::with_capacity(3 * nv);
     // corner[v][slot] = new vertex index; slot order = order in inc[v] sorted by angle.
     let mut corner_of_end: Vec<[u32; 2]> = vec![[0; 2]; dry.edges.len()];
@@ -52,14 +82,21 @@ pub fn decorate(dry: &PeriodicGraph, liquid_area: Real, alpha0: Real) -> Option<
             })
             .collect();
         dirs.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let min_len = dirs.iter().map(|d| d.3.norm()).fold(Real::INFINITY, Real::min);
-        let s = s_target.min(MAX_CORNER_FRACTION * min_len);
-        // A capped corner distance holds the border area with flatter sides instead:
-        // solve s^2 (3 sqrt3 / 4 - 9 g(alpha)) = per for alpha (g is increasing).
-        let alpha_v = if s < s_target { flatter_alpha(per / (s * s), alpha0) } else { alpha0 };
+        let per = per_vertex[v];
+        let s = (per.min(cap[v]) / shape).sqrt();
+        // A capped corner holds more than its concave border with flatter sides: solve
+        // s^2 (3 sqrt3 / 4 - 9 g(alpha)) = per for alpha (g is increasing).
+        let alpha_v = if per > cap[v] { flatter_alpha(per / (s * s), alpha0) } else { alpha0 };
         let base = positions.len() as u32;
         for (slot, &(_, k, fwd, c)) in dirs.iter().enumerate() {
-            positions.push(dry.positions[v] + c.normalize() * s);
+            // The corner lies on the (possibly curved) film at chord distance s from v: the
+            // sub-arc from v has the film's tangent at v and half-angle beta with
+            // sin(beta) = s sin|a| / l (same circle).
+            let a = if fwd { dry.edges[k].alpha } else { -dry.edges[k].alpha };
+            let l = c.norm();
+            let beta = a.signum() * (s * a.abs().sin() / l).clamp(-1.0, 1.0).asin();
+            let dir = c.y.atan2(c.x) + a - beta;
+            positions.push(dry.positions[v] + crate::math::Vec2::new(dir.cos(), dir.sin()) * s);
             corner_of_end[k][usize::from(!fwd)] = base + slot as u32;
         }
         // Sides: corner slot i -> slot i+1 (counter-clockwise around v), bulging into the
@@ -75,12 +112,13 @@ pub fn decorate(dry: &PeriodicGraph, liquid_area: Real, alpha0: Real) -> Option<
         }
     }
     for (k, e) in dry.edges.iter().enumerate() {
-        edges.push(GraphEdge {
-            tail: corner_of_end[k][0],
-            head: corner_of_end[k][1],
-            shift: e.shift,
-            alpha: e.alpha,
-        });
+        let (t, h) = (corner_of_end[k][0], corner_of_end[k][1]);
+        // The shortened film stays on its circle: sin(alpha') = l' sin|alpha| / l.
+        let l = dry.chord(e).norm();
+        let lp =
+            (positions[h as usize] + dry.lattice.shift(e.shift) - positions[t as usize]).norm();
+        let alpha = e.alpha.signum() * (lp * e.alpha.abs().sin() / l).clamp(-1.0, 1.0).asin();
+        edges.push(GraphEdge { tail: t, head: h, shift: e.shift, alpha });
         is_side.push(false);
     }
     // Sides first, films after: reorder not needed, but keep corners' positions consistent.

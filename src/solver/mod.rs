@@ -43,6 +43,9 @@ pub struct SolverParams {
     pub max_chord_change: Real,
     /// Certify the final state as a strict local minimum (default true).
     pub certify: bool,
+    /// Stop as soon as a film's chord falls below this length (0: never), so that a
+    /// topological change can be made (see [`crate::sweep::solve_with_merges`]).
+    pub film_stop: Real,
 }
 
 impl Default for SolverParams {
@@ -54,6 +57,7 @@ impl Default for SolverParams {
             max_alpha_step: 0.5,
             max_chord_change: 0.5,
             certify: true,
+            film_stop: 0.0,
         }
     }
 }
@@ -71,6 +75,8 @@ pub enum Termination {
     LinearSolveFailed { message: String },
     /// A non-finite value appeared.
     NonFinite,
+    /// A film became shorter than `film_stop`: a topological change is due.
+    FilmBelowCritical { edge: u32, length: Real },
 }
 
 /// Outcome of a certification.

@@ -345,6 +345,9 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
     let count_inverted =
         |net: &Network| rotations.iter().filter(|r| !net.vertex_order_ok(r)).count();
     let mut inverted = count_inverted(net);
+    let films: Vec<u32> = (0..net.n_edges() as u32)
+        .filter(|&e| net.edge_kind(crate::network::EdgeId(e)) == crate::network::EdgeKind::Film)
+        .collect();
     let mut contacts: Vec<Contact> = Vec::new();
     let mut last_release = 0usize;
     let mut asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
@@ -574,6 +577,19 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
                 report.max_force_residual,
                 max_abs(&cons.viol)
             );
+        }
+        if params.film_stop > 0.0 {
+            let shortest = films
+                .iter()
+                .map(|&e| (e, net.edge_chord(crate::network::EdgeId(e)).norm()))
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            if let Some((edge, length)) = shortest {
+                if length < params.film_stop {
+                    report.termination = Termination::FilmBelowCritical { edge, length };
+                    report.energy = assemble(net, &dofs, Level::Value, None).energy;
+                    break;
+                }
+            }
         }
         for c in new_contacts.drain(..) {
             contacts.push(c);
