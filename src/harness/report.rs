@@ -7,6 +7,7 @@
 //! minutes.
 
 use super::princen::{self, THETAS_DEG};
+use super::svg;
 use super::theory;
 use crate::energy::Tensions;
 use crate::math::Real;
@@ -511,8 +512,10 @@ pub fn surface_evolver_points(
     out
 }
 
-fn work_precision_section(quick: bool) -> Section {
+fn work_precision_section(opts: &ReportOptions) -> Section {
+    let quick = opts.quick;
     let t0 = Instant::now();
+    let mut wp_plots: Vec<(usize, Vec<WorkPoint>, Vec<(String, usize, Real, Real)>)> = Vec::new();
     let (theta, phi) = (6.26, 0.03);
     let mut body = format!(
         "Error `|E/E_P - 1|` against wall time at theta = {theta} deg, phi = {phi}, from a 5 % \
@@ -539,6 +542,7 @@ their perturbation: border corners moved by up to 5 % of the dry film length).\n
             );
         }
         let se = surface_evolver_points(theta, phi, nb);
+        wp_plots.push((nb, pts.clone(), se.clone()));
         // Summarise SE: for each method, the last point and the first reaching 1e-9.
         for method in ["g", "g+seek"] {
             let pts: Vec<_> = se.iter().filter(|p| p.0 == method).collect();
@@ -563,6 +567,41 @@ their perturbation: border corners moved by up to 5 % of the dry film length).\n
             }
         }
     }
+    for (nb, pts, se) in &wp_plots {
+        let series = |m: &str| -> Vec<(Real, Real)> {
+            pts.iter()
+                .filter(|p| p.method.starts_with(m))
+                .map(|p| (p.seconds, p.error.max(1e-17)))
+                .collect()
+        };
+        let se_series = |m: &str| -> Vec<(Real, Real)> {
+            se.iter().filter(|p| p.0 == m && p.2 > 0.0).map(|p| (p.2, p.3.max(1e-17))).collect()
+        };
+        let plot = svg::Plot::new(format!(
+            "Error against run time, {nb} bubbles, theta = {theta} deg, phi = {phi}"
+        ))
+        .x_label("wall / CPU time (s)")
+        .y_label("|E / E_Princen - 1|")
+        .x_log(true)
+        .y_log(true)
+        .series(svg::Series::line_markers(
+            "wetfoam Newton (tolerance ladder)",
+            series("wetfoam"),
+            svg::Marker::Circle,
+        ))
+        .series(svg::Series::line_markers(
+            "gradient descent, SE-style g",
+            series("gradient"),
+            svg::Marker::Square,
+        ))
+        .series(svg::Series::line("Surface Evolver g", se_series("g")))
+        .series(svg::Series::line("Surface Evolver g + hessian_seek", se_series("g+seek")))
+        .legend(svg::Legend::TopRight);
+        let name = format!("work-precision-{nb}.svg");
+        if write_figure(&opts.out_dir, &name, &plot.to_svg(720.0, 480.0)).is_ok() {
+            let _ = writeln!(body, "\n![work-precision {nb}](validation/figures/{name})\n");
+        }
+    }
     Section {
         name: "work-precision",
         title: "Error against run time".into(),
@@ -574,17 +613,18 @@ their perturbation: border corners moved by up to 5 % of the dry film length).\n
     }
 }
 
-type SectionFn = fn(bool) -> Section;
+type SectionFn = fn(&ReportOptions) -> Section;
 
 fn sections() -> Vec<(&'static str, SectionFn)> {
     vec![
-        ("princen-energy", princen_energy as SectionFn),
-        ("critical-fractions", critical_fractions),
-        ("lattice", lattice),
+        ("princen-energy", (|o| princen_energy(o.quick)) as SectionFn),
+        ("critical-fractions", |o| critical_fractions(o.quick)),
+        ("lattice", |o| lattice(o.quick)),
         ("dry", |_| dry()),
         ("extreme", |_| extreme()),
-        ("timing", timing),
+        ("timing", |o| timing(o.quick)),
         ("work-precision", work_precision_section),
+        ("figures", figures),
     ]
 }
 
@@ -618,7 +658,7 @@ pub fn generate(out: &Path, opts: &ReportOptions) -> Result<(), String> {
     // Sections run one after the other: the timing sections must not share the cores.
     for (name, f) in chosen {
         bar.set_message(name);
-        done.push(f(opts.quick));
+        done.push(f(opts));
         bar.inc(1);
     }
     bar.finish_and_clear();
@@ -640,7 +680,7 @@ comes from this run. Units: `2 gamma_f = 1`, bubble area 1.\n",
             "| [{}](#{}) | {} | {} | {} | {:.1} |",
             s.title,
             s.name,
-            s.headline,
+            s.headline.replace("|", "\\|"),
             s.tolerance,
             s.verdict.label(),
             s.seconds
@@ -674,4 +714,174 @@ comes from this run. Units: `2 gamma_f = 1`, bubble area 1.\n",
         t0.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// Write a figure under `out_dir/figures/` atomically.
+fn write_figure(out_dir: &Path, name: &str, content: &str) -> Result<(), String> {
+    let dir = out_dir.join("figures");
+    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let path = dir.join(name);
+    let tmp = dir.join(format!(".{name}.tmp"));
+    std::fs::write(&tmp, content).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    std::fs::rename(&tmp, &path).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// The paper's figures 3, 4, 5 and 6 from our own simulations.
+fn figures(opts: &ReportOptions) -> Section {
+    let t0 = Instant::now();
+    let mut body = String::new();
+    let mut ok = true;
+    let mut put =
+        |name: &str, caption: &str, svg_text: String, body: &mut String| match write_figure(
+            &opts.out_dir,
+            name,
+            &svg_text,
+        ) {
+            Ok(()) => {
+                let _ = writeln!(body, "![{caption}](validation/figures/{name})\n\n*{caption}*\n");
+            }
+            Err(e) => {
+                ok = false;
+                let _ = writeln!(body, "Could not write {name}: {e}\n");
+            }
+        };
+    // Figure 3: hexagonal foams at phi0(theta) and near phim(theta), theta = 6.26 deg.
+    let th = 6.26_f64.to_radians();
+    for (label, phi) in [("phi0", theory::phi0(th)), ("phim", 0.995 * theory::phim(th))] {
+        if let Some(o) = princen::solve(6.26, phi, 3, None) {
+            // A rectangular window around the middle of the 3 x 3 box, as in the paper.
+            let lat = o.network.lattice;
+            let c = (lat.l1 + lat.l2) * 0.5;
+            let d = lat.l1.norm() / 3.0;
+            let half = crate::math::Vec2::new(1.2 * d, 0.9 * d);
+            let style =
+                svg::FoamStyle { width_px: 420.0, ..svg::FoamStyle::window(c - half, c + half) };
+            put(
+                &format!("fig3-hex-{label}.svg"),
+                &format!("Hexagonal foam, theta = 6.26 deg, phi = {phi:.4} (simulated, 3 x 3 cells; paper figure 3)"),
+                svg::foam_svg(&o.network, &style),
+                &mut body,
+            );
+        }
+    }
+    // Figure 4: reduced energy against phi, closed form and simulated points.
+    let thetas = [0.0, 2.6, 6.26, 10.0, 15.9, 20.0, 25.0, 29.5];
+    let mut plot = svg::Plot::new("Energy per bubble of the hexagonal foam (paper figure 4)")
+        .x_label("liquid fraction phi")
+        .y_label("E / (2 pi R gamma cos theta)")
+        .legend(svg::Legend::TopLeft);
+    let mut p0s = Vec::new();
+    let mut pms = Vec::new();
+    const PALETTE: [&str; 8] =
+        ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf"];
+    for (k, &deg) in thetas.iter().enumerate() {
+        let colour = PALETTE[k % PALETTE.len()];
+        let t = (deg as Real).to_radians();
+        let pm = theory::phim(t);
+        let curve: Vec<(Real, Real)> = (0..=100)
+            .map(|k| pm * k as Real / 100.0)
+            .map(|p| (p, theory::reduced_energy(p, t)))
+            .collect();
+        plot = plot.series(svg::Series::line(format!("{deg} deg"), curve).with_colour(colour));
+        let sims: Vec<(Real, Real)> = (1..=6)
+            .map(|k| pm * k as Real / 7.0)
+            .filter_map(|p| {
+                princen::solve(deg, p, 1, None).map(|o| {
+                    let r = (1.0 / std::f64::consts::PI).sqrt();
+                    (p, o.summary.energy_per_bubble / (std::f64::consts::PI * r))
+                })
+            })
+            .collect();
+        plot = plot.series(svg::Series::markers("", sims, svg::Marker::Circle).with_colour(colour));
+        if deg > 0.0 {
+            p0s.push((theory::phi0(t), theory::reduced_energy(theory::phi0(t), t)));
+        }
+        pms.push((pm, theory::reduced_energy(pm, t)));
+    }
+    plot = plot
+        .series(svg::Series::markers("phi0(theta)", p0s, svg::Marker::Square))
+        .series(svg::Series::markers("phim(theta)", pms, svg::Marker::Triangle));
+    put("fig4-energy.svg", "Closed form (lines) and simulated minimal cells (circles); squares phi0(theta), triangles phim(theta)", plot.to_svg(760.0, 520.0), &mut body);
+    // Figure 5: phi0 and phim against theta, closed form and recovered by simulation.
+    let line = |f: fn(Real) -> Real| -> Vec<(Real, Real)> {
+        (0..=59).map(|k| k as Real * 0.5).map(|d| (d, f(d.to_radians()))).collect()
+    };
+    let step = if opts.quick { 4 } else { 1 };
+    let mut rec0 = Vec::new();
+    let mut recm = Vec::new();
+    for &deg in THETAS_DEG.iter().step_by(step) {
+        if let Some(pm) = princen::phim_from_film(deg) {
+            recm.push((deg, pm.phi));
+            if deg > 0.0 {
+                if let Some(p0) = princen::phi0_from_pressure(deg, pm.phi) {
+                    rec0.push((deg, p0.phi));
+                }
+            }
+        }
+    }
+    let plot = svg::Plot::new("Critical liquid fractions of the hexagonal foam (paper figure 5)")
+        .x_label("contact angle theta (deg)")
+        .y_label("liquid fraction")
+        .series(svg::Series::line("phi0(theta) (Princen)", line(theory::phi0)))
+        .series(svg::Series::line("phim(theta) (Princen)", line(theory::phim)))
+        .series(svg::Series::markers("phi0 recovered (zero of Pi)", rec0, svg::Marker::Square))
+        .series(svg::Series::markers(
+            "phim recovered (film length -> 0)",
+            recm,
+            svg::Marker::Triangle,
+        ))
+        .legend(svg::Legend::TopLeft);
+    put(
+        "fig5-critical.svg",
+        "phi0(theta) and phim(theta): closed forms (lines), recovered by simulation (markers)",
+        plot.to_svg(760.0, 480.0),
+        &mut body,
+    );
+    // Figure 6: the metastable branch, a sweep of the minimal cell at theta = 10 deg.
+    let t10 = 10_f64.to_radians();
+    let sc = princen::hex_scene(10.0, Some(0.03), 1, None);
+    if let Ok(mut net) = super::run::build(&sc) {
+        let params = crate::sweep::SweepParams {
+            phi_start: 0.03,
+            phi_end: 0.99 * theory::phim(t10),
+            step: if opts.quick { 0.01 } else { 0.002 },
+            ..Default::default()
+        };
+        let mut pts = Vec::new();
+        let mut worst: Real = 0.0;
+        let stop = crate::sweep::sweep(&mut net, &Tensions::from_theta(t10), &params, |row, _| {
+            let r = (1.0 / std::f64::consts::PI).sqrt();
+            let red = row.energy_per_bubble / (std::f64::consts::PI * r);
+            worst = worst.max((red / theory::reduced_energy(row.phi, t10) - 1.0).abs());
+            pts.push((row.phi, red));
+        });
+        let curve: Vec<(Real, Real)> = (0..=100)
+            .map(|k| theory::phim(t10) * k as Real / 100.0)
+            .map(|p| (p, theory::reduced_energy(p, t10)))
+            .collect();
+        let e0 = theory::reduced_energy(theory::phi0(t10), t10);
+        let plot = svg::Plot::new("Metastable hexagonal branch, theta = 10 deg (paper figure 6)")
+            .x_label("liquid fraction phi")
+            .y_label("E / (2 pi R gamma cos theta)")
+            .series(svg::Series::line("Princen E(phi)", curve))
+            .series(svg::Series::markers(
+                "quasi-static sweep (minimal cell)",
+                pts,
+                svg::Marker::Circle,
+            ))
+            .series(svg::Series::line(
+                "E(phi0(theta)): the inhomogeneous limit",
+                vec![(theory::phi0(t10), e0), (theory::phim(t10), e0)],
+            ));
+        put("fig6-metastable.svg", &format!("Sweep by box growth, 0.03 to 0.99 phim: worst |E/E_P - 1| along the branch {} ({stop:?})", e(worst)), plot.to_svg(760.0, 480.0), &mut body);
+    }
+    Section {
+        name: "figures",
+        title: "Figures from our own simulations".into(),
+        verdict: if ok { Verdict::Info } else { Verdict::Fail },
+        headline: "paper figures 3, 4, 5, 6; work-precision diagrams above".into(),
+        tolerance: "–".into(),
+        body,
+        seconds: t0.elapsed().as_secs_f64(),
+    }
 }

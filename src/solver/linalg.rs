@@ -22,8 +22,10 @@ use faer::{Conj, Side};
 
 /// Refinement stops once the relative residual is below this (a few ulps of the entries).
 const REFINE_RTOL: Real = 1e-15;
-/// Above this relative residual after refinement the LDL^T solve is retried by LU.
-const LU_FALLBACK_RTOL: Real = 1e-12;
+/// Above this relative residual after refinement the LDL^T solve is retried by LU: a Newton
+/// step accurate to 1e-9 relative (of a right-hand side that shrinks with the residual) still
+/// reaches the 1e-12 force tolerance in one more step at most.
+const LU_FALLBACK_RTOL: Real = 1e-9;
 /// Above this relative residual a solve is an error (the Newton step would be garbage).
 const ACCEPT_RTOL: Real = 1e-8;
 /// At most this many refinement steps.
@@ -152,9 +154,10 @@ impl SymmetricSolver {
             sym.factorize_numeric_ldlt_scratch::<Real>(par, Default::default())
                 .or(sym.solve_in_place_scratch::<Real>(1, par)),
         );
-        // No expected signs: W may be indefinite (it need only be positive on the null space
-        // of J), and a sign-driven regularisation would replace its legitimate negative
-        // pivots. Only pivots that vanish are regularised; refinement removes the error.
+        // No expected signs: W may be indefinite off the null space of J, and a sign-driven
+        // regularisation would replace its legitimate negative pivots (and the multiplier
+        // pivots -J W^-1 J^T need not be negative either). Only vanishing pivots are
+        // regularised; refinement (or the LU fallback) removes the error.
         let _ = n_primal;
         let reg = LdltRegularization {
             dynamic_regularization_signs: None,
