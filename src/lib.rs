@@ -12,7 +12,10 @@
 //!   decoration of dry foams with Plateau borders);
 //! * [`energy`]: assembly of energy, areas, gradients and Hessians;
 //! * [`solver`]: the sparse KKT Newton minimiser, certification of minima, validity;
-//! * [`observe`]: observables (energy, osmotic pressure, border statistics).
+//! * [`observe`]: observables (energy, osmotic pressure, border statistics, polydispersity);
+//! * [`topology`]: dry T1s and the dry relaxation driver;
+//! * [`sweep`]: liquid-fraction sweeps by box growth, solves with wet merges;
+//! * [`io`]: versioned state files, Surface Evolver export.
 //!
 //! The **harness** ([`harness`]) holds the closed-form results it checks the core against,
 //! the scene files, the command-line runs and the report. The core never imports it.

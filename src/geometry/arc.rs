@@ -46,7 +46,7 @@ fn odd_series(u: Real, k0: u32, w: impl Fn(u32) -> Real) -> Real {
     let mut sum = 0.0;
     let mut k = k0;
     loop {
-        let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+        let sign = if k.is_multiple_of(2) { 1.0 } else { -1.0 };
         let term = sign * w(k) * t;
         sum += term;
         if term.abs() <= 1e-18 * sum.abs() || k > k0 + 30 {

@@ -18,7 +18,12 @@ pub const GATE_AMPLITUDE: Real = 0.05;
 pub const GATE_SEED: u64 = 1;
 
 /// A hexagonal scene (no file): `cells x cells`, unit bubble area.
-pub fn hex_scene(theta_deg: Real, phi: Option<Real>, cells: u32, perturb: Option<(Real, u64)>) -> Scene {
+pub fn hex_scene(
+    theta_deg: Real,
+    phi: Option<Real>,
+    cells: u32,
+    perturb: Option<(Real, u64)>,
+) -> Scene {
     let (amplitude, seed) = perturb.unwrap_or((0.0, 0));
     Scene {
         file: format!("<hexagonal {cells}x{cells}>"),
@@ -38,7 +43,12 @@ pub fn hex_scene(theta_deg: Real, phi: Option<Real>, cells: u32, perturb: Option
 }
 
 /// Run a hexagonal scene; `None` when the foam cannot be built there.
-pub fn solve(theta_deg: Real, phi: Real, cells: u32, perturb: Option<(Real, u64)>) -> Option<RunOutcome> {
+pub fn solve(
+    theta_deg: Real,
+    phi: Real,
+    cells: u32,
+    perturb: Option<(Real, u64)>,
+) -> Option<RunOutcome> {
     run::run(&hex_scene(theta_deg, Some(phi), cells, perturb)).ok()
 }
 
@@ -144,7 +154,7 @@ pub fn phim_from_film(theta_deg: Real) -> Option<Recovered> {
         let (a, la) = pts[pts.len() - 2];
         let (b, lb) = pts[pts.len() - 1];
         let root = b - lb * (b - a) / (lb - la);
-        if !(root > b) {
+        if root.is_nan() || root <= b {
             return None;
         }
         if (root - b) < 1e-4 * root && pts.len() >= 3 {

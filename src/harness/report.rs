@@ -415,6 +415,9 @@ in 0.7-1.1 s; plain `g` 2.5e-9 after 23 s.\n\n\
     }
 }
 
+/// One measured Surface Evolver point: `(method, iterations, cpu_s, |rel_error|)`.
+pub type SePoint = (String, usize, Real, Real);
+
 /// One point of a work-precision diagram.
 #[derive(Clone, Debug)]
 pub struct WorkPoint {
@@ -486,11 +489,7 @@ pub fn work_precision(cells: u32, theta: Real, phi: Real, quick: bool) -> Vec<Wo
 
 /// Surface Evolver's measured points at `(theta, phi, n_bubbles)` from the reference CSV:
 /// `(method, iterations, cpu_s, |rel_error|)`.
-pub fn surface_evolver_points(
-    theta: Real,
-    phi: Real,
-    n_bubbles: usize,
-) -> Vec<(String, usize, Real, Real)> {
+pub fn surface_evolver_points(theta: Real, phi: Real, n_bubbles: usize) -> Vec<SePoint> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("reference-data/surface-evolver/hexagonal-wet-foam.csv");
     let Ok(mut rdr) = csv::Reader::from_path(&path) else {
@@ -515,7 +514,7 @@ pub fn surface_evolver_points(
 fn work_precision_section(opts: &ReportOptions) -> Section {
     let quick = opts.quick;
     let t0 = Instant::now();
-    let mut wp_plots: Vec<(usize, Vec<WorkPoint>, Vec<(String, usize, Real, Real)>)> = Vec::new();
+    let mut wp_plots: Vec<(usize, Vec<WorkPoint>, Vec<SePoint>)> = Vec::new();
     let (theta, phi) = (6.26, 0.03);
     let mut body = format!(
         "Error `|E/E_P - 1|` against wall time at theta = {theta} deg, phi = {phi}, from a 5 % \

@@ -18,10 +18,10 @@ const GROW: Real = 1.25;
 /// Initial step (length units per unit force).
 const H0: Real = 1e-2;
 
-fn normal_matrix(
-    asm: &Assembly,
-    dofs: &Dofs,
-) -> (Vec<(usize, usize, Real)>, Vec<Vec<(usize, Real)>>) {
+/// Lower triplets of `J J^T` and the columns of `J`.
+type NormalMatrix = (Vec<(usize, usize, Real)>, Vec<Vec<(usize, Real)>>);
+
+fn normal_matrix(asm: &Assembly, dofs: &Dofs) -> NormalMatrix {
     let mut by_col: Vec<Vec<(usize, Real)>> = vec![Vec::new(); dofs.n];
     for &(r, c, v) in &asm.jac {
         by_col[c].push((r, v));

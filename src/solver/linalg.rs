@@ -198,11 +198,11 @@ impl SymmetricSolver {
                 break;
             }
         }
-        if !(info.residual <= LU_FALLBACK_RTOL) {
+        if info.residual.is_nan() || info.residual > LU_FALLBACK_RTOL {
             // Ill-conditioned or badly pivoted (LDL^T pivots in AMD order without
             // interchanges): sparse LU with partial pivoting, refined the same way.
             if let Ok((xl, il)) = lu_solve(n, lower, b) {
-                if !(il.residual >= info.residual) {
+                if il.residual < info.residual || info.residual.is_nan() {
                     return Ok((xl, il));
                 }
             }

@@ -77,7 +77,7 @@ pub fn check(net: &Network) -> Validity {
         }
     }
     for (f, a) in net.face_areas().iter().enumerate() {
-        if !(*a > 0.0) {
+        if a.is_nan() || *a <= 0.0 {
             defects.push(Defect::NonPositiveArea { face: f as u32, area: *a });
         }
     }

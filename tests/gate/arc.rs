@@ -94,6 +94,7 @@ fn reference(c: Vec2, alpha: f64, which: usize) -> (f64, [f64; 3], [[f64; 3]; 3]
     let mut g = [0.0; 3];
     let mut h = [[0.0; 3]; 3];
     let mut val = 0.0;
+    #[allow(clippy::needless_range_loop)]
     for i in 0..3 {
         for j in 0..3 {
             let v: [HyperDual64; 3] = std::array::from_fn(|k| {

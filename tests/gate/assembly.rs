@@ -36,6 +36,7 @@ fn max_abs<'a>(it: impl IntoIterator<Item = &'a f64>) -> f64 {
 }
 
 #[test]
+#[allow(clippy::needless_range_loop)]
 fn gradient_jacobian_and_hessian_match_finite_differences() {
     for (theta, cells, seed) in [(10.0, 1, 1), (2.6, 2, 2), (25.0, 2, 3)] {
         let (mut net, t) = perturbed(theta, cells, seed);
