@@ -147,6 +147,7 @@ impl SymmetricSolver {
         }
         let pattern = self.cached.as_ref().expect("cached above");
         let a = pattern.numeric(lower)?;
+
         let sym = &pattern.cholesky;
         let par = faer::get_global_parallelism();
         let mut l_vals = vec![0.0; sym.len_val()];
@@ -201,6 +202,12 @@ impl SymmetricSolver {
         if info.residual.is_nan() || info.residual > LU_FALLBACK_RTOL {
             // Ill-conditioned or badly pivoted (LDL^T pivots in AMD order without
             // interchanges): sparse LU with partial pivoting, refined the same way.
+            if std::env::var_os("WETFOAM_TRACE").is_some() {
+                eprintln!(
+                    "  LDL^T residual {:.1e} after {} refinements: LU fallback",
+                    info.residual, info.refinements
+                );
+            }
             if let Ok((xl, il)) = lu_solve(n, lower, b) {
                 if il.residual < info.residual || info.residual.is_nan() {
                     return Ok((xl, il));
