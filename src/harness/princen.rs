@@ -84,6 +84,8 @@ pub struct EnergyCase {
     pub certified: bool,
     pub iterations: usize,
     pub wall_time_s: Real,
+    /// Why the solve stopped.
+    pub termination: String,
 }
 
 /// Solve the perturbed minimal cell at `(theta, phi)` and compare with Princen.
@@ -105,6 +107,7 @@ pub fn energy_case(theta_deg: Real, phi: Real, cells: u32) -> EnergyCase {
             certified: o.summary.certified_minimum,
             iterations: o.summary.iterations,
             wall_time_s: o.summary.wall_time_s,
+            termination: o.summary.termination.clone(),
         },
         None => EnergyCase {
             theta_deg,
@@ -119,6 +122,7 @@ pub fn energy_case(theta_deg: Real, phi: Real, cells: u32) -> EnergyCase {
             certified: false,
             iterations: 0,
             wall_time_s: 0.0,
+            termination: "not built".into(),
         },
     }
 }

@@ -307,7 +307,7 @@ fn extreme() -> Section {
     let mut body = String::from(
         "Stiff and extreme minimal-cell cases from the 5 % perturbed start. Each converges and \
 is checked against Princen, or the row says what failed.\n\n\
-| case | theta (deg) | phi | E / E_P - 1 | iterations | regularisations | certified | valid | film length |\n|---|---|---|---|---|---|---|---|---|\n",
+| case | theta (deg) | phi | E / E_P - 1 | iterations | certified | valid | film length |\n|---|---|---|---|---|---|---|---|\n",
     );
     let mut ok = true;
     let th299 = 29.9_f64.to_radians();
@@ -327,13 +327,13 @@ is checked against Princen, or the row says what failed.\n\n\
         ok &= good;
         let _ = writeln!(
             body,
-            "| {name} | {theta} | {phi:.3e} | {} | {} | – | {} | {} | {} |{}",
+            "| {name} | {theta} | {phi:.3e} | {} | {} | {} | {} | {} |{}",
             e(c.rel_error),
             c.iterations,
             c.certified,
             c.valid,
             e(film),
-            if good { "" } else { " **fails**" }
+            if good { String::new() } else { format!(" **fails**: {}", c.termination) }
         );
     }
     Section {

@@ -75,6 +75,10 @@ pub enum Termination {
     LinearSolveFailed { message: String },
     /// A non-finite value appeared.
     NonFinite,
+    /// The residual stopped falling at the round-off floor of the geometry, above the
+    /// tolerance: forces on an edge of chord `l` between vertices at coordinates of size `X`
+    /// are only known to `~ eps X / l` (films about to vanish). Not converged.
+    RoundOffFloor { residual: Real, floor: Real },
     /// A film became shorter than `film_stop`: a topological change is due.
     FilmBelowCritical { edge: u32, length: Real },
 }

@@ -38,6 +38,8 @@ const RELEASE_KICK: Real = 1e-2;
 const BLOCKED_STEP: Real = 0.1;
 /// Regularisation after a poor step (units of the tensions over lengths, `W ~ 1`).
 const BLOCKED_DELTA: Real = 1e-1;
+/// A stalled residual within this factor of the round-off floor estimate ends the solve.
+const FLOOR_FACTOR: Real = 10.0;
 /// Iterations without halving the residual that count as a stall.
 const STALL_WINDOW: usize = 10;
 /// Arcs at a vertex closer than this (radians) are held in contact.
@@ -424,6 +426,21 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
                 z = dofs.gather(net);
                 asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
                 continue;
+            }
+        }
+        // Round-off floor: chords are differences of coordinates of size X, so the force on a
+        // chord of length l is known to ~ eps X / l times the tensions.
+        let h = &report.history;
+        if h.len() > STALL_WINDOW && report.max_force_residual > 0.5 * h[h.len() - 1 - STALL_WINDOW]
+        {
+            let x_scale = net.lattice.l1.norm().max(net.lattice.l2.norm());
+            let l_min = net.shortest_chord();
+            let t_max = dofs.tension.iter().fold(0.0, |a: Real, t| a.max(*t));
+            let floor = Real::EPSILON * x_scale / l_min * t_max;
+            if report.max_force_residual <= FLOOR_FACTOR * floor {
+                report.termination =
+                    Termination::RoundOffFloor { residual: report.max_force_residual, floor };
+                break;
             }
         }
         if report.iterations >= params.max_iterations {
