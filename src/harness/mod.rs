@@ -10,6 +10,6 @@ pub mod regress;
 pub mod report;
 pub mod run;
 pub mod scene;
-pub mod sweep_cmd;
 pub mod svg;
+pub mod sweep_cmd;
 pub mod theory;

@@ -24,9 +24,28 @@
 //! [topology]
 //! enabled = false           # hexagonal Princen scenes: a topological change is a failure
 //! ```
+//!
+//! A disordered foam (issue 3) is a periodic Voronoi tessellation relaxed dry with T1s
+//! ([`crate::topology::relax_dry`]) and, for `phi > 0`, decorated with triangular borders:
+//!
+//! ```toml
+//! [foam]
+//! builder = "voronoi"
+//! n_bubbles = 1500          # 10..=100000, in a square box of area n_bubbles * bubble_area
+//! seed = 1                  # every random choice (points, areas)
+//! points = "poisson"        # or "hard-core" with min_distance = 0.6 (of the mean spacing, <= 0.8)
+//! area_distribution = "cells"   # the cells' own areas; or "lognormal" with sigma = 0.5
+//!                               # (of ln A, <= 2), or "bidisperse" with ratio = 4.0 (area
+//!                               # ratio, 1..=100) and fraction = 0.3 (of large bubbles)
+//! bubble_area = 1.0         # mean bubble area
+//! [topology]
+//! enabled = true            # default for voronoi: T1s during the dry relaxation
+//! critical_length = 1e-4    # L_c, relative to sqrt(bubble_area); 0 < L_c < 0.1
+//! ```
 
 use super::theory;
 use crate::math::Real;
+use crate::network::disorder::{AreaDistribution, DisorderSpec, PointProcess};
 use crate::solver::SolverParams;
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -51,7 +70,25 @@ pub enum SceneError {
 pub enum FoamSpec {
     /// `m x n` minimal hexagonal cells.
     Hexagonal { cells: [u32; 2] },
+    /// A periodic Voronoi foam relaxed dry with T1s of critical length `critical_length`
+    /// (in units of `sqrt(bubble_area)`). The critical length lives here rather than in
+    /// [`Scene`] so that the field set of `Scene` (built literally by the Princen checks)
+    /// stays as it was.
+    Voronoi { disorder: DisorderSpec, critical_length: Real },
 }
+
+/// Default minimum distance of hard-core points, in mean spacings (`foam.min_distance`).
+pub const DEFAULT_MIN_DISTANCE: Real = 0.6;
+/// Default lognormal width of `ln A` (`foam.sigma`).
+pub const DEFAULT_SIGMA: Real = 0.5;
+/// Default bidisperse area ratio (`foam.ratio`).
+pub const DEFAULT_RATIO: Real = 4.0;
+/// Default bidisperse number fraction of the large bubbles (`foam.fraction`).
+pub const DEFAULT_FRACTION: Real = 0.3;
+/// Default critical film length `L_c` (`topology.critical_length`), the paper's value.
+pub const DEFAULT_CRITICAL_LENGTH: Real = 1e-4;
+/// Smallest and largest `foam.n_bubbles` of a Voronoi scene (issue 3: N from 10 to 10^5).
+pub const VORONOI_BUBBLES: (i64, i64) = (10, 100_000);
 
 /// Random perturbation of the start.
 #[derive(Clone, Debug, PartialEq)]
@@ -99,6 +136,14 @@ const KNOWN: &[&str] = &[
     "foam.builder",
     "foam.cells",
     "foam.bubble_area",
+    "foam.n_bubbles",
+    "foam.seed",
+    "foam.points",
+    "foam.min_distance",
+    "foam.area_distribution",
+    "foam.sigma",
+    "foam.ratio",
+    "foam.fraction",
     "physics.theta_deg",
     "physics.gamma",
     "physics.phi",
@@ -111,6 +156,7 @@ const KNOWN: &[&str] = &[
     "solver.max_iterations",
     "solver.certify",
     "topology.enabled",
+    "topology.critical_length",
 ];
 
 struct Reader<'a> {
@@ -254,6 +300,118 @@ pub fn apply_overrides(
     Ok(())
 }
 
+/// Keys of the Voronoi builder only.
+const VORONOI_KEYS: &[&str] = &[
+    "foam.n_bubbles",
+    "foam.seed",
+    "foam.points",
+    "foam.min_distance",
+    "foam.area_distribution",
+    "foam.sigma",
+    "foam.ratio",
+    "foam.fraction",
+];
+
+/// An error if `key` is present (it does not belong with the rest of the scene).
+fn reject(r: &mut Reader<'_>, key: &str, expected: &str) -> Result<(), SceneError> {
+    match r.get(key) {
+        None => Ok(()),
+        Some(v) => Err(r.invalid(key, v, expected)),
+    }
+}
+
+/// The `[foam]` keys of `builder = "voronoi"` and `topology.critical_length`.
+fn voronoi_spec(r: &mut Reader<'_>) -> Result<FoamSpec, SceneError> {
+    reject(r, "foam.cells", "only with foam.builder = \"hexagonal\"")?;
+    let (lo, hi) = VORONOI_BUBBLES;
+    let n_bubbles = r
+        .int("foam.n_bubbles", "an integer 10..=100000", |k| (lo..=hi).contains(&k))?
+        .unwrap_or(1500) as usize;
+    let seed = r.int("foam.seed", "a non-negative integer", |s| s >= 0)?.unwrap_or(1) as u64;
+    let points_expected = "\"poisson\" or \"hard-core\"";
+    let points_name = r.string("foam.points", points_expected)?.unwrap_or_else(|| "poisson".into());
+    let min_distance = r.real(
+        "foam.min_distance",
+        "a fraction of the mean spacing, 0 <= d <= 0.8 (random sequential addition jams near 0.83)",
+        |x| (0.0..=0.8).contains(&x),
+    )?;
+    let points = match points_name.as_str() {
+        "poisson" => {
+            if let Some(d) = min_distance {
+                let v = toml::Value::Float(d);
+                return Err(r.invalid(
+                    "foam.min_distance",
+                    &v,
+                    "only with foam.points = \"hard-core\"",
+                ));
+            }
+            PointProcess::Poisson
+        }
+        "hard-core" => {
+            PointProcess::HardCore { min_distance: min_distance.unwrap_or(DEFAULT_MIN_DISTANCE) }
+        }
+        _ => {
+            let v = toml::Value::String(points_name);
+            return Err(r.invalid("foam.points", &v, points_expected));
+        }
+    };
+    let dist_expected = "\"cells\", \"lognormal\" or \"bidisperse\"";
+    let dist_name =
+        r.string("foam.area_distribution", dist_expected)?.unwrap_or_else(|| "cells".into());
+    let sigma = r.real("foam.sigma", "a width of ln A, 0 < sigma <= 2", |x| x > 0.0 && x <= 2.0)?;
+    let ratio =
+        r.real("foam.ratio", "an area ratio 1 <= r <= 100", |x| (1.0..=100.0).contains(&x))?;
+    let fraction =
+        r.real("foam.fraction", "a number fraction 0 < f < 1", |x| x > 0.0 && x < 1.0)?;
+    let stray = |r: &mut Reader<'_>, key: &str, value: Option<Real>, with: &str| match value {
+        None => Ok(()),
+        Some(x) => Err(r.invalid(key, &toml::Value::Float(x), with)),
+    };
+    let areas = match dist_name.as_str() {
+        "cells" => {
+            stray(r, "foam.sigma", sigma, "only with foam.area_distribution = \"lognormal\"")?;
+            stray(r, "foam.ratio", ratio, "only with foam.area_distribution = \"bidisperse\"")?;
+            stray(
+                r,
+                "foam.fraction",
+                fraction,
+                "only with foam.area_distribution = \"bidisperse\"",
+            )?;
+            AreaDistribution::Cells
+        }
+        "lognormal" => {
+            stray(r, "foam.ratio", ratio, "only with foam.area_distribution = \"bidisperse\"")?;
+            stray(
+                r,
+                "foam.fraction",
+                fraction,
+                "only with foam.area_distribution = \"bidisperse\"",
+            )?;
+            AreaDistribution::Lognormal { sigma: sigma.unwrap_or(DEFAULT_SIGMA) }
+        }
+        "bidisperse" => {
+            stray(r, "foam.sigma", sigma, "only with foam.area_distribution = \"lognormal\"")?;
+            AreaDistribution::Bidisperse {
+                ratio: ratio.unwrap_or(DEFAULT_RATIO),
+                fraction: fraction.unwrap_or(DEFAULT_FRACTION),
+            }
+        }
+        _ => {
+            let v = toml::Value::String(dist_name);
+            return Err(r.invalid("foam.area_distribution", &v, dist_expected));
+        }
+    };
+    let critical_length = r
+        .real(
+            "topology.critical_length",
+            "a length 0 < L_c < 0.1 (units of the bubble size)",
+            |x| x > 0.0 && x < 0.1,
+        )?
+        .unwrap_or(DEFAULT_CRITICAL_LENGTH);
+    let disorder = DisorderSpec { n_bubbles, seed, points, areas };
+    Ok(FoamSpec::Voronoi { disorder, critical_length })
+}
+
 /// Read and validate a scene file with overrides.
 pub fn load(path: &Path, sets: &[String]) -> Result<Scene, SceneError> {
     let file = path.display().to_string();
@@ -274,9 +432,14 @@ pub fn parse(file: &str, text: &str, sets: &[String]) -> Result<Scene, SceneErro
     let name = r.string("name", "a string")?.unwrap_or_else(|| {
         Path::new(file).file_stem().map_or("scene".into(), |s| s.to_string_lossy().into_owned())
     });
-    let builder = r.string("foam.builder", "\"hexagonal\"")?.unwrap_or_else(|| "hexagonal".into());
+    let builder = r
+        .string("foam.builder", "\"hexagonal\" or \"voronoi\"")?
+        .unwrap_or_else(|| "hexagonal".into());
     let foam = match builder.as_str() {
         "hexagonal" | "hex-cell" | "hex-lattice" => {
+            for key in VORONOI_KEYS {
+                reject(&mut r, key, "only with foam.builder = \"voronoi\"")?;
+            }
             let cells = match r.get("foam.cells") {
                 None => [1, 1],
                 Some(v) => {
@@ -292,10 +455,16 @@ pub fn parse(file: &str, text: &str, sets: &[String]) -> Result<Scene, SceneErro
                     [ints[0] as u32, ints[1] as u32]
                 }
             };
+            reject(&mut r, "topology.critical_length", "only with foam.builder = \"voronoi\"")?;
             FoamSpec::Hexagonal { cells }
         }
+        "voronoi" => voronoi_spec(&mut r)?,
         _ => {
-            return Err(r.invalid("foam.builder", &toml::Value::String(builder), "\"hexagonal\""));
+            return Err(r.invalid(
+                "foam.builder",
+                &toml::Value::String(builder),
+                "\"hexagonal\" or \"voronoi\"",
+            ));
         }
     };
     let bubble_area = r.real("foam.bubble_area", "a positive number", |x| x > 0.0)?.unwrap_or(1.0);
@@ -374,7 +543,9 @@ pub fn parse(file: &str, text: &str, sets: &[String]) -> Result<Scene, SceneErro
     if let Some(c) = r.boolean("solver.certify")? {
         solver.certify = c;
     }
-    let topology = r.boolean("topology.enabled")?.unwrap_or(false);
+    // A Voronoi foam relaxes with T1s unless told not to; a hexagonal one has none.
+    let topology_default = matches!(foam, FoamSpec::Voronoi { .. });
+    let topology = r.boolean("topology.enabled")?.unwrap_or(topology_default);
     let scene = Scene {
         file: file.to_string(),
         name,

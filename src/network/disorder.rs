@@ -185,7 +185,8 @@ pub fn draw_areas(dist: &AreaDistribution, n: usize, seed: u64) -> Option<Vec<Re
             (0..n).map(|_| (sigma * standard_normal(&mut rng)).exp()).collect()
         }
         AreaDistribution::Bidisperse { ratio, fraction } => {
-            let k = if n >= 2 { ((fraction * n as Real).round() as usize).clamp(1, n - 1) } else { 0 };
+            let k =
+                if n >= 2 { ((fraction * n as Real).round() as usize).clamp(1, n - 1) } else { 0 };
             let mut a = vec![1.0; n];
             let mut idx: Vec<usize> = (0..n).collect();
             for i in 0..k {
@@ -213,10 +214,14 @@ pub fn voronoi_dry(spec: &DisorderSpec) -> Result<Network, DisorderError> {
     let points = spec.points()?;
     let lat = spec.lattice();
     let (n, seed) = (spec.n_bubbles, spec.seed);
-    let vd = voronoi::periodic_voronoi(&lat, &points)
-        .map_err(|source| DisorderError::Voronoi { n, seed, source })?;
+    let vd = voronoi::periodic_voronoi(&lat, &points).map_err(|source| DisorderError::Voronoi {
+        n,
+        seed,
+        source,
+    })?;
     let mut net = Network::dry_from_graph(&vd.graph);
-    let cell_areas: Vec<Real> = net.faces.iter().map(|f| net.loop_polygon_area(f.loops[0])).collect();
+    let cell_areas: Vec<Real> =
+        net.faces.iter().map(|f| net.loop_polygon_area(f.loops[0])).collect();
     let mut targets = match draw_areas(&spec.areas, cell_areas.len(), seed) {
         None => cell_areas.clone(),
         Some(mut drawn) => {
@@ -277,7 +282,8 @@ mod tests {
             assert!((p / exact - 1.0).abs() < P_SAMPLE_RTOL, "sigma {sigma}: {p} vs {exact}");
         }
         let (r, f) = (10.0, 0.3);
-        let a = draw_areas(&AreaDistribution::Bidisperse { ratio: r, fraction: f }, 1000, 2).unwrap();
+        let a =
+            draw_areas(&AreaDistribution::Bidisperse { ratio: r, fraction: f }, 1000, 2).unwrap();
         let large = a.iter().filter(|&&x| x > 1.0).count();
         assert_eq!(large, 300);
         let exact = (1.0 - f + f * r as Real).sqrt() / (1.0 - f + f * r.sqrt()) - 1.0;
@@ -291,7 +297,8 @@ mod tests {
             AreaDistribution::Lognormal { sigma: 0.5 },
             AreaDistribution::Bidisperse { ratio: 4.0, fraction: 0.5 },
         ] {
-            let spec = DisorderSpec { n_bubbles: 200, seed: 9, points: PointProcess::Poisson, areas };
+            let spec =
+                DisorderSpec { n_bubbles: 200, seed: 9, points: PointProcess::Poisson, areas };
             let a = voronoi_dry(&spec).unwrap();
             let b = voronoi_dry(&spec).unwrap();
             assert_eq!(a, b);
@@ -307,8 +314,14 @@ mod tests {
     fn bad_parameters_are_named() {
         let bad = [
             DisorderSpec { n_bubbles: 0, ..Default::default() },
-            DisorderSpec { points: PointProcess::HardCore { min_distance: 0.95 }, ..Default::default() },
-            DisorderSpec { areas: AreaDistribution::Lognormal { sigma: -1.0 }, ..Default::default() },
+            DisorderSpec {
+                points: PointProcess::HardCore { min_distance: 0.95 },
+                ..Default::default()
+            },
+            DisorderSpec {
+                areas: AreaDistribution::Lognormal { sigma: -1.0 },
+                ..Default::default()
+            },
             DisorderSpec {
                 areas: AreaDistribution::Bidisperse { ratio: 2.0, fraction: 1.0 },
                 ..Default::default()

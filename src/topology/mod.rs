@@ -7,20 +7,31 @@
 //!
 //! # The dry relaxation
 //!
-//! Newton's step guard lets a chord shrink by at most `max_chord_change` (one half) per
-//! iteration, so a film on its way through zero length reaches `L_c` within about
-//! `log2(l / L_c) ~ 12` iterations and would then shrink geometrically for ever. The driver
-//! therefore minimises in rounds of at most [`TopologyParams::round_iterations`] iterations;
-//! after each round every film shorter than `L_c` is flipped (a vertex-disjoint set at a time,
-//! shortest first), and the rounds go on until a round converges with no film below `L_c`.
-//! The converged state is then re-solved once with the caller's parameters, which certifies
-//! it (a strict constrained local minimum, [`crate::solver::certify`]).
+//! Newton's step guard scales the whole step so that no chord changes by more than the
+//! fraction `max_chord_change` in one iteration. A film on its way through zero length thus
+//! shrinks geometrically and would never be flipped by the solver alone; the driver
+//! minimises in rounds that stop as soon as a film's chord is below `L_c` (the solver's
+//! `film_stop`) or after [`TopologyParams::round_iterations`] iterations, and after each
+//! round flips every film shorter than `L_c` (a set of films with no vertex in common,
+//! shortest first). The rounds go on until one converges with no film below `L_c`; that state
+//! is re-solved once with the caller's parameters, which certifies it (a strict constrained
+//! local minimum, [`crate::solver::certify`]).
+//!
+//! The same guard makes every new film (born `3 L_c` long) throttle the whole foam while it
+//! grows, and far from equilibrium such a film can be crushed whichever way it is flipped;
+//! an edge flipped again gets a new film twice as long each time (up to `2^MAX_DOUBLINGS`
+//! times), see [`flip_short_films_with_history`]. The rounds use a larger chord-change
+//! fraction ([`TopologyParams::round_chord_change`]) than the caller's.
 //!
 //! A start far from its targets (drawn areas on Voronoi cells, up to a factor 30 off) is
 //! taken there in stages: the targets go from the start's areas `a` to the final `A` along
 //! `a^(1 - s) A^s` (renormalised to the box), each stage changing no area by more than the
 //! factor [`TopologyParams::max_stage_ratio`], each relaxed with T1s; the final stage has the
 //! final targets bit for bit. A T1 itself never changes a target.
+//!
+//! Measured cost (one core, release): 400 Poisson-Voronoi bubbles 12 T1s and 159 Newton
+//! iterations (about 1 s); most of it is the throttled growth of new films, the solver's
+//! iterations themselves cost about 6 ms at N = 400 and 25 ms at N = 1500.
 //!
 //! Entry points: [`relax_dry`], [`TopologyParams`], [`RelaxReport`], [`short_films`],
 //! [`t1::t1`], [`TopologyError`].
@@ -45,6 +56,10 @@ pub enum TopologyError {
     NotThreeFold { vertex: u32, degree: usize, faces: Vec<u32> },
     #[error("the dry relaxation needs a dry foam: face {face} is a Plateau border (phi = {phi})")]
     NotDry { face: u32, phi: Real },
+    #[error("face {face} has area {area} and target {target}: both must be positive")]
+    BadArea { face: u32, area: Real, target: Real },
+    #[error("network invariant broken after T1s on edges {edges:?}: {message}")]
+    Invariant { edges: Vec<u32>, message: String },
     #[error("invalid topology parameter {name} = {value}: expected {expected}")]
     InvalidParameter { name: &'static str, value: Real, expected: &'static str },
 }
@@ -59,14 +74,29 @@ pub struct TopologyParams {
     /// Length of the film a T1 creates, in units of `L_c`; range `(1, 100]`, default 3: long
     /// enough not to flip straight back, short enough to be a small perturbation.
     pub new_length_factor: Real,
-    /// Newton iterations per round before the films are checked (default 20: a film reaches
-    /// `L_c` from `O(1)` in about 12 guarded steps).
+    /// Newton iterations per round (default 20). A round also ends as soon as a film's chord
+    /// falls below `L_c` (the solver's `film_stop`); the cap restarts Newton (fresh
+    /// multipliers and regularisation) on a slow stretch. Measured on 400-bubble foams: caps
+    /// of 8, 20 and 50 cost the same within 10 %. Without `film_stop` a round of 20 let
+    /// collapsing films reach 1e-10, where the KKT solves fall back to LU and the relaxation
+    /// took 5 to 30 times longer.
     pub round_iterations: usize,
+    /// The solver's `max_chord_change` during the rounds (default 0.95, range `(0, 1)`):
+    /// the step guard scales the *whole* Newton step so that no chord changes by more than
+    /// this fraction, and a film born `3 L_c` long must grow by a factor ~1000. At 0.5 a
+    /// 400-bubble Poisson foam took 431 iterations, at 0.95 159 (measured). The final,
+    /// certifying solve uses the caller's value.
+    pub round_chord_change: Real,
     /// Cap on the rounds (default 400); reaching it ends the relaxation unconverged.
     pub max_rounds: usize,
     /// Largest factor by which one stage of the area continuation changes a target (default
-    /// 1.5; more than 1).
+    /// 2; more than 1). Measured on lognormal and bidisperse foams of 400 bubbles, factors
+    /// 1.2 to 3 cost the same within 30 % (Newton copes with large area changes; what costs
+    /// is the T1s).
     pub max_stage_ratio: Real,
+    /// Run [`Network::check_invariants`] after every batch of T1s (default: in debug builds;
+    /// the gate turns it on).
+    pub verify: bool,
 }
 
 impl Default for TopologyParams {
@@ -75,8 +105,10 @@ impl Default for TopologyParams {
             critical_length: 1e-4,
             new_length_factor: 3.0,
             round_iterations: 20,
+            round_chord_change: 0.95,
             max_rounds: 400,
-            max_stage_ratio: 1.5,
+            max_stage_ratio: 2.0,
+            verify: cfg!(debug_assertions),
         }
     }
 }
@@ -89,7 +121,8 @@ impl TopologyParams {
 
     /// Check every field against its documented range.
     pub fn validate(&self) -> Result<(), TopologyError> {
-        let bad = |name, value, expected| Err(TopologyError::InvalidParameter { name, value, expected });
+        let bad =
+            |name, value, expected| Err(TopologyError::InvalidParameter { name, value, expected });
         if !(self.critical_length > 0.0 && self.critical_length < 0.1) {
             return bad("critical_length", self.critical_length, "a length in (0, 0.1)");
         }
@@ -98,6 +131,9 @@ impl TopologyParams {
         }
         if self.round_iterations == 0 {
             return bad("round_iterations", 0.0, "at least 1");
+        }
+        if !(self.round_chord_change > 0.0 && self.round_chord_change < 1.0) {
+            return bad("round_chord_change", self.round_chord_change, "a fraction in (0, 1)");
         }
         if self.max_rounds == 0 {
             return bad("max_rounds", 0.0, "at least 1");
@@ -136,6 +172,11 @@ pub struct RelaxReport {
     pub stages: usize,
     /// Shortest film of the final state.
     pub min_film_length: Real,
+    /// Largest area change made by one T1 itself (before the next solve), over all T1s.
+    pub max_t1_area_change: Real,
+    /// Largest `area_change / (l_old + l_new)` of one T1: the length of the adjacent films'
+    /// lever, `O(film length)` (the area moved is a thin sliver along them).
+    pub max_t1_area_ratio: Real,
     pub wall_time_s: Real,
 }
 
@@ -148,12 +189,14 @@ impl RelaxReport {
     }
 }
 
-/// Films shorter than `lc` (arc length), shortest first (ties by edge id).
+/// Films whose chord is shorter than `lc`, shortest first (ties by edge id). The chord, as
+/// in the solver's `film_stop`: below `L_c` a film's arc and chord differ by the factor
+/// `alpha / sin(alpha) = 1 + O(alpha^2)`, and the two tests must agree.
 pub fn short_films(net: &Network, lc: Real) -> Vec<(EdgeId, Real)> {
     let mut out: Vec<(EdgeId, Real)> = (0..net.n_edges() as u32)
         .map(EdgeId)
         .filter(|&e| net.edge_kind(e) == EdgeKind::Film)
-        .map(|e| (e, net.edge_length(e)))
+        .map(|e| (e, net.edge_chord(e).norm()))
         .filter(|&(_, l)| l < lc)
         .collect();
     out.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
@@ -163,7 +206,27 @@ pub fn short_films(net: &Network, lc: Real) -> Vec<(EdgeId, Real)> {
 /// Flip every film shorter than `lc` that does not share a vertex (or an adjacent film) with
 /// one flipped before it in this call, shortest first. Returns the events; stops at the first
 /// error (the events before it stay made).
-pub fn flip_short_films(net: &mut Network, params: &TopologyParams) -> Result<Vec<T1Event>, TopologyError> {
+pub fn flip_short_films(
+    net: &mut Network,
+    params: &TopologyParams,
+) -> Result<Vec<T1Event>, TopologyError> {
+    flip_short_films_with_history(net, params, &mut vec![0; net.n_edges()])
+}
+
+/// Doublings of the new film length for an edge flipped again and again (at most
+/// `2^MAX_DOUBLINGS` times the usual length, 0.019 for `L_c = 1e-4`).
+pub const MAX_DOUBLINGS: u32 = 6;
+
+/// [`flip_short_films`], the `k`-th flip of the same edge (counted in `flips`) making a film
+/// `2^min(k, MAX_DOUBLINGS)` times longer. Far from equilibrium the Newton step moves the
+/// vertices by much more than `3 L_c`: a new film that short is crushed whichever way it is
+/// flipped (measured: a 400-bubble lognormal foam flipped one film back and forth 390 times),
+/// and while it lives the step guard throttles the whole foam's step to its size.
+pub fn flip_short_films_with_history(
+    net: &mut Network,
+    params: &TopologyParams,
+    flips: &mut [u32],
+) -> Result<Vec<T1Event>, TopologyError> {
     let lc = params.critical_length;
     let mut touched: Vec<bool> = vec![false; net.n_vertices()];
     let mut events = Vec::new();
@@ -182,10 +245,12 @@ pub fn flip_short_films(net: &mut Network, params: &TopologyParams) -> Result<Ve
             continue;
         }
         // Still short (an earlier flip may have moved an end)?
-        if net.edge_length(e) >= lc {
+        if net.edge_chord(e).norm() >= lc {
             continue;
         }
-        let ev = t1(net, e, std::env::var("NL").ok().and_then(|s| s.parse().ok()).unwrap_or(params.new_length_factor * lc))?;
+        let k = flips[e.idx()].min(MAX_DOUBLINGS);
+        let ev = t1(net, e, params.new_length_factor * lc * Real::from(1u32 << k))?;
+        flips[e.idx()] += 1;
         events.push(ev);
         for v in around {
             touched[v.idx()] = true;
@@ -224,24 +289,29 @@ pub fn relax_dry(
     }
     let final_targets: Vec<Real> = net.faces.iter().filter_map(|f| f.target()).collect();
     let areas: Vec<Real> = net.face_areas();
+    for (f, (&a, &t)) in areas.iter().zip(&final_targets).enumerate() {
+        if !(a > 0.0 && a.is_finite() && t > 0.0 && t.is_finite()) {
+            return Err(TopologyError::BadArea { face: f as u32, area: a, target: t });
+        }
+    }
     // Stages of the area continuation.
-    let worst = areas
-        .iter()
-        .zip(&final_targets)
-        .map(|(a, t)| (t / a).ln().abs())
-        .fold(0.0, Real::max);
+    let worst =
+        areas.iter().zip(&final_targets).map(|(a, t)| (t / a).ln().abs()).fold(0.0, Real::max);
     let stages = ((worst / topo.max_stage_ratio.ln()).ceil() as usize).max(1);
-    let env = |k: &str, d: Real| std::env::var(k).ok().and_then(|s| s.parse().ok()).unwrap_or(d);
     let round_params = SolverParams {
-        max_iterations: env("RI", topo.round_iterations as Real) as usize,
+        max_iterations: topo.round_iterations,
         certify: false,
-        max_chord_change: env("MCC", params.max_chord_change),
+        max_chord_change: topo.round_chord_change,
+        film_stop: topo.critical_length,
         ..params.clone()
     };
     let mut t1_count = 0;
     let mut rounds = 0;
     let mut iterations = 0;
     let mut termination = RelaxTermination::Converged;
+    let mut max_t1_area_change: Real = 0.0;
+    let mut max_t1_area_ratio: Real = 0.0;
+    let mut flips: Vec<u32> = vec![0; net.n_edges()];
     let mut last: Option<SolveReport> = None;
     'stages: for k in 1..=stages {
         if k == stages {
@@ -264,17 +334,18 @@ pub fn relax_dry(
             rounds += 1;
             let rep = solver::minimise(net, tensions, &round_params);
             iterations += rep.iterations;
-            let events = flip_short_films(net, topo)?;
+            let events = flip_short_films_with_history(net, topo, &mut flips)?;
             t1_count += events.len();
-            if std::env::var_os("WETFOAM_RELAX_TRACE").is_some() {
-                eprintln!(
-                    "round {rounds} stage {k}: its {} {:?} res {:.2e} area {:.2e} t1 {} min film {:.2e} regs {}",
-                    rep.iterations, rep.termination, rep.max_force_residual, rep.max_area_error,
-                    events.len(), net.shortest_chord(), rep.regularisations
-                );
-                for ev in &events {
-                    eprintln!("   t1 edge {} lost {:?} gained {:?} old {:.2e}", ev.edge.0, ev.lost, ev.gained, ev.old_length);
-                }
+            for ev in &events {
+                max_t1_area_change = max_t1_area_change.max(ev.area_change);
+                max_t1_area_ratio =
+                    max_t1_area_ratio.max(ev.area_change / (ev.old_length + ev.new_length));
+            }
+            if topo.verify && !events.is_empty() {
+                net.check_invariants().map_err(|err| TopologyError::Invariant {
+                    edges: events.iter().map(|ev| ev.edge.0).collect(),
+                    message: err.to_string(),
+                })?;
             }
             if !events.is_empty() {
                 last = Some(rep);
@@ -282,11 +353,20 @@ pub fn relax_dry(
             }
             let converged = rep.converged();
             let term = rep.termination.clone();
+            let rep_iterations = rep.iterations;
             last = Some(rep);
             if converged {
                 break;
             }
-            if term != Termination::MaxIterations {
+            // A round cut short by a failed line search or linear solve after some progress is
+            // retried from where it stopped (fresh multipliers, fresh regularisation); one that
+            // made no progress, or a non-finite state, ends the relaxation.
+            let retry = match term {
+                Termination::MaxIterations => true,
+                Termination::NonFinite => false,
+                _ => rep_iterations > 0,
+            };
+            if !retry {
                 termination = RelaxTermination::SolverFailed { termination: term };
                 break 'stages;
             }
@@ -319,6 +399,8 @@ pub fn relax_dry(
         iterations,
         stages,
         min_film_length,
+        max_t1_area_change,
+        max_t1_area_ratio,
         wall_time_s: start.elapsed().as_secs_f64(),
     })
 }

@@ -25,10 +25,11 @@
 //! The new film is straight, centred on the old film's midpoint `m`, perpendicular to it, of
 //! length `l_new` (a few `L_c`): `u = m + (l_new / 2) nu`, `v = m - (l_new / 2) nu` with `nu` the
 //! unit normal on A's side. The four other arcs keep their half-angles. Image shifts are kept
-//! consistent by re-representing `v` in `u`'s frame first ([`rebase`]); the two vertices are
-//! wrapped back into the fundamental cell at the end. No target area changes; the areas
-//! themselves move by `O(l_old + l_new)` times the length of the adjacent films' sagitta change
-//! (measured in the gate), and the next solve restores them.
+//! consistent by re-representing `v` in `u`'s frame first; the two vertices are wrapped back
+//! into the fundamental cell at the end. No target area changes. The areas of A, B, C and D
+//! move by a thin sliver along the four adjacent films, about `(l_old + l_new)` times an
+//! adjacent film's length ([`T1Event::area_change`], bounded in the gate), and the next solve
+//! restores them.
 //!
 //! Entry points: [`t1`] (checks everything before touching the network: on error the network
 //! is unchanged) and [`T1Event`].
@@ -50,30 +51,15 @@ pub struct T1Event {
     pub new_length: Real,
     /// The new film's end vertices: `u` (on A's side) then `v` (on B's side).
     pub vertices: [VertexId; 2],
+    /// Largest change of the area of A, B, C or D made by the flip itself (the only faces it
+    /// touches), `O((l_old + l_new) x adjacent film length)`.
+    pub area_change: Real,
 }
 
-/// Re-represent vertex `v` by its image `x_v + shift(k)`: the geometry is unchanged, every
-/// half-edge leaving `v` gets `k` added to its image shift and every one arriving `k`
-/// subtracted (an edge from `v` to itself keeps its shift).
-pub fn rebase(net: &mut Network, v: VertexId, k: Shift) {
-    if k == Shift::ZERO {
-        return;
-    }
-    let d = net.lattice.shift(k);
-    net.positions[v.idx()] += d;
-    for e in &mut net.edges {
-        if e.tail == v {
-            e.shift = e.shift + k;
-        }
-        if e.head == v {
-            e.shift = e.shift - k;
-        }
-    }
-}
-
-/// Rebase only the edges listed (the vertex's own edges), cheaper than [`rebase`] on a big
-/// network.
-fn rebase_local(net: &mut Network, v: VertexId, k: Shift, edges: &[EdgeId]) {
+/// Re-represent vertex `v` by its image `x_v + shift(k)`: the geometry is unchanged; each of
+/// the listed edges (they must include all of `v`'s) leaving `v` gets `k` added to its image
+/// shift and each arriving `k` subtracted (an edge from `v` to itself keeps its shift).
+fn rebase(net: &mut Network, v: VertexId, k: Shift, edges: &[EdgeId]) {
     if k == Shift::ZERO {
         return;
     }
@@ -103,9 +89,8 @@ fn prev3(net: &Network, h: HalfEdgeId) -> HalfEdgeId {
 fn degree(net: &Network, v: VertexId) -> usize {
     // Around a vertex o -> next(twin(o)) cycles through its outgoing half-edges.
     let start = net.edges.iter().position(|e| e.tail == v).map(|e| EdgeId(e as u32).half(0));
-    let start = start.or_else(|| {
-        net.edges.iter().position(|e| e.head == v).map(|e| EdgeId(e as u32).half(1))
-    });
+    let start = start
+        .or_else(|| net.edges.iter().position(|e| e.head == v).map(|e| EdgeId(e as u32).half(1)));
     match start {
         None => 0,
         Some(s) => net.rotation(s).len(),
@@ -177,11 +162,12 @@ pub fn t1(net: &mut Network, e: EdgeId, new_length: Real) -> Result<T1Event, Top
         return Err(degenerate("a dry T1 needs four bubbles around the film", faces));
     }
     let old_length = net.edge_length(e);
+    let areas_before: Vec<Real> = faces.iter().map(|&f| net.face_area(f)).collect();
 
     // Geometry in u's frame: bring v next to u (then the film's shift is zero).
     let local: Vec<EdgeId> = edges.to_vec();
     let s_h = net.shift(h);
-    rebase_local(net, v, s_h, &local);
+    rebase(net, v, s_h, &local);
     debug_assert_eq!(net.shift(h), Shift::ZERO);
     let c_h = net.chord(h);
     let len = c_h.norm();
@@ -222,8 +208,20 @@ pub fn t1(net: &mut Network, e: EdgeId, new_length: Real) -> Result<T1Event, Top
     // Wrap both vertices back into the fundamental cell.
     for w in [u, v] {
         let (_, k) = net.lattice.wrap(&net.positions[w.idx()]);
-        rebase_local(net, w, -k, &local);
+        rebase(net, w, -k, &local);
     }
-    Ok(T1Event { edge: e, lost: [a, b], gained: [c, d], old_length, new_length, vertices: [u, v] })
+    let area_change = faces
+        .iter()
+        .zip(&areas_before)
+        .map(|(&f, before)| (net.face_area(f) - before).abs())
+        .fold(0.0, Real::max);
+    Ok(T1Event {
+        edge: e,
+        lost: [a, b],
+        gained: [c, d],
+        old_length,
+        new_length,
+        vertices: [u, v],
+        area_change,
+    })
 }
-
