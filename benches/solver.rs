@@ -63,7 +63,7 @@ fn kernels(c: &mut Criterion) {
     let rhs = vec![1.0; n + m];
     let mut s = wetfoam::solver::linalg::SymmetricSolver::new();
     c.bench_function("kkt_factor_solve/lattice16", |b| {
-        b.iter(|| black_box(s.solve_kkt(n + m, n, &t3, &rhs).map(|x| x.1.residual)))
+        b.iter(|| black_box(s.solve_kkt(n + m, n, &t3, &rhs, true).map(|x| x.1.residual)))
     });
 }
 

@@ -219,11 +219,20 @@ fn main() -> ExitCode {
                 eprintln!("error: --from {from} --to {to} --step {step}: expected 0 < from <= to < 1 and step > 0");
                 return ExitCode::from(EXIT_BAD_INPUT);
             }
-            let params = wetfoam::sweep::SweepParams { phi_start: from, phi_end: to, step, ..Default::default() };
+            let params = wetfoam::sweep::SweepParams {
+                phi_start: from,
+                phi_end: to,
+                step,
+                ..Default::default()
+            };
             match wetfoam::harness::sweep_cmd::run_sweep(&sc, &params, &out) {
                 Ok(wetfoam::sweep::SweepStop::Completed) => ExitCode::from(EXIT_OK),
                 Ok(stop) => {
-                    eprintln!("error: {}: sweep stopped: {stop:?} (rows so far in {})", sc.file, out.join("sweep.csv").display());
+                    eprintln!(
+                        "error: {}: sweep stopped: {stop:?} (rows so far in {})",
+                        sc.file,
+                        out.join("sweep.csv").display()
+                    );
                     ExitCode::from(EXIT_FAILED)
                 }
                 Err(e) => {

@@ -23,9 +23,9 @@ use faer::{Conj, Side};
 /// Refinement stops once the relative residual is below this (a few ulps of the entries).
 const REFINE_RTOL: Real = 1e-15;
 /// Above this relative residual after refinement the LDL^T solve is retried by LU: a Newton
-/// step accurate to 1e-9 relative (of a right-hand side that shrinks with the residual) still
+/// step accurate to 1e-8 relative (of a right-hand side that shrinks with the residual) still
 /// reaches the 1e-12 force tolerance in one more step at most.
-const LU_FALLBACK_RTOL: Real = 1e-9;
+const LU_FALLBACK_RTOL: Real = 1e-8;
 /// Above this relative residual a solve is an error (the Newton step would be garbage).
 const ACCEPT_RTOL: Real = 1e-8;
 /// At most this many refinement steps.
@@ -140,6 +140,7 @@ impl SymmetricSolver {
         n_primal: usize,
         lower: &[(usize, usize, Real)],
         b: &[Real],
+        allow_lu: bool,
     ) -> Result<(Vec<Real>, SolveInfo), LinalgError> {
         let key = pattern_hash(n, lower);
         if self.cached.as_ref().map(|c| c.key) != Some(key) {
@@ -199,7 +200,7 @@ impl SymmetricSolver {
                 break;
             }
         }
-        if info.residual.is_nan() || info.residual > LU_FALLBACK_RTOL {
+        if allow_lu && (info.residual.is_nan() || info.residual > LU_FALLBACK_RTOL) {
             // Ill-conditioned or badly pivoted (LDL^T pivots in AMD order without
             // interchanges): sparse LU with partial pivoting, refined the same way.
             if std::env::var_os("WETFOAM_TRACE").is_some() {

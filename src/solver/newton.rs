@@ -23,6 +23,8 @@ const CURVATURE: Real = 1e-10;
 /// Smallest regularisation when the curvature test fails (units of the tensions over
 /// lengths, `W ~ 1`).
 const DELTA_MIN: Real = 1e-4;
+/// Regularisation from which a failed LDL^T solve falls back to LU.
+const LU_DELTA: Real = 1e-2;
 /// Growth of the regularisation between attempts.
 const DELTA_GROWTH: Real = 8.0;
 /// Opening left by the projection of a trial step whose tangents swapped at a vertex:
@@ -463,7 +465,9 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
         let mut delta = delta_floor;
         let (dz, p_new) = loop {
             let t = kkt_triplets(&hess, &cons.jac, n, nc, delta);
-            match solver.solve_kkt(n + nc, n, &t, &rhs) {
+            // LU with pivoting only once a regularised LDL^T has failed too: near convergence
+            // an unpivoted LDL^T can lose accuracy, and a small `delta` (cheaper) restores it.
+            match solver.solve_kkt(n + nc, n, &t, &rhs, delta >= LU_DELTA) {
                 Ok((x, _)) => {
                     let dz = x[..n].to_vec();
                     let wdz = sym_matvec(n, &hess, &dz);

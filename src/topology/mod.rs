@@ -359,11 +359,14 @@ pub fn relax_dry(
                 break;
             }
             // A round cut short by a failed line search or linear solve after some progress is
-            // retried from where it stopped (fresh multipliers, fresh regularisation); one that
-            // made no progress, or a non-finite state, ends the relaxation.
+            // retried from where it stopped (fresh multipliers, fresh regularisation). A round
+            // that made no progress, a non-finite state, or a residual stuck at the round-off
+            // floor of the geometry (above the tolerance: at N = 1e4 the coordinates reach 100
+            // and a 1e-3 film's forces are known to ~1e-11; measured, the default 1e-12 E/N
+            // is then out of reach) ends the relaxation.
             let retry = match term {
                 Termination::MaxIterations => true,
-                Termination::NonFinite => false,
+                Termination::NonFinite | Termination::RoundOffFloor { .. } => false,
                 _ => rep_iterations > 0,
             };
             if !retry {

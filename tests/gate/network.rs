@@ -1,7 +1,7 @@
 //! Network structure: invariants of the builders, Euler's formula on the torus, seeded
 //! determinism of the perturbation, Voronoi-built dry networks.
 
-use wetfoam::network::{hex, perturb::perturb, voronoi, EdgeKind, EdgeId, Network};
+use wetfoam::network::{hex, perturb::perturb, voronoi, EdgeId, EdgeKind, Network};
 
 fn counts(net: &Network) -> (usize, usize, usize) {
     (net.n_vertices(), net.n_edges(), net.faces.len())
@@ -19,8 +19,9 @@ fn hexagonal_builders_satisfy_invariants() {
         // Every dry vertex became a triangle: 3 corners, 3 sides, one border.
         assert_eq!(counts(&wet), (6 * nb, 9 * nb, 3 * nb));
         assert_eq!(wet.n_bubbles(), nb);
-        let films =
-            (0..wet.n_edges()).filter(|&e| wet.edge_kind(EdgeId(e as u32)) == EdgeKind::Film).count();
+        let films = (0..wet.n_edges())
+            .filter(|&e| wet.edge_kind(EdgeId(e as u32)) == EdgeKind::Film)
+            .count();
         assert_eq!(films, 3 * nb);
         // Euler characteristic of the torus: V - E + F = 0.
         let (v, e, f) = counts(&wet);
