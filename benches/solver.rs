@@ -67,9 +67,22 @@ fn kernels(c: &mut Criterion) {
     });
 }
 
+fn voronoi(c: &mut Criterion) {
+    use wetfoam::math::{Lattice, Vec2};
+    use wetfoam::network::voronoi;
+    for n in [1500usize, 10_000] {
+        let l = (n as f64).sqrt();
+        let lat = Lattice::new(Vec2::new(l, 0.0), Vec2::new(0.0, l));
+        let pts = voronoi::poisson_points(&lat, n, 1);
+        c.bench_function(&format!("periodic_voronoi/{n}"), |b| {
+            b.iter(|| black_box(voronoi::periodic_voronoi(&lat, &pts).map(|d| d.graph.edges.len())))
+        });
+    }
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20);
-    targets = solves, kernels
+    targets = solves, kernels, voronoi
 }
 criterion_main!(benches);

@@ -864,24 +864,4 @@ mod tests {
             Err(VoronoiError::NonFinitePoint { index: 7 })
         ));
     }
-
-    /// Run time report: `cargo test --release --lib voronoi::tests::timing -- --ignored --nocapture`.
-    #[test]
-    #[ignore]
-    fn timing() {
-        for lat in [square(1.0), rhombic(1.0)] {
-            for &n in &[1500usize, 10_000, 100_000] {
-                let p = poisson_points(&lat, n, 1);
-                let h = hard_core_points(&lat, n, 0.6, 1).unwrap();
-                for (kind, pts) in [("poisson", &p), ("hard-core", &h)] {
-                    let t = Instant::now();
-                    let reps = 5;
-                    for _ in 0..reps {
-                        std::hint::black_box(periodic_voronoi(&lat, pts).unwrap());
-                    }
-                    eprintln!("{kind} N={n}: {:?} per call", t.elapsed() / reps);
-                }
-            }
-        }
-    }
 }
