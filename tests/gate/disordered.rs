@@ -12,7 +12,9 @@
 //! * `same_seed_same_foam_bit_for_bit`: builder and relaxation are deterministic;
 //! * `t1_keeps_targets_and_invariants`: a T1 on every film of a relaxed foam;
 //! * `wet_scaling_needs_wet_topological_changes`: the decorated foams at theta = 6.26 deg and
-//!   phi in {0.03, 0.06, 0.09}, solved at fixed topology (see there for what it pins).
+//!   phi in {0.03, 0.06, 0.09}, solved at fixed topology (see there for what it pins);
+//! * `voronoi_scene_reports_the_disordered_observables`: `voronoi-dry.toml` with overrides,
+//!   its JSON fields, and scene errors that name file, key, value and expectation.
 
 use std::sync::OnceLock;
 use wetfoam::energy::Tensions;
