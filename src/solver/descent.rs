@@ -56,19 +56,7 @@ pub fn minimise_gradient(
     let nb = m.max(1) as Real;
     let mut z = dofs.gather(net);
     let mut h = H0;
-    let mut report = SolveReport {
-        termination: Termination::MaxIterations,
-        iterations: 0,
-        energy: Real::NAN,
-        max_force_residual: Real::NAN,
-        max_area_error: Real::NAN,
-        pressures: Vec::new(),
-        regularisations: 0,
-        active_contacts: 0,
-        certification: None,
-        wall_time_s: 0.0,
-        history: Vec::new(),
-    };
+    let mut report = SolveReport::start();
     loop {
         let asm = assemble(net, &dofs, Level::Gradient, None);
         let (jjt, by_col) = normal_matrix(&asm, &dofs);

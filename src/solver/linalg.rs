@@ -76,6 +76,37 @@ fn to_faer(
         .map_err(|e| LinalgError::Assembly(format!("{e:?}")))
 }
 
+/// Iterative refinement of `K x = b` (`K` symmetric, lower triplets) with an approximate
+/// solver `solve` that overwrites its argument `r` by `K^-1 r`: at most [`MAX_REFINE`] steps,
+/// until the relative residual is below [`REFINE_RTOL`].
+fn refine(
+    n: usize,
+    lower: &[(usize, usize, Real)],
+    b: &[Real],
+    mut solve: impl FnMut(&mut Mat<Real>),
+) -> (Vec<Real>, SolveInfo) {
+    let bnorm = b.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(Real::MIN_POSITIVE);
+    let mut x = vec![0.0; n];
+    let mut r = b.to_vec();
+    let mut info = SolveInfo::default();
+    for step in 0..=MAX_REFINE {
+        let mut dx = Mat::<Real>::from_fn(n, 1, |i, _| r[i]);
+        solve(&mut dx);
+        for (i, xi) in x.iter_mut().enumerate() {
+            *xi += dx[(i, 0)];
+        }
+        let ax = sym_matvec(n, lower, &x);
+        r = b.iter().zip(&ax).map(|(bi, ai)| bi - ai).collect();
+        let scale = bnorm.max(ax.iter().fold(0.0f64, |m, v| m.max(v.abs())));
+        info.residual = r.iter().fold(0.0f64, |m, v| m.max(v.abs())) / scale;
+        info.refinements = step;
+        if info.residual <= REFINE_RTOL {
+            break;
+        }
+    }
+    (x, info)
+}
+
 /// Diagnostics of one KKT solve.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct SolveInfo {
@@ -181,25 +212,9 @@ impl SymmetricSolver {
             return lu_solve(n, lower, b).map_err(|_| LinalgError::ZeroPivot { pivot: index });
         }
         let ldlt = LdltRef::new(sym, &l_vals);
-        let bnorm = b.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(Real::MIN_POSITIVE);
-        let mut x = vec![0.0; n];
-        let mut r = b.to_vec();
-        let mut info = SolveInfo::default();
-        for step in 0..=MAX_REFINE {
-            let mut dx = Mat::<Real>::from_fn(n, 1, |i, _| r[i]);
-            ldlt.solve_in_place_with_conj(Conj::No, dx.as_mut(), par, MemStack::new(&mut mem));
-            for (i, xi) in x.iter_mut().enumerate() {
-                *xi += dx[(i, 0)];
-            }
-            let ax = sym_matvec(n, lower, &x);
-            r = b.iter().zip(&ax).map(|(bi, ai)| bi - ai).collect();
-            let scale = bnorm.max(ax.iter().fold(0.0f64, |m, v| m.max(v.abs())));
-            info.residual = r.iter().fold(0.0f64, |m, v| m.max(v.abs())) / scale;
-            info.refinements = step;
-            if info.residual <= REFINE_RTOL {
-                break;
-            }
-        }
+        let (x, info) = refine(n, lower, b, |dx| {
+            ldlt.solve_in_place_with_conj(Conj::No, dx.as_mut(), par, MemStack::new(&mut mem))
+        });
         if allow_lu && (info.residual.is_nan() || info.residual > LU_FALLBACK_RTOL) {
             // Ill-conditioned or badly pivoted (LDL^T pivots in AMD order without
             // interchanges): sparse LU with partial pivoting, refined the same way.
@@ -284,23 +299,5 @@ fn lu_solve(
     let a = SparseColMat::<usize, Real>::try_new_from_triplets(n, n, &full)
         .map_err(|e| LinalgError::Assembly(format!("{e:?}")))?;
     let lu = a.sp_lu().map_err(|e| LinalgError::Assembly(format!("LU: {e:?}")))?;
-    let bnorm = b.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(Real::MIN_POSITIVE);
-    let mut x = vec![0.0; n];
-    let mut r = b.to_vec();
-    let mut info = SolveInfo::default();
-    for step in 0..=MAX_REFINE {
-        let dx = lu.solve(&Mat::<Real>::from_fn(n, 1, |i, _| r[i]));
-        for (i, xi) in x.iter_mut().enumerate() {
-            *xi += dx[(i, 0)];
-        }
-        let ax = sym_matvec(n, lower, &x);
-        r = b.iter().zip(&ax).map(|(bi, ai)| bi - ai).collect();
-        let scale = bnorm.max(ax.iter().fold(0.0f64, |m, v| m.max(v.abs())));
-        info.residual = r.iter().fold(0.0f64, |m, v| m.max(v.abs())) / scale;
-        info.refinements = step;
-        if info.residual <= REFINE_RTOL {
-            break;
-        }
-    }
-    Ok((x, info))
+    Ok(refine(n, lower, b, |dx| *dx = lu.solve(&*dx)))
 }

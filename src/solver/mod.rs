@@ -117,6 +117,22 @@ pub struct SolveReport {
 }
 
 impl SolveReport {
+    /// An empty report, before the first iteration.
+    pub fn start() -> Self {
+        SolveReport {
+            termination: Termination::MaxIterations,
+            iterations: 0,
+            energy: Real::NAN,
+            max_force_residual: Real::NAN,
+            max_area_error: Real::NAN,
+            pressures: Vec::new(),
+            regularisations: 0,
+            active_contacts: 0,
+            certification: None,
+            wall_time_s: 0.0,
+            history: Vec::new(),
+        }
+    }
     pub fn converged(&self) -> bool {
         self.termination == Termination::Converged
     }

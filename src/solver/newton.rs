@@ -315,19 +315,7 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
     let m = dofs.m();
     let nb = m.max(1) as Real;
     let mut z = dofs.gather(net);
-    let mut report = SolveReport {
-        termination: Termination::MaxIterations,
-        iterations: 0,
-        energy: Real::NAN,
-        max_force_residual: Real::NAN,
-        max_area_error: Real::NAN,
-        pressures: Vec::new(),
-        regularisations: 0,
-        active_contacts: 0,
-        certification: None,
-        wall_time_s: 0.0,
-        history: Vec::new(),
-    };
+    let mut report = SolveReport::start();
     let asm0 = assemble(net, &dofs, Level::Gradient, None);
     let mut p = match initial_pressures(&asm0, &dofs) {
         Ok(p) => p,
