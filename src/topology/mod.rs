@@ -29,9 +29,15 @@
 //! factor [`TopologyParams::max_stage_ratio`], each relaxed with T1s; the final stage has the
 //! final targets bit for bit. A T1 itself never changes a target.
 //!
-//! Measured cost (one core, release): 400 Poisson-Voronoi bubbles 12 T1s and 159 Newton
-//! iterations (about 1 s); most of it is the throttled growth of new films, the solver's
-//! iterations themselves cost about 6 ms at N = 400 and 25 ms at N = 1500.
+//! A relaxation that cannot finish says why ([`RelaxTermination`]): the round cap, a solver
+//! failure without progress, the solver's round-off floor, or a stall of the residual just
+//! above the tolerance ([`STALL_ROUNDS`]).
+//!
+//! Measured cost (one core, release, Poisson-Voronoi cells, seed 1): N = 100: 2 T1s, 41 Newton
+//! iterations, 0.05 s; 400: 12, 138, 0.8 s; 1500: 38, 376, 7 s; 4000: 81, 598, 41 s;
+//! 10^4 (at `tolerance = 1e-11`, the default being below the round-off floor there): 176,
+//! 1094, 300 s. Most iterations go to the throttled growth of new films; an iteration costs
+//! about 1.5, 5.5, 19, 68 and 280 ms at these sizes.
 //!
 //! Entry points: [`relax_dry`], [`TopologyParams`], [`RelaxReport`], [`short_films`],
 //! [`t1::t1`], [`TopologyError`].
@@ -154,7 +160,20 @@ pub enum RelaxTermination {
     MaxRounds,
     /// A round ended without convergence and without a film to flip.
     SolverFailed { termination: Termination },
+    /// `STALL_ROUNDS` rounds in a row made no T1 and did not halve the best force residual,
+    /// which was already within `STALL_NEAR` of the tolerance (typically a residual floored
+    /// just above the tolerance by round-off).
+    Stalled { residual: Real },
 }
+
+/// Rounds without a T1 and without halving the best residual that end a relaxation: measured
+/// on a 1500-bubble bidisperse foam (area ratio 10), the residual sat at 2.1e-12 to 2.6e-12
+/// (tolerance 1.7e-12) for 250 rounds of 8 iterations; a converging relaxation halves it
+/// within one or two rounds.
+pub const STALL_ROUNDS: usize = 5;
+/// Stalls count only once the force residual is within this factor of the tolerance (far from
+/// it a slow stretch while a new film grows is normal).
+pub const STALL_NEAR: Real = 1e3;
 
 /// What a dry relaxation did.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -313,7 +332,9 @@ pub fn relax_dry(
     let mut max_t1_area_ratio: Real = 0.0;
     let mut flips: Vec<u32> = vec![0; net.n_edges()];
     let mut last: Option<SolveReport> = None;
+    let (mut best_residual, mut quiet_rounds): (Real, usize);
     'stages: for k in 1..=stages {
+        (best_residual, quiet_rounds) = (Real::INFINITY, 0);
         if k == stages {
             set_targets(net, &final_targets);
         } else {
@@ -348,8 +369,17 @@ pub fn relax_dry(
                 })?;
             }
             if !events.is_empty() {
+                (best_residual, quiet_rounds) = (Real::INFINITY, 0);
                 last = Some(rep);
                 continue;
+            }
+            let m = rep.pressures.len().max(1) as Real;
+            let near =
+                rep.max_force_residual <= STALL_NEAR * params.tolerance * rep.energy.abs() / m;
+            if rep.max_force_residual <= 0.5 * best_residual || !near {
+                (best_residual, quiet_rounds) = (rep.max_force_residual.min(best_residual), 0);
+            } else {
+                quiet_rounds += 1;
             }
             let converged = rep.converged();
             let term = rep.termination.clone();
@@ -371,6 +401,10 @@ pub fn relax_dry(
             };
             if !retry {
                 termination = RelaxTermination::SolverFailed { termination: term };
+                break 'stages;
+            }
+            if quiet_rounds >= STALL_ROUNDS {
+                termination = RelaxTermination::Stalled { residual: best_residual };
                 break 'stages;
             }
         }
