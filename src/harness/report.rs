@@ -347,6 +347,17 @@ is checked against Princen, or the row says what failed.\n\n\
     }
 }
 
+/// The timing and work-precision start: the hexagonal scene with a 5 % perturbation
+/// (seed 1), swapped tangents put back in order, as `run::run` does.
+fn perturbed_start(cells: u32, theta: Real, phi: Real) -> crate::network::Network {
+    let sc = princen::hex_scene(theta, Some(phi), cells, Some((0.05, 1)));
+    let mut base = super::run::build(&sc).expect("hexagonal build");
+    let d = 0.05 * base.shortest_chord();
+    perturb(&mut base, d, sc.perturb.alpha_amplitude, 1);
+    crate::network::order::repair_vertex_order(&mut base, 1e-3);
+    base
+}
+
 /// Median wall time of `reps` solves of the same perturbed start.
 fn time_solves(
     cells: u32,
@@ -355,11 +366,7 @@ fn time_solves(
     reps: usize,
     params: &SolverParams,
 ) -> (Real, usize, Real) {
-    let sc = princen::hex_scene(theta, Some(phi), cells, Some((0.05, 1)));
-    let mut base = super::run::build(&sc).expect("hexagonal build");
-    let d = 0.05 * base.shortest_chord();
-    perturb(&mut base, d, sc.perturb.alpha_amplitude, 1);
-    crate::network::order::repair_vertex_order(&mut base, 1e-3);
+    let base = perturbed_start(cells, theta, phi);
     let t = Tensions::from_theta(theta.to_radians());
     let mut times = Vec::new();
     let mut its = 0;
@@ -431,11 +438,7 @@ pub struct WorkPoint {
 /// Newton over a ladder of tolerances and gradient descent over a ladder of iteration caps,
 /// from the same perturbed start.
 pub fn work_precision(cells: u32, theta: Real, phi: Real, quick: bool) -> Vec<WorkPoint> {
-    let sc = princen::hex_scene(theta, Some(phi), cells, Some((0.05, 1)));
-    let mut base = super::run::build(&sc).expect("hexagonal build");
-    let d = 0.05 * base.shortest_chord();
-    perturb(&mut base, d, sc.perturb.alpha_amplitude, 1);
-    crate::network::order::repair_vertex_order(&mut base, 1e-3);
+    let base = perturbed_start(cells, theta, phi);
     let t = Tensions::from_theta(theta.to_radians());
     let exact = theory::energy_per_bubble(phi, theta.to_radians(), 1.0);
     let nb = (cells * cells) as Real;

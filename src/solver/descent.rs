@@ -6,9 +6,9 @@
 //! constraints `z -= J^T (J J^T)^{-1} (A(z) - A^0)`; the step is accepted when the energy
 //! falls (then `h` grows by 1.25), otherwise halved. Convergence as for Newton.
 
-use super::linalg::spd_solve;
+use super::linalg::{jt, normal_matrix, spd_solve};
 use super::{SolveReport, SolverParams, Termination};
-use crate::energy::{assemble, Assembly, Dofs, Level, Tensions};
+use crate::energy::{assemble, Dofs, Level, Tensions};
 use crate::math::Real;
 use crate::network::{Network, VertexId};
 use std::time::Instant;
@@ -17,32 +17,6 @@ use std::time::Instant;
 const GROW: Real = 1.25;
 /// Initial step (length units per unit force).
 const H0: Real = 1e-2;
-
-/// Lower triplets of `J J^T` and the columns of `J`.
-type NormalMatrix = (Vec<(usize, usize, Real)>, Vec<Vec<(usize, Real)>>);
-
-fn normal_matrix(asm: &Assembly, dofs: &Dofs) -> NormalMatrix {
-    let mut by_col: Vec<Vec<(usize, Real)>> = vec![Vec::new(); dofs.n];
-    for &(r, c, v) in &asm.jac {
-        by_col[c].push((r, v));
-    }
-    let mut jjt = Vec::new();
-    for col in &by_col {
-        for &(r1, v1) in col {
-            for &(r2, v2) in col {
-                if r1 >= r2 {
-                    jjt.push((r1, r2, v1 * v2));
-                }
-            }
-        }
-    }
-    (jjt, by_col)
-}
-
-/// `J^T y` with `J` given by columns.
-fn jt(by_col: &[Vec<(usize, Real)>], y: &[Real]) -> Vec<Real> {
-    by_col.iter().map(|col| col.iter().map(|&(r, v)| v * y[r]).sum()).collect()
-}
 
 /// Minimise by projected gradient descent; at most `params.max_iterations` iterations.
 pub fn minimise_gradient(

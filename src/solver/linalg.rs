@@ -9,6 +9,7 @@
 //!
 //! Matrices are given as lower-triangle triplets `(i, j, v)`, `i >= j`; duplicates are summed.
 
+use crate::energy::{Assembly, Dofs};
 use crate::math::Real;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
@@ -42,6 +43,32 @@ pub enum LinalgError {
     ZeroPivot { pivot: usize },
     #[error("solve residual {residual:e} (relative) after refinement")]
     Inaccurate { residual: Real },
+}
+
+/// Lower triplets of `J J^T` and the columns of `J`.
+pub type NormalMatrix = (Vec<(usize, usize, Real)>, Vec<Vec<(usize, Real)>>);
+
+pub fn normal_matrix(asm: &Assembly, dofs: &Dofs) -> NormalMatrix {
+    let mut by_col: Vec<Vec<(usize, Real)>> = vec![Vec::new(); dofs.n];
+    for &(r, c, v) in &asm.jac {
+        by_col[c].push((r, v));
+    }
+    let mut jjt = Vec::new();
+    for col in &by_col {
+        for &(r1, v1) in col {
+            for &(r2, v2) in col {
+                if r1 >= r2 {
+                    jjt.push((r1, r2, v1 * v2));
+                }
+            }
+        }
+    }
+    (jjt, by_col)
+}
+
+/// `J^T y` with `J` given by columns.
+pub fn jt(by_col: &[Vec<(usize, Real)>], y: &[Real]) -> Vec<Real> {
+    by_col.iter().map(|col| col.iter().map(|&(r, v)| v * y[r]).sum()).collect()
 }
 
 /// `y = A x` for a symmetric `A` given by its lower triangle.

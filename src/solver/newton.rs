@@ -83,21 +83,10 @@ fn initial_pressures(asm: &Assembly, dofs: &Dofs) -> Result<Vec<Real>, String> {
     if m == 0 {
         return Ok(Vec::new());
     }
-    let mut by_col: Vec<Vec<(usize, Real)>> = vec![Vec::new(); dofs.n];
+    let (jjt, _) = super::linalg::normal_matrix(asm, dofs);
     let mut jg = vec![0.0; m];
     for &(r, c, v) in &asm.jac {
-        by_col[c].push((r, v));
         jg[r] += v * asm.grad[c];
-    }
-    let mut jjt = Vec::new();
-    for col in &by_col {
-        for &(r1, v1) in col {
-            for &(r2, v2) in col {
-                if r1 >= r2 {
-                    jjt.push((r1, r2, v1 * v2));
-                }
-            }
-        }
     }
     super::linalg::spd_solve(m, &jjt, &jg).map_err(|e| e.to_string())
 }
