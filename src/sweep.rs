@@ -25,6 +25,10 @@ pub struct SweepParams {
     /// Films shorter than this end the sweep (no topological changes here).
     pub critical_length: Real,
     pub solver: SolverParams,
+    /// Index of the first step to run (`phi = phi_start + k * step` for `k >= start_index`):
+    /// a resumed sweep passes the index after its last finished row, so that every `phi` is
+    /// computed by the same expression as in an uninterrupted run (bit for bit).
+    pub start_index: usize,
 }
 
 impl Default for SweepParams {
@@ -36,6 +40,7 @@ impl Default for SweepParams {
             step: 0.001,
             critical_length: 1e-4,
             solver: SolverParams { certify: false, ..SolverParams::default() },
+            start_index: 0,
         }
     }
 }
@@ -43,6 +48,8 @@ impl Default for SweepParams {
 /// Observables after one step (the CSV columns of `wetfoam sweep`).
 #[derive(Clone, Debug, Serialize)]
 pub struct SweepRow {
+    /// Step index `k` (`phi = phi_start + k * step` was asked for).
+    pub step: usize,
     pub phi: Real,
     pub energy_per_bubble: Real,
     pub n_borders: usize,
@@ -105,13 +112,14 @@ pub fn sweep(
 ) -> SweepStop {
     let t0 = Instant::now();
     let n_steps = ((params.phi_end - params.phi_start) / params.step).round().max(0.0) as usize;
-    for k in 0..=n_steps {
+    for k in params.start_index..=n_steps {
         let phi = params.phi_start + k as Real * params.step;
         set_liquid_fraction(net, phi);
         let rep = solver::minimise(net, tensions, &params.solver);
         let val = validity::check(net);
         let obs = observe(net, tensions, &rep.pressures);
         let row = SweepRow {
+            step: k,
             phi: obs.liquid_fraction,
             energy_per_bubble: obs.energy_per_bubble,
             n_borders: obs.n_borders,
