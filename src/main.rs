@@ -1,14 +1,15 @@
-//! The `wetfoam` command line: `run`, `export`, `report`.
+//! The `wetfoam` command line: `run`, `export`, `sweep`, `regress`, `report`.
 //!
-//! Exit statuses: 0 success; 2 bad input (scene, override, state file, output path), with a
-//! message naming the file, the key and value and what was expected; 3 the solve failed or
-//! its state is invalid (the message gives the residuals and, with `--save-state`, the path
-//! of the saved state), or the state cannot be exported.
+//! Exit statuses: 0 success; 2 bad input (scene, override, state file, output path, a
+//! `sweep --resume` of another sweep), with a message naming the file, the key and value and
+//! what was expected; 3 the solve failed or its state is invalid (the message gives the
+//! residuals and, with `--save-state`, the path of the saved state), the state cannot be
+//! exported, or a sweep stopped early.
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use wetfoam::harness::{regress, report, run, scene};
+use wetfoam::harness::{regress, report, run, scene, sweep_cmd};
 use wetfoam::io::{fe, state};
 
 #[derive(Parser)]
@@ -43,6 +44,10 @@ enum Command {
         /// Step.
         #[arg(long, default_value_t = 0.001)]
         step: f64,
+        /// Go on from the last finished step of a killed sweep in DIR (DIR/resume.json), with
+        /// the same scene and options; the CSV comes out as an uninterrupted run's.
+        #[arg(long)]
+        resume: bool,
     },
     /// Rerun the baselines of reference-data/baselines.json and compare (exit 1 on a regression).
     Regress {
@@ -204,7 +209,8 @@ fn main() -> ExitCode {
                 },
             }
         }
-        Command::Sweep { scene, sets, out, from, to, step } => {
+        Command::Sweep { scene, sets, out, from, to, step, resume } => {
+            let user_sets = sets.clone();
             let mut sets = sets;
             // The scene's own phi is replaced by the sweep's start.
             sets.push(format!("physics.phi={from}"));
@@ -219,21 +225,42 @@ fn main() -> ExitCode {
                 eprintln!("error: --from {from} --to {to} --step {step}: expected 0 < from <= to < 1 and step > 0");
                 return ExitCode::from(EXIT_BAD_INPUT);
             }
-            let params = wetfoam::sweep::SweepParams {
-                phi_start: from,
-                phi_end: to,
-                step,
-                ..Default::default()
+            let job = sweep_cmd::SweepJob {
+                scene: sc,
+                scene_path: scene,
+                sets: user_sets,
+                params: wetfoam::sweep::SweepParams {
+                    phi_start: from,
+                    phi_end: to,
+                    step,
+                    ..Default::default()
+                },
+                out_dir: out.clone(),
             };
-            match wetfoam::harness::sweep_cmd::run_sweep(&sc, &params, &out) {
-                Ok(wetfoam::sweep::SweepStop::Completed) => ExitCode::from(EXIT_OK),
-                Ok(stop) => {
+            let csv = out.join(sweep_cmd::CSV_NAME);
+            match sweep_cmd::run_sweep(&job, resume) {
+                Ok(sweep_cmd::SweepEnd::Ran(wetfoam::sweep::SweepStop::Completed)) => {
+                    ExitCode::from(EXIT_OK)
+                }
+                Ok(sweep_cmd::SweepEnd::AlreadyComplete { last_step }) => {
+                    eprintln!(
+                        "{}: the sweep is already complete (last step {}), nothing to resume",
+                        csv.display(),
+                        last_step.map_or_else(|| "none".into(), |k| k.to_string())
+                    );
+                    ExitCode::from(EXIT_OK)
+                }
+                Ok(sweep_cmd::SweepEnd::Ran(stop)) => {
                     eprintln!(
                         "error: {}: sweep stopped: {stop:?} (rows so far in {})",
-                        sc.file,
-                        out.join("sweep.csv").display()
+                        job.scene.file,
+                        csv.display()
                     );
                     ExitCode::from(EXIT_FAILED)
+                }
+                Err(e @ sweep_cmd::SweepError::Input(_)) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(EXIT_BAD_INPUT)
                 }
                 Err(e) => {
                     eprintln!("error: {e}");

@@ -1,16 +1,37 @@
-//! Quasi-static liquid-fraction sweeps (DESIGN.md sections 2 and 8): the box grows at fixed
-//! bubble areas, `phi = 1 - sum A_i / A_box`, and the foam is re-solved after every step.
+//! Quasi-static liquid-fraction sweeps with wet topological changes (DESIGN.md sections 2, 6
+//! and 8): the box grows at fixed bubble areas, `phi = 1 - sum A_i / A_box`, and the foam is
+//! re-solved after every step.
 //!
-//! [`set_liquid_fraction`] scales the box and every position about the origin (areas scale
-//! with it; the solve restores them). [`sweep`] steps from `phi_start` to `phi_end`, calls
-//! back with one [`SweepRow`] per step (so that a caller can write it at once: a killed run
-//! keeps what it finished) and stops at the first step whose solve fails or whose state is
-//! invalid, saying so. Topological changes are not made here: a film that shrinks below the
-//! critical length ends the sweep with [`SweepStop::FilmBelowCritical`].
+//! * [`set_liquid_fraction`] scales the box and every position about the origin (areas scale
+//!   with it; the solve restores them).
+//! * [`solve_with_events`] solves at fixed box and makes the wet events the solve runs into
+//!   until it reaches a clean equilibrium: a film whose chord falls below `L_c` is merged
+//!   away ([`crate::network::merge::wet_merge`], a detachment when it was a bubble's last
+//!   film), two sides of one border closer than `L_c` are split by a new film
+//!   ([`crate::network::split::wet_split`]). Anything else is a [`TopologyError`].
+//! * [`sweep`] steps from `phi_start` to `phi_end`. A step whose solve meets an event is
+//!   **bisected**: the liquid fraction is halved back `event_bisections` times between the
+//!   last clean state and the first unclean one, the events are made at the upper end (a
+//!   step of `step / 2^k` past the last clean state), and the step is then finished from
+//!   there. So events happen within `step / 2^k` of where the quasi-static path meets them,
+//!   whatever the step. Every step calls back with one [`SweepRow`] (a caller writes it at
+//!   once: a killed run keeps what it finished), and the sweep stops at the first step that
+//!   cannot be solved, saying why.
+//!
+//! Clean means: converged, no film below `L_c`, no two sides of a border crossing (or closer
+//! than `split_gap_factor * L_c`). The inserted film is `split_film_factor * L_c` long (3 by
+//! default) and a merge opens a neck `merge_neck_factor * L_c` wide (2), so that neither
+//! event is undone by the other at once.
+//!
+//! Known limit (measured, see the issue-4 note): on decorated disordered foams the first
+//! merges of a sweep can cycle: the merged border's sides close up (a collapsed channel
+//! whose sides cross), the split film shrinks again, and neither topology has a nearby
+//! equilibrium. The loop then ends with [`TopologyError::TooMany`] after
+//! [`EventParams::max_events`] events, never with a silent wrong state.
 
 use crate::energy::Tensions;
 use crate::math::Real;
-use crate::network::{EdgeId, EdgeKind, Network};
+use crate::network::{merge, split, EdgeId, EdgeKind, Network};
 use crate::observe::observe;
 use crate::solver::{self, validity, SolverParams};
 use serde::Serialize;
@@ -22,8 +43,26 @@ pub struct SweepParams {
     pub phi_start: Real,
     pub phi_end: Real,
     pub step: Real,
-    /// Films shorter than this end the sweep (no topological changes here).
+    /// Critical length `L_c` of the events (films below it merge away, sides closer than
+    /// it split).
     pub critical_length: Real,
+    /// Make topological changes (false: the first one due ends the sweep).
+    pub topology: bool,
+    /// How many times a step with an event is halved back to locate it (default 8: events
+    /// within `step / 256` of the quasi-static path).
+    pub event_bisections: usize,
+    /// Length of a film inserted by a split, in units of `L_c` (default 3).
+    pub split_film_factor: Real,
+    /// Width of the neck a merge opens between the joined sides, in units of `L_c`
+    /// (default 2: wider than any split threshold, so a merge is not undone at once).
+    pub merge_neck_factor: Real,
+    /// Split as soon as two sides come closer than `L_c` during a solve (true), or only
+    /// where they cross at a converged state (false, the default: sides may pass through
+    /// each other on the way, as they do in a Newton step far from equilibrium).
+    pub side_stop_in_solve: bool,
+    /// At a converged state, split where two sides come closer than this, in units of `L_c`
+    /// (default 0: only where they cross).
+    pub split_gap_factor: Real,
     pub solver: SolverParams,
     /// Index of the first step to run (`phi = phi_start + k * step` for `k >= start_index`):
     /// a resumed sweep passes the index after its last finished row, so that every `phi` is
@@ -39,6 +78,12 @@ impl Default for SweepParams {
             phi_end: 0.25,
             step: 0.001,
             critical_length: 1e-4,
+            topology: true,
+            event_bisections: 8,
+            split_film_factor: 3.0,
+            merge_neck_factor: 2.0,
+            side_stop_in_solve: false,
+            split_gap_factor: 0.0,
             solver: SolverParams { certify: false, ..SolverParams::default() },
             start_index: 0,
         }
@@ -66,20 +111,10 @@ pub struct SweepRow {
     pub converged: bool,
     pub valid: bool,
     pub max_area_error: Real,
+    /// Worst relative bubble-area error right after an event of this step, before the
+    /// re-solve (0 without events).
+    pub max_event_area_error: Real,
     pub wall_time_s: Real,
-}
-
-/// Why a sweep ended.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub enum SweepStop {
-    /// Reached `phi_end`.
-    Completed,
-    /// A solve did not converge (its residuals are in the last row).
-    SolveFailed { phi: Real, termination: String },
-    /// The state became invalid (crossing arcs, ...).
-    Invalid { phi: Real, defects: Vec<String> },
-    /// A film fell below the critical length: a topological change is due.
-    FilmBelowCritical { phi: Real, edge: u32, length: Real },
 }
 
 /// Scale the box and all positions so that the liquid fraction is `phi` for the current
@@ -102,6 +137,305 @@ fn shortest_film(net: &Network) -> Option<(u32, Real)> {
         .min_by(|a, b| a.1.total_cmp(&b.1))
 }
 
+/// Counts of topological events, and the worst bubble-area error right after an event
+/// (before the re-solve), relative to the target.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct EventCounts {
+    pub merges: usize,
+    pub splits: usize,
+    pub detachments: usize,
+    pub max_event_area_error: Real,
+}
+
+impl EventCounts {
+    pub fn total(&self) -> usize {
+        self.merges + self.splits + self.detachments
+    }
+    fn add(&mut self, o: &EventCounts) {
+        self.merges += o.merges;
+        self.splits += o.splits;
+        self.detachments += o.detachments;
+        self.max_event_area_error = self.max_event_area_error.max(o.max_event_area_error);
+    }
+}
+
+/// A topological change that no rule makes, named by its faces and edges.
+#[derive(Clone, Debug, PartialEq, Serialize, thiserror::Error)]
+pub enum TopologyError {
+    #[error("merge of film {edge} not made: {message}")]
+    Merge { edge: u32, message: String },
+    #[error("split of border {border} not made: {message}")]
+    Split { border: u32, message: String },
+    #[error("more than {max} events in one solve")]
+    TooMany { max: usize },
+    #[error(
+        "bubbles {a} and {b} were split apart and merged again {times} times in one solve: \
+         neither topology has a nearby equilibrium"
+    )]
+    Cycle { a: u32, b: u32, times: usize },
+    #[error("after an event the network is inconsistent: {message}")]
+    Invariant { message: String },
+}
+
+/// Settings of the event loop.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EventParams {
+    pub critical_length: Real,
+    pub split_film_factor: Real,
+    /// Width of the neck a merge opens, in units of `L_c`.
+    pub merge_neck_factor: Real,
+    /// Split as soon as two sides touch during a solve (true), or only at converged
+    /// states (false: sides may pass through each other on the way).
+    pub side_stop_in_solve: bool,
+    /// A converged state is split where two sides come closer than this, in units of `L_c`
+    /// (0: only where they cross).
+    pub split_gap_factor: Real,
+    pub max_events: usize,
+}
+
+impl EventParams {
+    fn from_sweep(p: &SweepParams) -> Self {
+        EventParams {
+            critical_length: p.critical_length,
+            split_film_factor: p.split_film_factor,
+            merge_neck_factor: p.merge_neck_factor,
+            side_stop_in_solve: p.side_stop_in_solve,
+            split_gap_factor: p.split_gap_factor,
+            max_events: MAX_EVENTS_PER_SOLVE,
+        }
+    }
+}
+
+impl Default for EventParams {
+    fn default() -> Self {
+        EventParams::from_sweep(&SweepParams::default())
+    }
+}
+
+/// A pair of bubbles split apart more often than this within one solve is a cycle.
+pub const MAX_CYCLES: usize = 3;
+
+/// Largest number of events within one solve before giving up.
+pub const MAX_EVENTS_PER_SOLVE: usize = 10_000;
+
+/// The result of [`solve_with_events`].
+#[derive(Clone, Debug)]
+pub struct EventSolve {
+    pub report: solver::SolveReport,
+    pub events: EventCounts,
+    pub error: Option<TopologyError>,
+}
+
+impl EventSolve {
+    /// Converged at a clean state (no event due) without a topology error.
+    pub fn clean(&self) -> bool {
+        self.error.is_none() && self.report.converged()
+    }
+}
+
+/// Largest change of a bubble area made by an event, relative to its target. Events renumber
+/// edges and vertices but never faces except borders (bubbles keep their ids: borders are
+/// removed or appended, and removal swaps the last face in, which is a border only when no
+/// bubble follows it). Bubbles are matched by their targets' order.
+fn event_area_change(net: &Network, before: &[Real], targets_before: &[Real]) -> Real {
+    let after: Vec<Real> = net
+        .faces
+        .iter()
+        .enumerate()
+        .filter(|(_, f)| f.is_bubble())
+        .map(|(i, _)| net.face_area(crate::network::FaceId(i as u32)))
+        .collect();
+    after
+        .iter()
+        .zip(before)
+        .zip(targets_before)
+        .map(|((a, b), t)| (a - b).abs() / t)
+        .fold(0.0, Real::max)
+}
+
+/// Solve at the current box, making every event the solve meets, until a clean state (see
+/// the module doc). The report is the last solve's.
+pub fn solve_with_events(
+    net: &mut Network,
+    tensions: &Tensions,
+    params: &SolverParams,
+    ev: &EventParams,
+) -> EventSolve {
+    let lc = ev.critical_length;
+    let p = SolverParams {
+        film_stop: lc,
+        side_stop: if ev.side_stop_in_solve { lc } else { 0.0 },
+        ..params.clone()
+    };
+    let mut events = EventCounts::default();
+    let mut split_pairs: std::collections::BTreeMap<(u32, u32), usize> = Default::default();
+    loop {
+        let rep = solver::minimise(net, tensions, &p);
+        let done = |rep, events, error| EventSolve { report: rep, events, error };
+        if events.total() >= ev.max_events {
+            return done(rep, events, Some(TopologyError::TooMany { max: ev.max_events }));
+        }
+        let bubble_before: Vec<Real> = net
+            .faces
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| f.is_bubble())
+            .map(|(i, _)| net.face_area(crate::network::FaceId(i as u32)))
+            .collect();
+        let film = match rep.termination {
+            solver::Termination::FilmBelowCritical { edge, .. } => Some(edge),
+            solver::Termination::Converged => merge::short_wet_films(net, lc).first().map(|e| e.0),
+            _ => None,
+        };
+        if let Some(edge) = film {
+            match merge::wet_merge(net, EdgeId(edge), ev.merge_neck_factor * lc) {
+                Ok(m) => {
+                    if m.detached.is_some() {
+                        events.detachments += 1;
+                    } else {
+                        events.merges += 1;
+                    }
+                }
+                Err(e) => {
+                    return done(
+                        rep,
+                        events,
+                        Some(TopologyError::Merge { edge, message: e.to_string() }),
+                    )
+                }
+            }
+        } else {
+            let contacts = split::side_contacts(net, ev.split_gap_factor * lc + Real::MIN_POSITIVE);
+            let Some(c) = contacts.first() else {
+                return done(rep, events, None);
+            };
+            match split::wet_split(net, c, ev.split_film_factor * lc) {
+                Ok(sp) => {
+                    events.splits += 1;
+                    let [a, b] = sp.bubbles;
+                    let key = (a.0.min(b.0), a.0.max(b.0));
+                    let n = split_pairs.entry(key).or_insert(0);
+                    *n += 1;
+                    if *n > MAX_CYCLES {
+                        let error = TopologyError::Cycle { a: key.0, b: key.1, times: *n };
+                        return done(rep, events, Some(error));
+                    }
+                }
+                Err(e) => {
+                    return done(
+                        rep,
+                        events,
+                        Some(TopologyError::Split { border: c.border.0, message: e.to_string() }),
+                    )
+                }
+            }
+        }
+        if let Err(e) = net.check_invariants() {
+            let rep = solver::SolveReport { termination: rep.termination, ..rep };
+            return done(rep, events, Some(TopologyError::Invariant { message: e.to_string() }));
+        }
+        let targets: Vec<Real> = net.faces.iter().filter_map(|f| f.target()).collect();
+        let err = event_area_change(net, &bubble_before, &targets);
+        events.max_event_area_error = events.max_event_area_error.max(err);
+        if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() {
+            let worst_border = net
+                .faces
+                .iter()
+                .enumerate()
+                .filter(|(_, f)| !f.is_bubble())
+                .map(|(i, _)| (i, net.face_area(crate::network::FaceId(i as u32))))
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            eprintln!(
+                "event after {:?} ({} it): {events:?} area error {err:.2e} smallest border {worst_border:?}",
+                rep.termination, rep.iterations
+            );
+        }
+    }
+}
+
+/// A fixed-topology solve with event detection: clean iff converged with no film or side
+/// contact below `lc`.
+fn solve_clean(
+    net: &mut Network,
+    tensions: &Tensions,
+    params: &SolverParams,
+    lc: Real,
+    split_gap: Real,
+) -> (bool, solver::SolveReport) {
+    let p = SolverParams { film_stop: lc, ..params.clone() };
+    let rep = solver::minimise(net, tensions, &p);
+    let clean = rep.converged()
+        && merge::short_wet_films(net, lc).is_empty()
+        && split::side_contacts(net, split_gap + Real::MIN_POSITIVE).is_empty();
+    (clean, rep)
+}
+
+/// `1 - sum of targets / box area`: the liquid fraction [`set_liquid_fraction`] sets.
+pub fn liquid_fraction(net: &Network) -> Real {
+    let sum_a: Real = net.faces.iter().filter_map(|f| f.target()).sum();
+    1.0 - sum_a / net.lattice.area()
+}
+
+/// Why a sweep ended.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub enum SweepStop {
+    /// Reached `phi_end`.
+    Completed,
+    /// A solve did not converge (its residuals are in the last row).
+    SolveFailed { phi: Real, termination: String },
+    /// The state became invalid (crossing arcs, ...).
+    Invalid { phi: Real, defects: Vec<String> },
+    /// A film fell below the critical length and topological changes are off.
+    FilmBelowCritical { phi: Real, edge: u32, length: Real },
+    /// A topological change that no rule makes.
+    Topology { phi: Real, error: TopologyError },
+}
+
+/// Move a clean state at its liquid fraction to `phi_to`, bisecting back to locate events
+/// (see the module doc). Returns the last solve and the events of the whole move.
+fn advance(
+    net: &mut Network,
+    tensions: &Tensions,
+    params: &SweepParams,
+    phi_to: Real,
+) -> EventSolve {
+    let ev = EventParams::from_sweep(params);
+    let lc = params.critical_length;
+    let mut total = EventCounts::default();
+    let mut phi_lo = liquid_fraction(net);
+    for _ in 0..ev.max_events {
+        let mut trial = net.clone();
+        set_liquid_fraction(&mut trial, phi_to);
+        let (clean, report) =
+            solve_clean(&mut trial, tensions, &params.solver, lc, ev.split_gap_factor * lc);
+        if clean {
+            *net = trial;
+            return EventSolve { report, events: total, error: None };
+        }
+        let mut hi = phi_to;
+        for _ in 0..params.event_bisections {
+            let mid = 0.5 * (phi_lo + hi);
+            let mut t = net.clone();
+            set_liquid_fraction(&mut t, mid);
+            if solve_clean(&mut t, tensions, &params.solver, lc, ev.split_gap_factor * lc).0 {
+                *net = t;
+                phi_lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        set_liquid_fraction(net, hi);
+        let out = solve_with_events(net, tensions, &params.solver, &ev);
+        total.add(&out.events);
+        if !out.clean() || hi == phi_to {
+            return EventSolve { events: total, ..out };
+        }
+        phi_lo = hi;
+    }
+    let report = solver::minimise(net, tensions, &params.solver);
+    EventSolve { report, events: total, error: Some(TopologyError::TooMany { max: ev.max_events }) }
+}
+
 /// Run a sweep on `net` (already solved at or below `phi_start`), calling `on_row` after
 /// every step with the row and the state.
 pub fn sweep(
@@ -112,10 +446,20 @@ pub fn sweep(
 ) -> SweepStop {
     let t0 = Instant::now();
     let n_steps = ((params.phi_end - params.phi_start) / params.step).round().max(0.0) as usize;
+    let ev = EventParams::from_sweep(params);
     for k in params.start_index..=n_steps {
         let phi = params.phi_start + k as Real * params.step;
-        set_liquid_fraction(net, phi);
-        let rep = solver::minimise(net, tensions, &params.solver);
+        let out = if !params.topology {
+            set_liquid_fraction(net, phi);
+            let report = solver::minimise(net, tensions, &params.solver);
+            EventSolve { report, events: EventCounts::default(), error: None }
+        } else if k == params.start_index {
+            set_liquid_fraction(net, phi);
+            solve_with_events(net, tensions, &params.solver, &ev)
+        } else {
+            advance(net, tensions, params, phi)
+        };
+        let rep = &out.report;
         let val = validity::check(net);
         let obs = observe(net, tensions, &rep.pressures);
         let row = SweepRow {
@@ -126,18 +470,22 @@ pub fn sweep(
             mean_border_area: obs.mean_border_area,
             max_border_area: obs.max_border_area,
             pred_border_area: 0.5 * obs.bubble_area_mean * phi / (1.0 - phi),
-            merges: 0,
-            splits: 0,
-            detachments: 0,
+            merges: out.events.merges,
+            splits: out.events.splits,
+            detachments: out.events.detachments,
             min_film_length: obs.min_film_length,
             osmotic_pressure: obs.osmotic_pressure,
             iterations: rep.iterations,
             converged: rep.converged(),
             valid: val.is_valid(),
             max_area_error: rep.max_area_error,
+            max_event_area_error: out.events.max_event_area_error,
             wall_time_s: t0.elapsed().as_secs_f64(),
         };
         on_row(&row, net);
+        if let Some(error) = out.error {
+            return SweepStop::Topology { phi, error };
+        }
         if !rep.converged() {
             return SweepStop::SolveFailed { phi, termination: format!("{:?}", rep.termination) };
         }
@@ -147,63 +495,13 @@ pub fn sweep(
                 defects: val.defects.iter().map(|d| format!("{d:?}")).collect(),
             };
         }
-        if let Some((edge, length)) = shortest_film(net) {
-            if length < params.critical_length {
-                return SweepStop::FilmBelowCritical { phi, edge, length };
+        if !params.topology {
+            if let Some((edge, length)) = shortest_film(net) {
+                if length < params.critical_length {
+                    return SweepStop::FilmBelowCritical { phi, edge, length };
+                }
             }
         }
     }
     SweepStop::Completed
-}
-
-/// Counts of topological events.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
-pub struct EventCounts {
-    pub merges: usize,
-    pub splits: usize,
-    pub detachments: usize,
-}
-
-/// Why [`solve_with_merges`] could not go on.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum TopologyStop {
-    #[error("topological change not handled at film {edge}: {message}")]
-    Unhandled { edge: u32, message: String },
-    #[error("more than {max} events in one solve")]
-    TooMany { max: usize },
-}
-
-/// Largest number of merges within one solve before giving up.
-pub const MAX_EVENTS_PER_SOLVE: usize = 10_000;
-
-/// Solve, and whenever a film's chord falls below `lc` during the solve, merge the borders
-/// across it ([`crate::network::merge::wet_merge`]) and solve again. Returns the last solve's
-/// report and the events made.
-pub fn solve_with_merges(
-    net: &mut Network,
-    tensions: &Tensions,
-    params: &SolverParams,
-    lc: Real,
-) -> (solver::SolveReport, EventCounts, Option<TopologyStop>) {
-    let p = SolverParams { film_stop: lc, ..params.clone() };
-    let mut events = EventCounts::default();
-    loop {
-        let rep = solver::minimise(net, tensions, &p);
-        let solver::Termination::FilmBelowCritical { edge, .. } = rep.termination else {
-            return (rep, events, None);
-        };
-        if events.merges >= MAX_EVENTS_PER_SOLVE {
-            return (rep, events, Some(TopologyStop::TooMany { max: MAX_EVENTS_PER_SOLVE }));
-        }
-        match crate::network::merge::wet_merge(net, EdgeId(edge)) {
-            Ok(_) => events.merges += 1,
-            Err(e) => {
-                return (
-                    rep,
-                    events,
-                    Some(TopologyStop::Unhandled { edge, message: e.to_string() }),
-                )
-            }
-        }
-    }
 }

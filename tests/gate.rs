@@ -11,4 +11,5 @@ mod gate {
     pub mod network;
     pub mod princen;
     pub mod regression;
+    pub mod resume;
 }

@@ -86,6 +86,110 @@ impl PlacedArc {
         }
         end_d
     }
+    /// The point of the arc nearest to `q`.
+    pub fn closest_point(&self, q: &Vec2) -> Vec2 {
+        let b = self.end();
+        let end = if (q - self.a).norm_squared() <= (q - b).norm_squared() { self.a } else { b };
+        if self.is_straight() {
+            let t = ((q - self.a).dot(&self.c) / self.c.norm_squared()).clamp(0.0, 1.0);
+            return self.a + self.c * t;
+        }
+        let (o, r) = self.circle();
+        let d = q - o;
+        let dn = d.norm();
+        if dn > 0.0 {
+            let p = o + d * (r / dn);
+            if self.contains_circle_point(&p) && (q - p).norm() <= (q - end).norm() {
+                return p;
+            }
+        }
+        end
+    }
+
+    /// Where a point of the arc lies along it: 0 at the start, 1 at the end, in proportion
+    /// to the angle turned (for straight arcs, to the distance along the chord).
+    pub fn fraction_of(&self, x: &Vec2) -> Real {
+        if self.is_straight() {
+            return ((x - self.a).dot(&self.c) / self.c.norm_squared()).clamp(0.0, 1.0);
+        }
+        let (o, _) = self.circle();
+        let (p, q) = (self.a - o, x - o);
+        // The arc turns clockwise about its centre when it bulges left (alpha > 0).
+        let turn = -self.alpha.signum() * cross(&p, &q).atan2(p.dot(&q));
+        let turn = if turn < 0.0 { turn + 2.0 * std::f64::consts::PI } else { turn };
+        (turn / (2.0 * self.alpha.abs())).clamp(0.0, 1.0)
+    }
+
+    /// Unit tangent (direction of travel) at fraction `s` (see [`PlacedArc::fraction_of`]).
+    pub fn tangent_at(&self, s: Real) -> Vec2 {
+        let ang = self.c.y.atan2(self.c.x) + self.alpha * (1.0 - 2.0 * s);
+        Vec2::new(ang.cos(), ang.sin())
+    }
+}
+
+/// The nearest points of two arcs and their distance: `(d, x_p, x_q)`. Crossing arcs have
+/// `d = 0` at a crossing point. Candidates: crossings, each end against the other arc, and
+/// the interior pairs on a common normal (the line of centres, or the perpendicular from a
+/// centre to a segment).
+pub fn closest_points(p: &PlacedArc, q: &PlacedArc) -> (Real, Vec2, Vec2) {
+    if let Some(&x) = intersections(p, q).first() {
+        return (0.0, x, x);
+    }
+    let mut best = (Real::INFINITY, p.a, q.a);
+    let mut consider = |x: Vec2, y: Vec2| {
+        let d = (x - y).norm();
+        if d < best.0 {
+            best = (d, x, y);
+        }
+    };
+    for x in [p.a, p.end()] {
+        consider(x, q.closest_point(&x));
+    }
+    for y in [q.a, q.end()] {
+        consider(p.closest_point(&y), y);
+    }
+    match (p.is_straight(), q.is_straight()) {
+        (true, true) => {}
+        (false, false) => {
+            let ((o1, r1), (o2, r2)) = (p.circle(), q.circle());
+            let d = o2 - o1;
+            let dn = d.norm();
+            if dn > 0.0 {
+                let u = d / dn;
+                for s1 in [1.0, -1.0] {
+                    for s2 in [1.0, -1.0] {
+                        let (x, y) = (o1 + u * (s1 * r1), o2 + u * (s2 * r2));
+                        if p.contains_circle_point(&x) && q.contains_circle_point(&y) {
+                            consider(x, y);
+                        }
+                    }
+                }
+            }
+        }
+        (straight_p, _) => {
+            let (seg, arc, swap) = if straight_p { (p, q, false) } else { (q, p, true) };
+            let (o, r) = arc.circle();
+            let t = (o - seg.a).dot(&seg.c) / seg.c.norm_squared();
+            if (0.0..=1.0).contains(&t) {
+                let x = seg.a + seg.c * t;
+                let n = x - o;
+                let nn = n.norm();
+                if nn > 0.0 {
+                    for s in [1.0, -1.0] {
+                        let y = o + n * (s * r / nn);
+                        if arc.contains_circle_point(&y) {
+                            if swap {
+                                consider(y, x);
+                            } else {
+                                consider(x, y);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    best
 }
 
 /// Intersection points of two arcs (up to two; tangencies return the touching point).

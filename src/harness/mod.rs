@@ -3,11 +3,13 @@
 //! * [`theory`]: Princen's closed forms for the hexagonal foam (the only place they live);
 //! * [`scene`]: scene files, overrides, validation with precise errors;
 //! * [`run`]: build a scene's foam, perturb, solve, check, and summarise as JSON;
-//! * [`report`]: regenerate `REPORT.md`.
+//! * [`report`]: regenerate `REPORT.md`;
+//! * [`sweep_cmd`], [`resume`]: `wetfoam sweep`, its CSV and its resume file.
 
 pub mod princen;
 pub mod regress;
 pub mod report;
+pub mod resume;
 pub mod run;
 pub mod scene;
 pub mod svg;

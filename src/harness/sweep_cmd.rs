@@ -1,38 +1,206 @@
-//! `wetfoam sweep SCENE --out DIR`: a liquid-fraction sweep of a scene's foam, one CSV row
-//! per step written as it comes (`DIR/sweep.csv`, flushed per row: a killed run keeps what
-//! it finished), a progress bar with phi, events and time left.
+//! `wetfoam sweep SCENE --out DIR [--resume]`: a liquid-fraction sweep of a scene's foam, one
+//! CSV row per step (`DIR/sweep.csv`), a progress bar with phi, events and time left, and a
+//! resume point (`DIR/resume.json`, [`super::resume`]) so that a sweep killed at any point,
+//! `kill -9` included, continues with `--resume` from its last finished step and writes the
+//! same CSV as an uninterrupted run.
+//!
+//! **Writes.** Both files are rewritten whole and atomically after every step (temporary
+//! file, then rename: a reader or a killed run sees the old file or the new one, never a
+//! torn one). The CSV goes first, then the resume file, and the resume file records step
+//! `k` (with the network after it) only once step `k + 1` has been computed, that is once
+//! the sweep has gone on past `k`; when the sweep ends it records the last step with its
+//! status (`completed` or `stopped`). So the resume file never runs ahead of the CSV, and it
+//! never marks as resumable a step at which an uninterrupted run stopped. On `--resume` the
+//! CSV rows after the resume point are dropped and recomputed from the saved network; a row
+//! missing before it is an error, and so is a resume file of another sweep (the message names
+//! the key that differs: scene key, `--set`, `--from`, `--to`, `--step`). Temporary files
+//! left by killed runs are removed when a sweep starts or resumes (two sweeps writing one
+//! directory at once are not supported).
+//!
+//! **What is identical.** The saved network is exact to the last bit and each step depends on
+//! nothing else, so every column of a resumed CSV is the uninterrupted run's, bit for bit,
+//! except `wall_time_s`: it is the time of the run that computed the row, continued across a
+//! resume from the time recorded at the resume point (it stays increasing, but the time lost
+//! between the kill and the resume is not counted and the recomputed steps are timed again).
 
+use super::resume::{self, Resume, Status, SweepIdentity};
 use super::run;
 use super::scene::Scene;
 use crate::energy::Tensions;
+use crate::io::{state, write_atomic};
 use crate::math::Real;
-use crate::sweep::{self, SweepParams, SweepStop};
-use std::path::Path;
+use crate::network::Network;
+use crate::sweep::{self, SweepParams, SweepRow, SweepStop};
+use std::path::{Path, PathBuf};
 
-/// Run the sweep and write `out_dir/sweep.csv`. Returns how it ended.
-pub fn run_sweep(scene: &Scene, params: &SweepParams, out_dir: &Path) -> Result<SweepStop, String> {
-    std::fs::create_dir_all(out_dir).map_err(|e| format!("{}: {e}", out_dir.display()))?;
-    let csv_path = out_dir.join("sweep.csv");
-    let mut sc = scene.clone();
-    sc.phi = Some(params.phi_start);
-    let mut net = run::build(&sc)?;
-    let tensions = Tensions::from_theta(sc.theta());
-    let mut w =
-        csv::Writer::from_path(&csv_path).map_err(|e| format!("{}: {e}", csv_path.display()))?;
+/// The CSV file's name in the output directory.
+pub const CSV_NAME: &str = "sweep.csv";
+
+/// A sweep to run: the scene, where it came from (the identity a resume must match) and the
+/// output directory.
+#[derive(Clone, Debug)]
+pub struct SweepJob {
+    /// The scene, loaded with `sets` (its `phi` is replaced by `params.phi_start`).
+    pub scene: Scene,
+    /// The scene file.
+    pub scene_path: PathBuf,
+    /// The user's `--set` overrides.
+    pub sets: Vec<String>,
+    pub params: SweepParams,
+    pub out_dir: PathBuf,
+}
+
+/// How `run_sweep` ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SweepEnd {
+    /// The sweep ran (or went on from its resume point) and ended so.
+    Ran(SweepStop),
+    /// `--resume` of a sweep that had already reached `--to`: nothing was done.
+    AlreadyComplete { last_step: Option<usize> },
+}
+
+/// Why `run_sweep` failed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SweepError {
+    /// Bad input: unreadable scene or output directory, a resume file of another sweep or
+    /// a damaged one, a CSV that does not match its resume file.
+    #[error("{0}")]
+    Input(String),
+    /// The foam could not be built, a file could not be written, or `--resume` of a sweep
+    /// that stopped early.
+    #[error("{0}")]
+    Failed(String),
+}
+
+/// Run the sweep (or, with `resume`, go on from `DIR/resume.json`), writing `DIR/sweep.csv`
+/// and `DIR/resume.json`. Without `resume` an existing sweep in `DIR` is overwritten; with it
+/// and no resume file the sweep starts from its first step (a note says so).
+pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
+    let out_dir = &job.out_dir;
+    std::fs::create_dir_all(out_dir)
+        .map_err(|e| SweepError::Input(format!("--out {}: {e}", out_dir.display())))?;
+    let csv_path = out_dir.join(CSV_NAME);
+    let resume_path = out_dir.join(resume::FILE_NAME);
+    remove_stale_temporaries(out_dir);
+    let identity =
+        SweepIdentity::new(&job.scene_path, &job.sets, &job.params).map_err(SweepError::Input)?;
+    let physics = state::Physics::from_theta_deg(job.scene.theta_deg);
+    let provenance = state::Provenance {
+        scene: job.scene.name.clone(),
+        scene_file: job.scene.file.clone(),
+        seed: job.scene.perturb.seed,
+        overrides: job.sets.clone(),
+        wetfoam_version: env!("CARGO_PKG_VERSION").to_string(),
+    };
+    let fresh = Resume {
+        sweep: identity.clone(),
+        status: Status::Running,
+        stop: None,
+        last: None,
+        wall_time_s: 0.0,
+        physics,
+        provenance: provenance.clone(),
+    };
+
+    let saved = if resume && resume_path.exists() {
+        Some(Resume::load(&resume_path).map_err(SweepError::Input)?)
+    } else {
+        if resume {
+            eprintln!(
+                "note: {}: no sweep to resume, starting from the first step",
+                resume_path.display()
+            );
+        }
+        None
+    };
+    // The resume point: the last finished step, its network and wall time; the CSV so far.
+    let (mut prev, mut csv): (Option<(usize, Network, Real)>, CsvText) = match saved {
+        None => {
+            // Resume file first: a kill before the CSV is emptied leaves "nothing finished",
+            // and an old CSV is then dropped on resume.
+            fresh.save(&resume_path).map_err(SweepError::Failed)?;
+            let csv = CsvText::default();
+            csv.write(&csv_path)?;
+            (None, csv)
+        }
+        Some(saved) => {
+            let rfile = resume_path.display();
+            if let Some(why) = saved.sweep.mismatch(&identity) {
+                return Err(SweepError::Input(format!(
+                    "{rfile}: cannot resume: not the same sweep: {why} (rerun without --resume to start over)"
+                )));
+            }
+            match saved.status {
+                Status::Running => {}
+                Status::Completed => {
+                    return Ok(SweepEnd::AlreadyComplete {
+                        last_step: saved.last.as_ref().map(|(k, _)| *k),
+                    })
+                }
+                Status::Stopped => {
+                    return Err(SweepError::Failed(format!(
+                        "{rfile}: nothing to resume: the sweep stopped at step {}: {} (rerun without --resume to start over)",
+                        saved.last.as_ref().map_or_else(|| "none".into(), |(k, _)| k.to_string()),
+                        saved.stop.as_deref().unwrap_or("")
+                    )))
+                }
+            }
+            let last = saved.last.as_ref().map(|(k, _)| *k);
+            let csv = CsvText::read_until(&csv_path, last)?;
+            csv.write(&csv_path)?;
+            (saved.last.map(|(k, net)| (k, net, saved.wall_time_s)), csv)
+        }
+    };
+
+    let start_index = prev.as_ref().map_or(0, |(k, _, _)| k + 1);
+    let offset = prev.as_ref().map_or(0.0, |(_, _, t)| *t);
+    let mut net = match &prev {
+        Some((_, net, _)) => net.clone(),
+        None => {
+            let mut sc = job.scene.clone();
+            sc.phi = Some(job.params.phi_start);
+            run::build(&sc).map_err(|e| SweepError::Failed(format!("{}: {e}", job.scene.file)))?
+        }
+    };
+    let params = SweepParams { start_index, ..job.params.clone() };
+    let tensions = Tensions::from_theta(job.scene.theta());
     let n_steps = ((params.phi_end - params.phi_start) / params.step).round().max(0.0) as u64 + 1;
     let bar = indicatif::ProgressBar::new(n_steps);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
             "{bar:30} {pos}/{len} steps {msg} [{elapsed} < {eta}]",
         )
-        .map_err(|e| e.to_string())?,
+        .map_err(|e| SweepError::Failed(e.to_string()))?,
     );
-    let mut write_err: Option<String> = None;
-    let stop = sweep::sweep(&mut net, &tensions, params, |row, _| {
+    bar.set_position(start_index as u64);
+    let save_point = |status: Status,
+                      stop: Option<String>,
+                      point: &Option<(usize, Network, Real)>|
+     -> Result<(), SweepError> {
+        Resume {
+            status,
+            stop,
+            last: point.as_ref().map(|(k, net, _)| (*k, net.clone())),
+            wall_time_s: point.as_ref().map_or(0.0, |(_, _, t)| *t),
+            ..fresh.clone()
+        }
+        .save(&resume_path)
+        .map_err(SweepError::Failed)
+    };
+    let mut write_err: Option<SweepError> = None;
+    let stop = sweep::sweep(&mut net, &tensions, &params, |row, net| {
         if write_err.is_none() {
-            if let Err(e) = w.serialize(row).and_then(|_| w.flush().map_err(csv::Error::from)) {
-                write_err = Some(format!("{}: {e}", csv_path.display()));
-            }
+            let mut row = row.clone();
+            row.wall_time_s += offset;
+            let r = csv.push(&csv_path, &row).and_then(|()| csv.write(&csv_path)).and_then(|()| {
+                // Step `prev` is finished for good now that the sweep has gone past it.
+                if prev.is_some() {
+                    save_point(Status::Running, None, &prev)?;
+                }
+                prev = Some((row.step, net.clone(), row.wall_time_s));
+                Ok(())
+            });
+            write_err = r.err();
         }
         bar.set_message(format!(
             "phi {:.4} E/N {:.6} borders {} events {}",
@@ -47,6 +215,117 @@ pub fn run_sweep(scene: &Scene, params: &SweepParams, out_dir: &Path) -> Result<
     if let Some(e) = write_err {
         return Err(e);
     }
-    let _: Real = 0.0;
-    Ok(stop)
+    match &stop {
+        SweepStop::Completed => save_point(Status::Completed, None, &prev)?,
+        s => save_point(Status::Stopped, Some(format!("{s:?}")), &prev)?,
+    }
+    Ok(SweepEnd::Ran(stop))
+}
+
+/// Remove the temporary files (`.sweep.csv.tmp.PID`, `.resume.json.tmp.PID`, see
+/// [`write_atomic`]) that killed runs left in `dir`. Best effort: a file that cannot be
+/// removed is left.
+fn remove_stale_temporaries(dir: &Path) {
+    let prefixes = [format!(".{CSV_NAME}.tmp."), format!(".{}.tmp.", resume::FILE_NAME)];
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        if prefixes.iter().any(|p| name.starts_with(p.as_str())) {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
+/// The CSV as text: the header line and one line per row, each with its terminator, so that
+/// rows read back on resume are kept byte for byte.
+#[derive(Clone, Debug, Default)]
+struct CsvText {
+    header: Option<String>,
+    rows: Vec<String>,
+}
+
+impl CsvText {
+    /// The lines of `path` up to and including step `last` (none if `last` is `None`);
+    /// an error if a step before it is missing or out of order.
+    fn read_until(path: &Path, last: Option<usize>) -> Result<CsvText, SweepError> {
+        let file = path.display();
+        let Some(last) = last else {
+            return Ok(CsvText::default());
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            SweepError::Input(format!("{file}: cannot read (the resume point is step {last}): {e}"))
+        })?;
+        let mut lines = text.split_inclusive('\n');
+        let header = lines.next().unwrap_or("").to_string();
+        let col = header
+            .trim_end()
+            .split(',')
+            .position(|c| c == "step")
+            .ok_or_else(|| SweepError::Input(format!("{file}: line 1: no column `step`")))?;
+        let mut rows = Vec::new();
+        for (n, line) in lines.enumerate() {
+            let field = line.trim_end().split(',').nth(col).unwrap_or("");
+            let k: usize = field.parse().map_err(|_| {
+                SweepError::Input(format!(
+                    "{file}: line {}: column `step` = {field:?}: expected a step index",
+                    n + 2
+                ))
+            })?;
+            if k > last {
+                break;
+            }
+            if k != rows.len() {
+                return Err(SweepError::Input(format!(
+                    "{file}: line {}: step {k}, expected step {}",
+                    n + 2,
+                    rows.len()
+                )));
+            }
+            rows.push(line.to_string());
+        }
+        if rows.len() != last + 1 {
+            return Err(SweepError::Input(format!(
+                "{file}: {} rows, but the resume point is step {last} (rows of steps 0 to {last} expected)",
+                rows.len()
+            )));
+        }
+        Ok(CsvText { header: Some(header), rows })
+    }
+
+    /// Append `row` (its header must be the file's).
+    fn push(&mut self, path: &Path, row: &SweepRow) -> Result<(), SweepError> {
+        let failed = |e: String| SweepError::Failed(format!("{}: {e}", path.display()));
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.serialize(row).map_err(|e| failed(e.to_string()))?;
+        let bytes = w.into_inner().map_err(|e| failed(e.to_string()))?;
+        let text = String::from_utf8(bytes).map_err(|e| failed(e.to_string()))?;
+        let (header, line) = text.split_at(text.find('\n').map_or(text.len(), |i| i + 1));
+        match &self.header {
+            None => self.header = Some(header.to_string()),
+            Some(h) if h == header => {}
+            Some(h) => {
+                return Err(SweepError::Input(format!(
+                    "{}: cannot resume: its columns ({}) are not this wetfoam's ({}); rerun without --resume",
+                    path.display(),
+                    h.trim_end(),
+                    header.trim_end()
+                )))
+            }
+        }
+        self.rows.push(line.to_string());
+        Ok(())
+    }
+
+    /// Write the whole file atomically.
+    fn write(&self, path: &Path) -> Result<(), SweepError> {
+        let mut s = self.header.clone().unwrap_or_default();
+        for r in &self.rows {
+            s.push_str(r);
+        }
+        write_atomic(path, s.as_bytes())
+            .map_err(|e| SweepError::Failed(format!("{}: cannot write: {e}", path.display())))
+    }
 }

@@ -25,10 +25,6 @@ pub enum MergeError {
     NotAFilm { edge: u32 },
     #[error("film {edge}: end vertex {vertex} is not on a Plateau border (degree {degree})")]
     DryEnd { edge: u32, vertex: u32, degree: usize },
-    #[error(
-        "film {edge}: bubble {bubble} would lose its last film (detachment is not implemented)"
-    )]
-    Detachment { edge: u32, bubble: u32 },
     #[error("film {edge}: degenerate neighbourhood ({what})")]
     Degenerate { edge: u32, what: &'static str },
 }
@@ -40,6 +36,9 @@ pub struct MergeEvent {
     pub borders: [FaceId; 2],
     /// The border gained a loop (P1 = P2 on the same loop).
     pub new_loop: bool,
+    /// A bubble lost its last film and now floats in the border as a circle (two arcs
+    /// between two vertices of degree 2).
+    pub detached: Option<FaceId>,
 }
 
 /// Half-angle of the arc from `a` to `b` through `m` (positive when `m` is left of a -> b):
@@ -51,7 +50,7 @@ fn alpha_through(a: Vec2, m: Vec2, b: Vec2) -> Real {
     side * (std::f64::consts::PI - at_m)
 }
 
-fn prev(net: &Network, h: HalfEdgeId) -> HalfEdgeId {
+pub(crate) fn prev(net: &Network, h: HalfEdgeId) -> HalfEdgeId {
     // Around the face: walk its loop.
     let mut p = h;
     loop {
@@ -63,8 +62,13 @@ fn prev(net: &Network, h: HalfEdgeId) -> HalfEdgeId {
     }
 }
 
-/// Merge the borders across film `e`.
-pub fn wet_merge(net: &mut Network, e: EdgeId) -> Result<MergeEvent, MergeError> {
+/// Merge the borders across film `e`. With `neck = 0` the joined arcs pass through the
+/// film's midpoint and are then bent so that A and B keep their areas exactly; with
+/// `neck > 0` they pass through points `neck / 2` either side of it (towards A and towards
+/// B), so that the new border opens with a neck of that width instead of two arcs touching
+/// (which the split rule would undo at once); the areas then move by `O(neck * side length)`
+/// and the next solve restores them.
+pub fn wet_merge(net: &mut Network, e: EdgeId, neck: Real) -> Result<MergeEvent, MergeError> {
     let ed = e.0;
     let f0 = net.face(e.half(0));
     let f1 = net.face(e.half(1));
@@ -94,11 +98,16 @@ pub fn wet_merge(net: &mut Network, e: EdgeId) -> Result<MergeEvent, MergeError>
     }
     let (fa, fb) = (net.face(h_a), net.face(h_b));
     let (area_a, area_b) = (net.face_area(fa), net.face_area(fb));
-    if a1_in.edge() == a2_out.edge() {
-        return Err(MergeError::Detachment { edge: ed, bubble: fa.0 });
+    let lone_a = a1_in.edge() == a2_out.edge();
+    let lone_b = b1_out.edge() == b2_in.edge();
+    if lone_a && lone_b {
+        return Err(MergeError::Degenerate { edge: ed, what: "both bubbles would detach" });
     }
-    if b1_out.edge() == b2_in.edge() {
-        return Err(MergeError::Detachment { edge: ed, bubble: fb.0 });
+    if lone_a {
+        return Ok(detach(net, h_a, neck));
+    }
+    if lone_b {
+        return Ok(detach(net, h_b, neck));
     }
     if [a1_in, a2_out, b2_in, b1_out].iter().any(|h| h.edge() == e) {
         return Err(MergeError::Degenerate { edge: ed, what: "film adjacent to itself" });
@@ -118,8 +127,13 @@ pub fn wet_merge(net: &mut Network, e: EdgeId) -> Result<MergeEvent, MergeError>
     let mid = 0.5 * (xu + vv);
     let shift_a = net.shift(a1_in) + net.shift(h_a) + net.shift(a2_out);
     let shift_b = net.shift(b2_in) + net.shift(h_b) + net.shift(b1_out);
-    let alpha_a = alpha_through(a1, mid, a2);
-    let alpha_b = alpha_through(b2, mid, b1);
+    // Unit normal of the film towards A (A lies left of h_a).
+    let n_a = {
+        let c = vv - xu;
+        Vec2::new(-c.y, c.x) / c.norm()
+    };
+    let alpha_a = alpha_through(a1, mid + n_a * (0.5 * neck), a2);
+    let alpha_b = alpha_through(b2, mid - n_a * (0.5 * neck), b1);
     let (va1, va2) = (net.origin(a1_in), net.target(a2_out));
     let (vb2, vb1) = (net.origin(b2_in), net.target(b1_out));
     // Rewrite a1_in's edge as newA = a1 -> a2 (forward half-edge = newA), b1_out's as newB.
@@ -169,8 +183,16 @@ pub fn wet_merge(net: &mut Network, e: EdgeId) -> Result<MergeEvent, MergeError>
     let mut dead = vec![e, a2_out.edge(), b2_in.edge()];
     dead.sort();
     dead.dedup();
+    let (mut new_a, mut new_b) = (new_a, new_b);
     for &d in dead.iter().rev() {
+        // The last edge moves into the freed slot: follow the two joined arcs.
+        let last = EdgeId(net.edges.len() as u32 - 1);
         remove_edge(net, d);
+        for x in [&mut new_a, &mut new_b] {
+            if *x == last {
+                *x = d;
+            }
+        }
     }
     let mut dead_v = [u, v];
     dead_v.sort();
@@ -194,19 +216,143 @@ pub fn wet_merge(net: &mut Network, e: EdgeId) -> Result<MergeEvent, MergeError>
     // Bend the joined arcs so that A and B keep their areas exactly: the liquid takes the
     // difference (all borders share one pressure, nothing is repartitioned). The arcs then
     // differ from the ones through the film's midpoint by O(theta) in half-angle.
-    if fa != fb {
+    if fa != fb && neck == 0.0 {
         preserve_area(net, new_a, fa, area_a);
         preserve_area(net, new_b, fb, area_b);
     }
     if p2 != p1 {
         remove_face(net, p2);
     }
-    Ok(MergeEvent { bubbles: [fa, fb], borders: [p1, p2], new_loop })
+    Ok(MergeEvent { bubbles: [fa, fb], borders: [p1, p2], new_loop, detached: None })
+}
+
+/// Detachment: bubble A (left of the film half-edge `h_a = u -> v`) has one side `s: v -> u`
+/// besides the film, so the film is A's last. The film becomes A's second side (A is then a
+/// circle through `u` and `v`, which keep degree 2 and float in the border), B's two sides
+/// at `u` and `v` join into one arc through their far ends and the film's midpoint, and the
+/// border gains the circle as a loop. Both areas are kept exactly, as in the merge.
+fn detach(net: &mut Network, h_a: HalfEdgeId, neck: Real) -> MergeEvent {
+    let h_b = h_a.twin();
+    let u = net.origin(h_a);
+    let (fa, fb) = (net.face(h_a), net.face(h_b));
+    let (area_a, area_b) = (net.face_area(fa), net.face_area(fb));
+    let side = net.next[h_a.idx()];
+    let p = net.face(side.twin());
+    let b2_in = prev(net, h_b);
+    let b1_out = net.next[h_b.idx()];
+    // Border around the junction: X -> twin(b1_out) -> twin(side) -> twin(b2_in) -> W.
+    let x = prev(net, b1_out.twin());
+    let w = net.next[b2_in.twin().idx()];
+    let prev_b2 = prev(net, b2_in);
+    let next_b1 = net.next[b1_out.idx()];
+    let xu = net.positions[u.idx()];
+    let vv = xu + net.chord(h_a);
+    let b2 = vv - net.chord(b2_in);
+    let b1 = xu + net.chord(b1_out);
+    let mid = 0.5 * (xu + vv);
+    let shift_b = net.shift(b2_in) + net.shift(h_b) + net.shift(b1_out);
+    let alpha_b = alpha_through(b2, mid, b1);
+    let (vb2, vb1) = (net.origin(b2_in), net.target(b1_out));
+    let new_b = b1_out.edge();
+    let dead = b2_in.edge();
+    net.edges[new_b.idx()] = super::Edge { tail: vb2, head: vb1, shift: shift_b, alpha: alpha_b };
+    let nb = new_b.half(0);
+    let map = |h: HalfEdgeId| -> HalfEdgeId {
+        if h == b1_out || h == b2_in {
+            nb
+        } else if h == b1_out.twin() || h == b2_in.twin() {
+            nb.twin()
+        } else {
+            h
+        }
+    };
+    let (x, w, prev_b2, next_b1) = (map(x), map(w), map(prev_b2), map(next_b1));
+    for (from, to) in [
+        (prev_b2, nb),
+        (nb, next_b1),
+        (x, nb.twin()),
+        (nb.twin(), w),
+        (h_b, side.twin()),
+        (side.twin(), h_b),
+    ] {
+        net.next[from.idx()] = to;
+    }
+    net.face_of[nb.idx()] = fb;
+    net.face_of[nb.twin().idx()] = p;
+    net.face_of[h_b.idx()] = p;
+    // Orphaned half-edges of the dead edge must not be traced into a loop.
+    for d in 0..2 {
+        let h = dead.half(d);
+        net.face_of[h.idx()] = FaceId(u32::MAX);
+    }
+    for f in [fa, fb, p] {
+        rebuild_loops(net, f);
+    }
+    // A's circle: bend the old film so that A keeps its area (h_a is its forward half on A
+    // when e runs u -> v; otherwise flip the sign through the reverse half).
+    preserve_area_half(net, h_a, fa, area_a);
+    if neck == 0.0 {
+        preserve_area(net, new_b, fb, area_b);
+    } else {
+        // B's arc passes `neck` beyond the top of A's circle arc (which bulges towards B).
+        let c = vv - xu;
+        let n_a = Vec2::new(-c.y, c.x) / c.norm();
+        let top = mid + n_a * (0.5 * c.norm() * (0.5 * net.alpha(film_half(net, u, fa))).tan());
+        net.edges[new_b.idx()].alpha = alpha_through(b2, top - n_a * neck, b1);
+    }
+    remove_edge(net, dead);
+    MergeEvent { bubbles: [fa, fb], borders: [p, p], new_loop: true, detached: Some(fa) }
+}
+
+/// The half-edge of bubble `f` leaving vertex `u` (A's circle arc that was the film).
+fn film_half(net: &Network, u: VertexId, f: FaceId) -> HalfEdgeId {
+    let l = net.faces[f.idx()].loops[0];
+    net.loop_iter(l).find(|&h| net.origin(h) == u).unwrap_or(l)
+}
+
+/// [`preserve_area`] for a half-edge on face `f` (either direction of its edge).
+fn preserve_area_half(net: &mut Network, h: HalfEdgeId, f: FaceId, target: Real) {
+    if h.dir() == 0 {
+        preserve_area(net, h.edge(), f, target);
+    } else {
+        // Bend the reverse: area of f depends on -alpha; solve on a flipped copy.
+        let e = h.edge();
+        let ed = net.edges[e.idx()];
+        net.edges[e.idx()] =
+            super::Edge { tail: ed.head, head: ed.tail, shift: -ed.shift, alpha: -ed.alpha };
+        // Swap the half-edge roles in place: positions of next/face_of for 2e and 2e+1.
+        swap_halves(net, e);
+        preserve_area(net, e, f, target);
+    }
+}
+
+/// Rename the two half-edges of `e` everywhere (after its tail and head were swapped).
+pub(crate) fn swap_halves(net: &mut Network, e: EdgeId) {
+    let (h0, h1) = (e.half(0), e.half(1));
+    let swap = |h: HalfEdgeId| {
+        if h == h0 {
+            h1
+        } else if h == h1 {
+            h0
+        } else {
+            h
+        }
+    };
+    net.next.swap(h0.idx(), h1.idx());
+    net.face_of.swap(h0.idx(), h1.idx());
+    for n in net.next.iter_mut() {
+        *n = swap(*n);
+    }
+    for face in net.faces.iter_mut() {
+        for l in face.loops.iter_mut() {
+            *l = swap(*l);
+        }
+    }
 }
 
 /// Set the half-angle of edge `e` (its forward half-edge lies on face `f`) so that `f` has
 /// area `target`; keeps the current value if no half-angle in `(-pi, pi)` does it.
-fn preserve_area(net: &mut Network, e: EdgeId, f: FaceId, target: Real) {
+pub(crate) fn preserve_area(net: &mut Network, e: EdgeId, f: FaceId, target: Real) {
     let keep = net.edges[e.idx()].alpha;
     net.edges[e.idx()].alpha = 0.0;
     let a0 = net.face_area(f);
@@ -302,15 +448,13 @@ pub fn remove_vertex(net: &mut Network, v: VertexId) {
     }
 }
 
-/// Remove face `f` (no half-edge may use it) by moving the last face into its slot.
+/// Remove face `f` (no half-edge may use it), shifting the later faces down by one so that
+/// the bubbles keep their order (their constraint rows and saved targets stay in step).
 pub fn remove_face(net: &mut Network, f: FaceId) {
-    let last = FaceId(net.faces.len() as u32 - 1);
-    net.faces.swap_remove(f.idx());
-    if f != last {
-        for x in net.face_of.iter_mut() {
-            if *x == last {
-                *x = f;
-            }
+    net.faces.remove(f.idx());
+    for x in net.face_of.iter_mut() {
+        if x.0 > f.0 && x.0 != u32::MAX {
+            x.0 -= 1;
         }
     }
 }

@@ -17,6 +17,7 @@ pub mod hex;
 pub mod merge;
 pub mod order;
 pub mod perturb;
+pub mod split;
 pub mod voronoi;
 
 use crate::geometry::arc;

@@ -46,6 +46,9 @@ pub struct SolverParams {
     /// Stop as soon as a film's chord falls below this length (0: never), so that a
     /// topological change can be made (see [`crate::sweep::solve_with_merges`]).
     pub film_stop: Real,
+    /// Stop as soon as two sides of one border that share no vertex come closer than this
+    /// (0: never), so that the border can be split (see [`crate::sweep::solve_with_events`]).
+    pub side_stop: Real,
 }
 
 impl Default for SolverParams {
@@ -58,6 +61,7 @@ impl Default for SolverParams {
             max_chord_change: 0.5,
             certify: true,
             film_stop: 0.0,
+            side_stop: 0.0,
         }
     }
 }
@@ -81,6 +85,9 @@ pub enum Termination {
     RoundOffFloor { residual: Real, floor: Real },
     /// A film became shorter than `film_stop`: a topological change is due.
     FilmBelowCritical { edge: u32, length: Real },
+    /// Two sides of border `border` came closer than `side_stop` (or crossed): a split is
+    /// due.
+    SidesTouching { border: u32, gap: Real },
 }
 
 /// Outcome of a certification.

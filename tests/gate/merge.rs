@@ -23,7 +23,7 @@ fn merging_a_short_film_keeps_invariants_and_areas() {
         .find(|&e| net.edge_kind(e) == EdgeKind::Film)
         .expect("a film");
     let len = net.edge_length(film);
-    let ev = merge::wet_merge(&mut net, film).expect("merges");
+    let ev = merge::wet_merge(&mut net, film, 0.0).expect("merges");
     assert_ne!(ev.borders[0], ev.borders[1]);
     net.check_invariants().expect("invariants after the merge");
     let after: Vec<f64> = net.faces.iter().filter_map(|f| f.target()).collect();

@@ -1,0 +1,382 @@
+//! The resume file of a sweep, `DIR/resume.json` (issue 6, item 3): what `wetfoam sweep
+//! --resume` needs to continue a killed sweep from its last finished step and write the same
+//! CSV as an uninterrupted run.
+//!
+//! One file holds everything, so that a single atomic rename ([`crate::io::write_atomic`])
+//! moves the resume point: the sweep's identity (scene text, `--set` overrides, `--from`,
+//! `--to`, `--step`, the sweep and solver settings, the program version), its status, the last
+//! finished step, the wall time at that step, and the network after it, as the text of a
+//! state file ([`crate::io::state`], exact to the last bit) embedded as a JSON string:
+//!
+//! ```json
+//! {
+//!   "format": "wetfoam-sweep-resume",
+//!   "version": 1,
+//!   "sweep": {"scene_file": "validation/scenes/hex-cell.toml", "scene_text": "name = ...",
+//!             "sets": [], "from": "0.03", "to": "0.25", "step": "0.001",
+//!             "critical_length": "0.0001", "solver": "SolverParams { .. }",
+//!             "wetfoam_version": "0.1.0"},
+//!   "status": "running",
+//!   "stop": null,
+//!   "last_step": 17,
+//!   "wall_time_s": "0.5123",
+//!   "state": "{\n  \"format\": \"wetfoam-state\", ..."
+//! }
+//! ```
+//!
+//! Numbers that must come back bit for bit are written as strings (Rust's shortest
+//! round-trip form, read back with its correctly rounded parser; `serde_json`'s own float
+//! parser is not exact). `status` is `running` (resumable), `completed` or `stopped` (`stop`
+//! says why); `last_step` and `state` are `null` before the first step has finished.
+//!
+//! **Identity.** A resume must be the same sweep: [`SweepIdentity::mismatch`] compares the
+//! scene table after the overrides key by key (so comments, the file's path and where a key
+//! is set, file or `--set`, do not matter; its value does), then `--from`, `--to`, `--step`
+//! bit for bit, then the settings fixed by the program, and names the first key that differs.
+
+use super::scene;
+use crate::io::state::{self, State};
+use crate::math::Real;
+use crate::network::Network;
+use crate::sweep::SweepParams;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// The `format` field of every resume file.
+pub const FORMAT: &str = "wetfoam-sweep-resume";
+/// The resume format this program writes and reads.
+pub const FORMAT_VERSION: u64 = 1;
+/// The resume file's name in the sweep's output directory.
+pub const FILE_NAME: &str = "resume.json";
+
+/// What a sweep was started with; a resume must match it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepIdentity {
+    /// The scene file as given on the command line (for messages; not compared).
+    pub scene_file: String,
+    /// The scene file's text.
+    pub scene_text: String,
+    /// The `--set` overrides, in order (without the sweep's own `physics.phi`).
+    pub sets: Vec<String>,
+    /// `--from`, `--to`, `--step`, exact (shortest round-trip form).
+    pub from: String,
+    pub to: String,
+    pub step: String,
+    /// Settings fixed by the program rather than the command line: a resume by a program
+    /// with other defaults would not continue the same sweep.
+    pub critical_length: String,
+    pub solver: String,
+    pub wetfoam_version: String,
+}
+
+/// Where a sweep stands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Started, not finished: resumable.
+    Running,
+    /// Reached `--to`.
+    Completed,
+    /// Ended early (solve failed, invalid state, ...): nothing to resume.
+    Stopped,
+}
+
+/// The contents of a resume file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Resume {
+    pub sweep: SweepIdentity,
+    pub status: Status,
+    /// Why the sweep stopped (with [`Status::Stopped`]).
+    pub stop: Option<String>,
+    /// The last finished step and the network after it (`None` before the first one).
+    pub last: Option<(usize, Network)>,
+    /// Wall time of the sweep at the last finished step, seconds (0 before it).
+    pub wall_time_s: Real,
+    /// Physics and provenance of the embedded state.
+    pub physics: state::Physics,
+    pub provenance: state::Provenance,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ResumeWire {
+    format: String,
+    version: u64,
+    sweep: SweepIdentity,
+    status: Status,
+    stop: Option<String>,
+    last_step: Option<usize>,
+    wall_time_s: String,
+    state: Option<String>,
+}
+
+/// `x` in the shortest form that reads back to the same bits.
+pub fn exact(x: Real) -> String {
+    format!("{x:?}")
+}
+
+impl SweepIdentity {
+    /// The identity of a sweep of the scene file `scene_path` (read here) with `sets`.
+    pub fn new(scene_path: &Path, sets: &[String], params: &SweepParams) -> Result<Self, String> {
+        let scene_file = scene_path.display().to_string();
+        let scene_text = std::fs::read_to_string(scene_path)
+            .map_err(|e| format!("{scene_file}: cannot read: {e}"))?;
+        Ok(SweepIdentity {
+            scene_file,
+            scene_text,
+            sets: sets.to_vec(),
+            from: exact(params.phi_start),
+            to: exact(params.phi_end),
+            step: exact(params.step),
+            critical_length: exact(params.critical_length),
+            solver: format!("{:?}", params.solver),
+            wetfoam_version: env!("CARGO_PKG_VERSION").to_string(),
+        })
+    }
+
+    /// `None` if `now` continues the sweep `self` started, else what differs, naming the key
+    /// and both values.
+    pub fn mismatch(&self, now: &SweepIdentity) -> Option<String> {
+        let saved_scene = scene_keys(&self.scene_file, &self.scene_text, &self.sets);
+        let now_scene = scene_keys(&now.scene_file, &now.scene_text, &now.sets);
+        match (saved_scene, now_scene) {
+            (Ok(saved), Ok(now_keys)) => {
+                let keys: std::collections::BTreeSet<&String> =
+                    saved.keys().chain(now_keys.keys()).collect();
+                for k in keys {
+                    let (a, b) = (saved.get(k), now_keys.get(k));
+                    if a != b {
+                        let show = |v: Option<&String>| v.map_or("not set".into(), |v| v.clone());
+                        return Some(format!(
+                            "scene key `{k}` (scene file {} with --set) is {} now, {} when the sweep started",
+                            now.scene_file,
+                            show(b),
+                            show(a)
+                        ));
+                    }
+                }
+            }
+            (Err(e), _) => return Some(format!("the saved scene does not parse: {e}")),
+            (_, Err(e)) => return Some(e.to_string()),
+        }
+        for (key, a, b) in [
+            ("--from", &self.from, &now.from),
+            ("--to", &self.to, &now.to),
+            ("--step", &self.step, &now.step),
+        ] {
+            let bits = |s: &str| s.parse::<Real>().map(Real::to_bits).ok();
+            if bits(a).is_none() || bits(a) != bits(b) {
+                return Some(format!("{key} is {b} now, {a} when the sweep started"));
+            }
+        }
+        for (key, a, b) in [
+            ("critical_length", &self.critical_length, &now.critical_length),
+            ("solver", &self.solver, &now.solver),
+            ("wetfoam_version", &self.wetfoam_version, &now.wetfoam_version),
+        ] {
+            if a != b {
+                return Some(format!(
+                    "sweep setting `{key}` of this wetfoam is {b}, {a} in the one that started the sweep"
+                ));
+            }
+        }
+        None
+    }
+}
+
+/// Every leaf of the scene's table after `sets`, as `dotted.key -> TOML value`.
+fn scene_keys(
+    file: &str,
+    text: &str,
+    sets: &[String],
+) -> Result<BTreeMap<String, String>, scene::SceneError> {
+    let mut table: toml::Table =
+        text.parse().map_err(|e: toml::de::Error| scene::SceneError::Parse {
+            file: file.to_string(),
+            message: e.to_string().trim().replace('\n', " "),
+        })?;
+    scene::apply_overrides(file, &mut table, sets)?;
+    fn walk(prefix: &str, t: &toml::Table, out: &mut BTreeMap<String, String>) {
+        for (k, v) in t {
+            let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+            match v {
+                toml::Value::Table(sub) => walk(&key, sub, out),
+                _ => {
+                    out.insert(key, show(v));
+                }
+            }
+        }
+    }
+    // Floats in their shortest round-trip form (`1e-9`, not `toml`'s `0.000000001`).
+    fn show(v: &toml::Value) -> String {
+        match v {
+            toml::Value::Float(x) => format!("{x:?}"),
+            toml::Value::Array(a) => {
+                format!("[{}]", a.iter().map(show).collect::<Vec<_>>().join(", "))
+            }
+            _ => v.to_string(),
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk("", &table, &mut out);
+    Ok(out)
+}
+
+impl Resume {
+    /// The file's text.
+    pub fn to_json(&self) -> Result<String, serde_json::Error> {
+        let state = self.last.as_ref().map(|(_, net)| {
+            State {
+                network: net.clone(),
+                physics: self.physics,
+                provenance: self.provenance.clone(),
+                solve: None,
+            }
+            .to_json()
+        });
+        let wire = ResumeWire {
+            format: FORMAT.to_string(),
+            version: FORMAT_VERSION,
+            sweep: self.sweep.clone(),
+            status: self.status,
+            stop: self.stop.clone(),
+            last_step: self.last.as_ref().map(|(k, _)| *k),
+            wall_time_s: exact(self.wall_time_s),
+            state,
+        };
+        let mut s = serde_json::to_string_pretty(&wire)?;
+        s.push('\n');
+        Ok(s)
+    }
+
+    /// Parse and check a resume file's text (`file` names it in errors).
+    pub fn from_json(file: &str, text: &str) -> Result<Resume, String> {
+        let value: serde_json::Value = serde_json::from_str(text)
+            .map_err(|e| format!("{file}: malformed resume JSON: {e}"))?;
+        let format = value.get("format");
+        if format.and_then(|f| f.as_str()) != Some(FORMAT) {
+            return Err(format!(
+                "{file}: not a wetfoam sweep resume file: field `format` is {}, expected \"{FORMAT}\"",
+                format.map_or_else(|| "missing".into(), |f| f.to_string())
+            ));
+        }
+        let version = value.get("version");
+        if version.and_then(|v| v.as_u64()) != Some(FORMAT_VERSION) {
+            return Err(format!(
+                "{file}: resume format version {}, expected version {FORMAT_VERSION}: rerun the sweep without --resume",
+                version.map_or_else(|| "missing".into(), |v| v.to_string())
+            ));
+        }
+        let wire: ResumeWire = serde_json::from_value(value)
+            .map_err(|e| format!("{file}: invalid resume file: {e}"))?;
+        let wall_time_s = wire
+            .wall_time_s
+            .parse::<Real>()
+            .ok()
+            .filter(|t| t.is_finite() && *t >= 0.0)
+            .ok_or_else(|| {
+                format!(
+                    "{file}: key `wall_time_s` = {:?}: expected a non-negative number in a string",
+                    wire.wall_time_s
+                )
+            })?;
+        let (last, physics, provenance) = match (wire.last_step, wire.state) {
+            (Some(k), Some(text)) => {
+                let st = State::from_json(&format!("{file} (key `state`)"), &text)
+                    .map_err(|e| e.to_string())?;
+                (Some((k, st.network)), st.physics, st.provenance)
+            }
+            (None, None) => (None, state::Physics::from_theta_deg(0.0), Default::default()),
+            (k, _) => {
+                return Err(format!(
+                    "{file}: key `last_step` = {k:?} and key `state` must be both null or both set"
+                ))
+            }
+        };
+        if wire.status == Status::Stopped && wire.stop.is_none() {
+            return Err(format!("{file}: status `stopped` without key `stop`"));
+        }
+        Ok(Resume {
+            sweep: wire.sweep,
+            status: wire.status,
+            stop: wire.stop,
+            last,
+            wall_time_s,
+            physics,
+            provenance,
+        })
+    }
+
+    /// Save atomically (temporary file, then rename).
+    pub fn save(&self, path: &Path) -> Result<(), String> {
+        let text = self.to_json().map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+        crate::io::write_atomic(path, text.as_bytes())
+            .map_err(|e| format!("{}: cannot write: {e}", path.display()))
+    }
+
+    /// Load and check `path`.
+    pub fn load(path: &Path) -> Result<Resume, String> {
+        let file = path.display().to_string();
+        let text =
+            std::fs::read_to_string(path).map_err(|e| format!("{file}: cannot read: {e}"))?;
+        Resume::from_json(&file, &text)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn identity(sets: &[&str], step: Real) -> SweepIdentity {
+        SweepIdentity {
+            scene_file: "a.toml".into(),
+            scene_text: "name = \"a\"\n[physics]\ntheta_deg = 10.0 # a comment\n".into(),
+            sets: sets.iter().map(|s| s.to_string()).collect(),
+            from: exact(0.03),
+            to: exact(0.25),
+            step: exact(step),
+            critical_length: exact(1e-4),
+            solver: "S".into(),
+            wetfoam_version: "0".into(),
+        }
+    }
+
+    #[test]
+    fn mismatch_names_the_key() {
+        let a = identity(&[], 0.001);
+        assert_eq!(a.mismatch(&a), None);
+        let m = a.mismatch(&identity(&[], 0.002)).unwrap_or_default();
+        assert!(m.contains("--step") && m.contains("0.002") && m.contains("0.001"), "{m}");
+        let m = a.mismatch(&identity(&["solver.tolerance=1e-9"], 0.001)).unwrap_or_default();
+        assert!(m.contains("`solver.tolerance`") && m.contains("not set"), "{m}");
+        let m = a.mismatch(&identity(&["physics.theta_deg=11.0"], 0.001)).unwrap_or_default();
+        assert!(m.contains("`physics.theta_deg`") && m.contains("11.0"), "{m}");
+        // The same value set by --set instead of the file, or comments changed: the same sweep.
+        let mut b = identity(&["physics.theta_deg=10.0"], 0.001);
+        b.scene_text = "name = \"a\"\n".into();
+        b.scene_file = "elsewhere/a.toml".into();
+        assert_eq!(a.mismatch(&b), None);
+    }
+
+    #[test]
+    fn round_trip_without_state() {
+        let r = Resume {
+            sweep: identity(&["x=1"], 0.1 + 0.2),
+            status: Status::Running,
+            stop: None,
+            last: None,
+            wall_time_s: 0.1 + 0.7,
+            physics: state::Physics::from_theta_deg(0.0),
+            provenance: Default::default(),
+        };
+        let text = r.to_json().unwrap_or_else(|e| panic!("{e}"));
+        let back = Resume::from_json("f", &text).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(back, r);
+        assert_eq!(back.wall_time_s.to_bits(), (0.1f64 + 0.7).to_bits());
+        let bad = text.replace("\"version\": 1", "\"version\": 2");
+        let e = Resume::from_json("f", &bad).err().unwrap_or_default();
+        assert!(e.contains("version 2"), "{e}");
+    }
+}

@@ -1,0 +1,199 @@
+//! Resumable sweeps (issue 6, item 3): a real `wetfoam sweep` killed with SIGKILL after some
+//! rows, resumed with `--resume`, killed again and resumed to the end writes the CSV of an
+//! uninterrupted run, every column bit for bit except `wall_time_s` (the one column that is
+//! the time of the run that computed the row; it must stay increasing). A resume of another
+//! sweep (other `--step`, other `--set`) is refused with exit 2 naming the key; a resume of a
+//! finished sweep says so and exits 0; `--resume` with nothing to resume starts afresh; no
+//! temporary file of the killed runs is left.
+//!
+//! The sweep: 8 x 8 hexagonal cells (theta = 6.26 deg) from phi = 0.02 to 0.1 in 81 steps,
+//! well below phim (no film vanishes), about 10 ms a step (measured 0.84 s in all).
+
+use super::cli::wait_with_timeout;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_wetfoam");
+const EXIT_OK: i32 = 0;
+const EXIT_BAD_INPUT: i32 = 2;
+/// Limit of one run (they take about a second; this only stops a hang).
+const RUN_TIMEOUT: Duration = Duration::from_secs(60);
+/// The sweep's arguments after the scene.
+const SWEEP: &[&str] =
+    &["--set", "foam.cells=[8,8]", "--from", "0.02", "--to", "0.1", "--step", "0.001"];
+/// Rows of the whole sweep (header not counted).
+const N_ROWS: usize = 81;
+/// The column that is not reproducible.
+const WALL_TIME: &str = "wall_time_s";
+
+fn scene() -> String {
+    super::common::scene_path("hex-cell.toml").display().to_string()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("wetfoam-resume-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("scratch directory");
+    d
+}
+
+fn command(out: &Path, extra: &[&str], sweep: &[&str]) -> Command {
+    let mut cmd = Command::new(BIN);
+    cmd.arg("sweep").arg(scene()).args(sweep).arg("--out").arg(out).args(extra);
+    cmd.stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped());
+    cmd
+}
+
+fn run(out: &Path, extra: &[&str], sweep: &[&str]) -> Output {
+    let child = command(out, extra, sweep).spawn().expect("start wetfoam");
+    wait_with_timeout(child, RUN_TIMEOUT).expect("wetfoam sweep ran too long")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Rows of `csv` now (0 if it does not exist yet).
+fn rows(csv: &Path) -> usize {
+    std::fs::read_to_string(csv).map_or(0, |t| t.lines().count().saturating_sub(1))
+}
+
+/// Start the sweep (with `extra`), wait until its CSV has at least `min_rows` rows, and
+/// kill it with SIGKILL. Returns the rows at the kill.
+fn kill_after(out: &Path, extra: &[&str], min_rows: usize) -> usize {
+    let csv = out.join("sweep.csv");
+    let mut child = command(out, extra, SWEEP)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start wetfoam");
+    let start = Instant::now();
+    while rows(&csv) < min_rows {
+        if let Ok(Some(status)) = child.try_wait() {
+            panic!("the sweep ended ({status}) before it had {min_rows} rows");
+        }
+        assert!(start.elapsed() < RUN_TIMEOUT, "no {min_rows} rows in {RUN_TIMEOUT:?}");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert!(
+        matches!(child.try_wait(), Ok(None)),
+        "the sweep finished before it could be killed: make it longer"
+    );
+    child.kill().expect("SIGKILL");
+    let status = child.wait().expect("wait for the killed sweep");
+    assert!(status.code().is_none(), "the sweep was not killed by the signal: {status}");
+    rows(&csv)
+}
+
+/// Header and rows of a CSV, each split into fields.
+fn table(csv: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(csv).unwrap_or_else(|e| panic!("{}: {e}", csv.display()));
+    let mut lines = text.lines().map(|l| l.split(',').map(str::to_string).collect::<Vec<_>>());
+    let header = lines.next().unwrap_or_default();
+    (header, lines.collect())
+}
+
+#[test]
+fn killed_sweep_resumes_to_the_uninterrupted_csv() {
+    let whole = scratch("whole");
+    let o = run(&whole, &[], SWEEP);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    let (header, want) = table(&whole.join("sweep.csv"));
+    assert_eq!(want.len(), N_ROWS);
+    let wall = header.iter().position(|c| c == WALL_TIME).expect("wall_time_s column");
+
+    // Kill early, resume and kill again later, resume to the end.
+    let dir = scratch("killed");
+    let first = kill_after(&dir, &[], 10);
+    let second = kill_after(&dir, &["--resume"], first.max(40) + 5);
+    assert!(second < N_ROWS, "the second kill came too late ({second} rows)");
+    let o = run(&dir, &["--resume"], SWEEP);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+
+    let mut files: Vec<String> = std::fs::read_dir(&dir)
+        .expect("output directory")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    assert_eq!(files, ["resume.json", "sweep.csv"], "temporary files left by the kills");
+
+    let (got_header, got) = table(&dir.join("sweep.csv"));
+    assert_eq!(got_header, header);
+    assert_eq!(got.len(), want.len(), "rows (killed at {first} and {second} rows)");
+    let mut last_time = 0.0;
+    for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+        assert_eq!(g.len(), w.len(), "row {k}");
+        for (c, name) in header.iter().enumerate() {
+            if c != wall {
+                assert_eq!(g[c], w[c], "row {k}, column {name} (killed at {first}, {second} rows)");
+            }
+        }
+        let t: f64 = g[wall].parse().expect("wall_time_s is a number");
+        assert!(t >= last_time, "row {k}: wall_time_s {t} < {last_time}");
+        last_time = t;
+    }
+
+    // Resuming a finished sweep does nothing and says so.
+    let before = std::fs::read(dir.join("sweep.csv")).expect("csv");
+    let o = run(&dir, &["--resume"], SWEEP);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    assert!(stderr(&o).contains("already complete"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(dir.join("sweep.csv")).expect("csv"), before);
+    let _ = std::fs::remove_dir_all(&whole);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn resume_of_another_sweep_is_refused_naming_the_key() {
+    let short = &["--from", "0.02", "--to", "0.025", "--step", "0.001"];
+    let dir = scratch("other");
+    let o = run(&dir, &[], short);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    let csv = std::fs::read(dir.join("sweep.csv")).expect("csv");
+    let cases: &[(&[&str], &[&str])] = &[
+        (&["--from", "0.02", "--to", "0.025", "--step", "0.0005"], &["--step", "0.0005", "0.001"]),
+        (&["--from", "0.02", "--to", "0.03", "--step", "0.001"], &["--to", "0.03", "0.025"]),
+        (
+            &[
+                "--from",
+                "0.02",
+                "--to",
+                "0.025",
+                "--step",
+                "0.001",
+                "--set",
+                "solver.tolerance=1e-9",
+            ],
+            &["solver.tolerance", "1e-9", "1e-12"],
+        ),
+        (
+            &["--from", "0.02", "--to", "0.025", "--step", "0.001", "--set", "physics.theta_deg=7"],
+            &["physics.theta_deg", "7", "6.26"],
+        ),
+    ];
+    for (args, needles) in cases {
+        let o = run(&dir, &["--resume"], args);
+        let msg = stderr(&o);
+        assert_eq!(o.status.code(), Some(EXIT_BAD_INPUT), "{args:?}: {msg}");
+        for n in *needles {
+            assert!(msg.contains(n), "{args:?}: message does not name `{n}`: {msg}");
+        }
+        assert!(msg.contains("resume.json"), "{args:?}: message does not name the file: {msg}");
+        assert!(!msg.contains("panicked"), "{msg}");
+    }
+    // Nothing was touched.
+    assert_eq!(std::fs::read(dir.join("sweep.csv")).expect("csv"), csv);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn resume_with_nothing_to_resume_starts_afresh() {
+    let short = &["--from", "0.02", "--to", "0.025", "--step", "0.001"];
+    let dir = scratch("fresh");
+    let o = run(&dir, &["--resume"], short);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    assert!(stderr(&o).contains("starting from the first step"), "{}", stderr(&o));
+    assert_eq!(rows(&dir.join("sweep.csv")), 6);
+    let _ = std::fs::remove_dir_all(&dir);
+}
