@@ -6,6 +6,7 @@ mod gate {
     pub mod cli;
     pub mod common;
     pub mod disordered;
+    pub mod events;
     pub mod interop;
     pub mod merge;
     pub mod network;

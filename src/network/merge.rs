@@ -32,7 +32,9 @@ pub enum MergeError {
 /// What a merge did.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MergeEvent {
+    /// The two bubbles (ids after the event).
     pub bubbles: [FaceId; 2],
+    /// The merged border (its id after the event) and the removed one (its old id).
     pub borders: [FaceId; 2],
     /// The border gained a loop (P1 = P2 on the same loop).
     pub new_loop: bool,
@@ -223,7 +225,10 @@ pub fn wet_merge(net: &mut Network, e: EdgeId, neck: Real) -> Result<MergeEvent,
     if p2 != p1 {
         remove_face(net, p2);
     }
-    Ok(MergeEvent { bubbles: [fa, fb], borders: [p1, p2], new_loop, detached: None })
+    // Face ids after P2 shifted down by one: report the ids as they are now (P2's id is the
+    // removed border's old id).
+    let now = |f: FaceId| if p2 != p1 && f.0 > p2.0 { FaceId(f.0 - 1) } else { f };
+    Ok(MergeEvent { bubbles: [now(fa), now(fb)], borders: [now(p1), p2], new_loop, detached: None })
 }
 
 /// Detachment: bubble A (left of the film half-edge `h_a = u -> v`) has one side `s: v -> u`
