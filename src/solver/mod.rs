@@ -44,7 +44,7 @@ pub struct SolverParams {
     /// Certify the final state as a strict local minimum (default true).
     pub certify: bool,
     /// Stop as soon as a film's chord falls below this length (0: never), so that a
-    /// topological change can be made (see [`crate::sweep::solve_with_merges`]).
+    /// topological change can be made (see [`crate::sweep::solve_with_events`]).
     pub film_stop: Real,
     /// Stop as soon as two sides of one border that share no vertex come closer than this
     /// (0: never), so that the border can be split (see [`crate::sweep::solve_with_events`]).

@@ -362,7 +362,7 @@ const WET_HEX_RTOL: f64 = 1e-11;
 /// topology up to phim(theta) = 0.128 and matches Princen. So the collapse of `E (1 + p)` at
 /// `phi > 0` cannot be measured before wet merges exist; when they do, this test fails (the
 /// disordered solves start to succeed) and is to be turned into the collapse measurement.
-/// (Measured with the experimental merges-only driver `sweep::solve_with_merges` on the
+/// (Measured last session with a merges-only driver, since replaced by `sweep::solve_with_events`, on the
 /// Poisson foam: 42 merges at phi = 0.03 and 138 at 0.09, then a border of negative area,
 /// i.e. a split is due: merges alone do not reach an equilibrium either.)
 #[test]
