@@ -37,6 +37,9 @@ use crate::solver::{self, validity, SolverParams};
 use serde::Serialize;
 use std::time::Instant;
 
+/// Force tolerance of a sweep's solves (relative to `E / N`, see [`SweepParams::default`]).
+pub const SWEEP_TOLERANCE: Real = 1e-10;
+
 /// Sweep settings.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SweepParams {
@@ -84,7 +87,14 @@ impl Default for SweepParams {
             merge_neck_factor: 2.0,
             side_stop_in_solve: false,
             split_gap_factor: 0.0,
-            solver: SolverParams { certify: false, ..SolverParams::default() },
+            // Films held at or merged near L_c put the round-off floor of the forces at
+            // eps X / L_c ~ 1e-11 (box X ~ 10) to 4e-11 (1500 bubbles): a sweep asks for
+            // 1e-10 E/N, above it, instead of the single solve's 1e-12.
+            solver: SolverParams {
+                certify: false,
+                tolerance: SWEEP_TOLERANCE,
+                ..SolverParams::default()
+            },
             start_index: 0,
         }
     }
@@ -105,6 +115,8 @@ pub struct SweepRow {
     pub merges: usize,
     pub splits: usize,
     pub detachments: usize,
+    /// Films held at the critical scale in this step (see [`EventCounts::holds`]).
+    pub holds: usize,
     pub min_film_length: Real,
     pub osmotic_pressure: Real,
     pub iterations: usize,
@@ -144,6 +156,9 @@ pub struct EventCounts {
     pub merges: usize,
     pub splits: usize,
     pub detachments: usize,
+    /// Films held at `HOLD_FACTOR * L_c` because their bubbles cycled between the film and
+    /// the merged border (the merges and splits of the cycle are not counted).
+    pub holds: usize,
     pub max_event_area_error: Real,
 }
 
@@ -155,6 +170,7 @@ impl EventCounts {
         self.merges += o.merges;
         self.splits += o.splits;
         self.detachments += o.detachments;
+        self.holds += o.holds;
         self.max_event_area_error = self.max_event_area_error.max(o.max_event_area_error);
     }
 }
@@ -212,6 +228,9 @@ impl Default for EventParams {
     }
 }
 
+/// A film held because its bubbles cycled stays at least this many `L_c` long.
+pub const HOLD_FACTOR: Real = 2.0;
+
 /// A pair of bubbles split apart more often than this within one solve is a cycle.
 pub const MAX_CYCLES: usize = 3;
 
@@ -253,6 +272,41 @@ fn event_area_change(net: &Network, before: &[Real], targets_before: &[Real]) ->
         .fold(0.0, Real::max)
 }
 
+/// The bubble pair of film `e`, smaller id first.
+fn pair_of(net: &Network, e: EdgeId) -> [u32; 2] {
+    let (a, b) = (net.face(e.half(0)).0, net.face(e.half(1)).0);
+    [a.min(b), a.max(b)]
+}
+
+/// `params` with the held films of `net` (films whose bubble pair is in
+/// `net.held_films`, held at `HOLD_FACTOR * lc`); holds whose film is gone are dropped.
+fn with_holds(net: &mut Network, params: &SolverParams, lc: Real) -> SolverParams {
+    let mut p = params.clone();
+    let films: Vec<(EdgeId, [u32; 2])> = (0..net.n_edges() as u32)
+        .map(EdgeId)
+        .filter(|&e| net.edge_kind(e) == EdgeKind::Film)
+        .map(|e| (e, pair_of(net, e)))
+        .collect();
+    net.held_films.retain(|k| films.iter().any(|(_, q)| q == k));
+    p.hold_films = films
+        .iter()
+        .filter(|(_, q)| net.held_films.contains(q))
+        .map(|(e, _)| (e.0, HOLD_FACTOR * lc))
+        .collect();
+    p
+}
+
+/// Drop the holds of films that have grown past their floor (released by the solver).
+fn release_grown(net: &mut Network, lc: Real) {
+    let floor = HOLD_FACTOR * lc * (1.0 + 1e-6);
+    let grown: Vec<[u32; 2]> = (0..net.n_edges() as u32)
+        .map(EdgeId)
+        .filter(|&e| net.edge_kind(e) == EdgeKind::Film && net.edge_chord(e).norm() > floor)
+        .map(|e| pair_of(net, e))
+        .collect();
+    net.held_films.retain(|k| !grown.contains(k));
+}
+
 /// Solve at the current box, making every event the solve meets, until a clean state (see
 /// the module doc). The report is the last solve's.
 pub fn solve_with_events(
@@ -267,10 +321,27 @@ pub fn solve_with_events(
         side_stop: if ev.side_stop_in_solve { lc } else { 0.0 },
         ..params.clone()
     };
+    net.bubbles_first();
     let mut events = EventCounts::default();
-    let mut split_pairs: std::collections::BTreeMap<(u32, u32), usize> = Default::default();
+    let mut split_pairs: std::collections::BTreeMap<[u32; 2], usize> = Default::default();
+    // Merges since the last converged solve (undone together if the next solve fails).
+    let mut pending: Vec<[u32; 2]> = Vec::new();
+    let trace_hold = |key: [u32; 2], why: &str| {
+        if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() {
+            eprintln!("bubbles {key:?}: {why}; back to their film, held");
+        }
+    };
+    // The state before the last merge of each bubble pair, to go back to when the pair
+    // cycles (its film is then held: `Network::held_films`).
+    let mut before_merge: std::collections::BTreeMap<[u32; 2], (Network, EventCounts)> =
+        Default::default();
     loop {
+        let p = with_holds(net, &p, lc);
         let rep = solver::minimise(net, tensions, &p);
+        release_grown(net, lc);
+        if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() && !p.hold_films.is_empty() {
+            eprintln!("holding {:?}: {:?}", p.hold_films, rep.termination);
+        }
         let done = |rep, events, error| EventSolve { report: rep, events, error };
         if events.total() >= ev.max_events {
             return done(rep, events, Some(TopologyError::TooMany { max: ev.max_events }));
@@ -282,12 +353,42 @@ pub fn solve_with_events(
             .filter(|(_, f)| f.is_bubble())
             .map(|(i, _)| net.face_area(crate::network::FaceId(i as u32)))
             .collect();
+        let failed = !matches!(
+            rep.termination,
+            solver::Termination::Converged | solver::Termination::FilmBelowCritical { .. }
+        );
+        if failed {
+            // A solve that fails right after merges: go back to before the latest of them and
+            // hold its film instead (the merged border had no equilibrium to reach).
+            // Go back to before the oldest merge since the last converged solve and hold
+            // all their films.
+            let keys = std::mem::take(&mut pending);
+            if let Some((saved, counts)) = keys.first().and_then(|k| before_merge.get(k)).cloned() {
+                *net = saved;
+                events = EventCounts { holds: counts.holds + keys.len(), ..counts };
+                for key in keys {
+                    trace_hold(key, "the solve after its merge failed");
+                    before_merge.remove(&key);
+                    if !net.held_films.contains(&key) {
+                        net.held_films.push(key);
+                    }
+                }
+                continue;
+            }
+            return done(rep, events, None);
+        }
         let film = match rep.termination {
             solver::Termination::FilmBelowCritical { edge, .. } => Some(edge),
-            solver::Termination::Converged => merge::short_wet_films(net, lc).first().map(|e| e.0),
+            solver::Termination::Converged => merge::short_wet_films(net, lc)
+                .into_iter()
+                .find(|&e| !net.held_films.contains(&pair_of(net, e)))
+                .map(|e| e.0),
             _ => None,
         };
         if let Some(edge) = film {
+            let key = pair_of(net, EdgeId(edge));
+            before_merge.entry(key).or_insert_with(|| (net.clone(), events));
+            pending.push(key);
             match merge::wet_merge(net, EdgeId(edge), ev.merge_neck_factor * lc) {
                 Ok(m) => {
                     if m.detached.is_some() {
@@ -305,20 +406,45 @@ pub fn solve_with_events(
                 }
             }
         } else {
+            pending.clear();
             let contacts = split::side_contacts(net, ev.split_gap_factor * lc + Real::MIN_POSITIVE);
             let Some(c) = contacts.first() else {
                 return done(rep, events, None);
             };
+            if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() {
+                eprintln!(
+                    "split at border {} sides {:?} gap {:e} span {:?} ({} contacts)",
+                    c.border.0,
+                    c.sides,
+                    c.gap,
+                    c.span.map(|[x, y]| (x - y).norm()),
+                    contacts.len()
+                );
+            }
             match split::wet_split(net, c, ev.split_film_factor * lc) {
                 Ok(sp) => {
                     events.splits += 1;
                     let [a, b] = sp.bubbles;
-                    let key = (a.0.min(b.0), a.0.max(b.0));
+                    let key = [a.0.min(b.0), a.0.max(b.0)];
                     let n = split_pairs.entry(key).or_insert(0);
                     *n += 1;
                     if *n > MAX_CYCLES {
-                        let error = TopologyError::Cycle { a: key.0, b: key.1, times: *n };
+                        let error = TopologyError::Cycle { a: key[0], b: key[1], times: *n };
                         return done(rep, events, Some(error));
+                    }
+                    if !net.held_films.contains(&key) && before_merge.contains_key(&key) {
+                        // Merged, then split back: the merged border has no valid
+                        // equilibrium (its new sides cross) and the film had none either
+                        // (it shrank through L_c): two borders touching at a point. Go back
+                        // to the film before its first merge and hold it at the critical
+                        // scale.
+                        trace_hold(key, "split back after its merge");
+                        if let Some((saved, counts)) = before_merge.remove(&key) {
+                            *net = saved;
+                            events = EventCounts { holds: counts.holds + 1, ..counts };
+                            net.held_films.push(key);
+                            continue;
+                        }
                     }
                 }
                 Err(e) => {
@@ -363,7 +489,9 @@ fn solve_clean(
     split_gap: Real,
 ) -> (bool, solver::SolveReport) {
     let p = SolverParams { film_stop: lc, ..params.clone() };
+    let p = with_holds(net, &p, lc);
     let rep = solver::minimise(net, tensions, &p);
+    release_grown(net, lc);
     let clean = rep.converged()
         && merge::short_wet_films(net, lc).is_empty()
         && split::side_contacts(net, split_gap + Real::MIN_POSITIVE).is_empty();
@@ -473,6 +601,7 @@ pub fn sweep(
             merges: out.events.merges,
             splits: out.events.splits,
             detachments: out.events.detachments,
+            holds: out.events.holds,
             min_film_length: obs.min_film_length,
             osmotic_pressure: obs.osmotic_pressure,
             iterations: rep.iterations,

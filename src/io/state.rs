@@ -225,7 +225,12 @@ impl State {
                 json(&FaceWire { kind, target, loops: f.loops.iter().map(|h| h.0).collect() })
             })
             .collect();
-        list(&mut s, "faces", &faces, true);
+        let last = net.held_films.is_empty();
+        list(&mut s, "faces", &faces, last);
+        if !last {
+            let held: Vec<String> = net.held_films.iter().map(|p| json(p)).collect();
+            list(&mut s, "held_films", &held, true);
+        }
         let _ = writeln!(s, "}}");
         s
     }
@@ -483,6 +488,9 @@ struct FileWire {
     vertices: Vec<[X; 2]>,
     edges: Vec<EdgeWire>,
     faces: Vec<FaceWire>,
+    /// Bubble pairs whose film is held at the critical scale (absent when none).
+    #[serde(default)]
+    held_films: Vec<[u32; 2]>,
 }
 
 impl FileWire {
@@ -612,7 +620,12 @@ impl FileWire {
             return Err(bad(format!("half-edge {h} lies on no face loop")));
         }
 
-        let network = Network { lattice, positions, edges, next, face_of, faces };
+        let n_faces = faces.len() as u32;
+        if let Some(p) = self.held_films.iter().find(|p| p.iter().any(|&f| f >= n_faces)) {
+            return Err(bad(format!("held film between faces {p:?}: face out of range")));
+        }
+        let held_films = self.held_films;
+        let network = Network { lattice, positions, edges, next, face_of, faces, held_films };
         network.check_invariants().map_err(|e| bad(e.to_string()))?;
         let solve = self.solve.map(|s| SolveRecord {
             termination: s.termination,

@@ -222,12 +222,28 @@ pub fn wet_merge(net: &mut Network, e: EdgeId, neck: Real) -> Result<MergeEvent,
         preserve_area(net, new_a, fa, area_a);
         preserve_area(net, new_b, fb, area_b);
     }
+    let n_faces_before = net.faces.len() as u32;
+    let swapped_last = !net.faces[net.faces.len() - 1].is_bubble();
     if p2 != p1 {
         remove_face(net, p2);
     }
-    // Face ids after P2 shifted down by one: report the ids as they are now (P2's id is the
-    // removed border's old id).
-    let now = |f: FaceId| if p2 != p1 && f.0 > p2.0 { FaceId(f.0 - 1) } else { f };
+    // Report the ids as they are now (P2's id is the removed border's old id): either the
+    // last face (a border) took P2's slot, or the later faces shifted down by one.
+    let now = |f: FaceId| {
+        if p2 == p1 {
+            f
+        } else if swapped_last {
+            if f.0 == n_faces_before - 1 {
+                p2
+            } else {
+                f
+            }
+        } else if f.0 > p2.0 {
+            FaceId(f.0 - 1)
+        } else {
+            f
+        }
+    };
     Ok(MergeEvent { bubbles: [now(fa), now(fb)], borders: [now(p1), p2], new_loop, detached: None })
 }
 
@@ -453,9 +469,23 @@ pub fn remove_vertex(net: &mut Network, v: VertexId) {
     }
 }
 
-/// Remove face `f` (no half-edge may use it), shifting the later faces down by one so that
-/// the bubbles keep their order (their constraint rows and saved targets stay in step).
+/// Remove face `f` (no half-edge may use it). When the last face is a border it moves into
+/// the freed slot, so that no bubble changes its id (see [`Network::bubbles_first`]);
+/// otherwise the later faces shift down by one, which keeps the bubbles' order (their
+/// constraint rows and saved targets stay in step) but not their ids.
 pub fn remove_face(net: &mut Network, f: FaceId) {
+    let last = FaceId(net.faces.len() as u32 - 1);
+    if !net.faces[last.idx()].is_bubble() {
+        net.faces.swap_remove(f.idx());
+        if f != last {
+            for x in net.face_of.iter_mut() {
+                if *x == last {
+                    *x = f;
+                }
+            }
+        }
+        return;
+    }
     net.faces.remove(f.idx());
     for x in net.face_of.iter_mut() {
         if x.0 > f.0 && x.0 != u32::MAX {

@@ -126,6 +126,11 @@ pub struct Network {
     /// Face on the left, per half-edge.
     pub face_of: Vec<FaceId>,
     pub faces: Vec<Face>,
+    /// Bubble pairs `[a, b]` (`a < b`) whose film is held at the critical scale during
+    /// solves with events (two borders touching at a point: see
+    /// [`crate::sweep::solve_with_events`]). Empty for every builder's network.
+    #[serde(default)]
+    pub held_films: Vec<[u32; 2]>,
 }
 
 /// A failed network invariant, with where it failed.
@@ -179,6 +184,7 @@ impl Network {
             next: vec![HalfEdgeId(0); nh],
             face_of: vec![FaceId(u32::MAX); nh],
             faces: Vec::new(),
+            held_films: Vec::new(),
         };
         // Outgoing half-edges per vertex, sorted counter-clockwise by chord angle.
         let mut out: Vec<Vec<(Real, HalfEdgeId)>> = vec![Vec::new(); nv];
@@ -442,6 +448,33 @@ impl Network {
             return Err(InvariantError::AreaSum { sum, box_area });
         }
         Ok(())
+    }
+}
+
+impl Network {
+    /// Renumber the faces so that all bubbles come first (in their present order), then the
+    /// borders. Events then add and remove only borders at the end, and bubble ids (and
+    /// constraint rows) stay fixed through any sequence of events.
+    pub fn bubbles_first(&mut self) {
+        let mut order: Vec<usize> = (0..self.faces.len()).filter(|&i| self.faces[i].is_bubble()).collect();
+        order.extend((0..self.faces.len()).filter(|&i| !self.faces[i].is_bubble()));
+        if order.iter().enumerate().all(|(k, &i)| k == i) {
+            return;
+        }
+        let mut new_id = vec![0u32; self.faces.len()];
+        for (k, &i) in order.iter().enumerate() {
+            new_id[i] = k as u32;
+        }
+        self.faces = order.iter().map(|&i| self.faces[i].clone()).collect();
+        for pair in self.held_films.iter_mut() {
+            let (a, b) = (new_id[pair[0] as usize], new_id[pair[1] as usize]);
+            *pair = [a.min(b), a.max(b)];
+        }
+        for f in self.face_of.iter_mut() {
+            if f.0 != u32::MAX {
+                f.0 = new_id[f.idx()];
+            }
+        }
     }
 }
 

@@ -18,7 +18,7 @@
 
 use super::merge::{preserve_area, prev, rebuild_loops, swap_halves};
 use super::{Edge, EdgeId, Face, FaceId, FaceKind, HalfEdgeId, Network, VertexId};
-use crate::geometry::intersect::{closest_points, PlacedArc};
+use crate::geometry::intersect::{closest_points, intersections, PlacedArc};
 use crate::math::{cross, Real, Shift, Vec2};
 
 /// Two sides of one border that come closer than the critical length.
@@ -33,6 +33,9 @@ pub struct SideContact {
     pub points: [Vec2; 2],
     /// Lattice shift that carries `sides[1]` (from its origin vertex) into that frame.
     pub shift: Shift,
+    /// Where crossing sides cross twice: the two crossing points (the film is then laid
+    /// over the whole overlap between them).
+    pub span: Option<[Vec2; 2]>,
 }
 
 /// Why a split was not made.
@@ -111,12 +114,15 @@ pub fn side_contacts(net: &Network, lc: Real) -> Vec<SideContact> {
                         let q = PlacedArc { a: q0.a + off, ..q0 };
                         let (gap, x, y) = closest_points(&p, &q);
                         if gap < lc {
+                            let xs = if gap == 0.0 { intersections(&p, &q) } else { Vec::new() };
+                            let span = (xs.len() == 2).then(|| [xs[0], xs[1]]);
                             out.push(SideContact {
                                 border: FaceId(f as u32),
                                 sides: [h1, h2],
                                 gap,
                                 points: [x, y],
                                 shift: s,
+                                span,
                             });
                         }
                     }
@@ -182,9 +188,17 @@ pub fn wet_split(
     let arc1 = placed(net, h1, x1);
     let x2 = net.positions[net.origin(h2).idx()] + net.lattice.shift(c.shift);
     let arc2 = placed(net, h2, x2);
-    let (s1, s2) = (arc1.fraction_of(&c.points[0]), arc2.fraction_of(&c.points[1]));
+    // Crossing twice: lay the film over the overlap, centred between the crossings.
+    let (mid1, mid2, half) = match c.span {
+        Some([x, y]) => {
+            let m = 0.5 * (x + y);
+            let (p1, p2) = (arc1.closest_point(&m), arc2.closest_point(&m));
+            (p1, p2, (0.5 * (x - y).norm()).max(0.5 * film_length))
+        }
+        None => (c.points[0], c.points[1], 0.5 * film_length),
+    };
+    let (s1, s2) = (arc1.fraction_of(&mid1), arc2.fraction_of(&mid2));
     // The film's ends must fall inside both sides.
-    let half = 0.5 * film_length;
     let room = |a: &PlacedArc, s: Real| {
         let len = a.c.norm() * crate::geometry::arc::shape(a.alpha).f;
         (s * len).min((1.0 - s) * len)
@@ -204,7 +218,7 @@ pub fn wet_split(
         });
     }
     let t = t / t.norm();
-    let q = 0.5 * (c.points[0] + c.points[1]);
+    let q = 0.5 * (mid1 + mid2);
     let w_r = q + t * half;
     let w_l = q - t * half;
     let (area_a, area_b) = (net.face_area(fa), net.face_area(fb));

@@ -49,6 +49,10 @@ pub struct SolverParams {
     /// Stop as soon as two sides of one border that share no vertex come closer than this
     /// (0: never), so that the border can be split (see [`crate::sweep::solve_with_events`]).
     pub side_stop: Real,
+    /// Films `(edge, length)` whose chord is held at least at `length` while the film
+    /// pushes against it (an active set, released when the film would lengthen); the
+    /// `film_stop` does not apply to them (default none).
+    pub hold_films: Vec<(u32, Real)>,
 }
 
 impl Default for SolverParams {
@@ -62,6 +66,7 @@ impl Default for SolverParams {
             certify: true,
             film_stop: 0.0,
             side_stop: 0.0,
+            hold_films: Vec::new(),
         }
     }
 }

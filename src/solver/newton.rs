@@ -121,15 +121,22 @@ fn step_guard(net: &Network, dofs: &Dofs, z: &[Real], dz: &[Real], params: &Solv
     t
 }
 
-/// A tangency constraint that keeps two arcs at a vertex from swapping: the tangent of
-/// outgoing half-edge `a` minus that of `b` (its clockwise neighbour) stays at
-/// [`PROJECTION_GAP`]. Activated when a trial step had to be projected (the solution lies on
-/// the boundary of the valid set, as at theta = 0 where PB sides leave a corner tangentially),
-/// released when its multiplier turns negative.
+/// An active inequality held as an equality while its multiplier says it pushes:
+///
+/// * `Tangency`: the tangent of outgoing half-edge `a` minus that of `b` (its clockwise
+///   neighbour) stays at [`PROJECTION_GAP`], so that two arcs at a vertex do not swap.
+///   Activated when a trial step had to be projected (the solution lies on the boundary of
+///   the valid set, as at theta = 0 where PB sides leave a corner tangentially).
+/// * `FilmFloor`: the chord of film `edge` stays at `length` (a film held at the critical
+///   scale where neither it nor the merged border has an equilibrium: two borders touching
+///   at a point; see [`crate::sweep::solve_with_events`]). Asked for by
+///   [`SolverParams::hold_films`].
+///
+/// Both are released when their multiplier turns negative.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Contact {
-    a: HalfEdgeId,
-    b: HalfEdgeId,
+enum Contact {
+    Tangency { a: HalfEdgeId, b: HalfEdgeId },
+    FilmFloor { edge: crate::network::EdgeId, length: Real },
 }
 
 /// Gradient of the tangent angle of outgoing half-edge `o`, as `(dof, value)` entries.
@@ -156,19 +163,68 @@ fn tangent_gradient(
     out.push((dofs.edge[o.edge().idx()], sign * da));
 }
 
-impl Contact {
-    /// `t_a - t_b - gap`, wrapped to `(-pi, pi]`.
-    fn value(&self, net: &Network) -> Real {
-        let d = net.tangent_angle(self.a) - net.tangent_angle(self.b);
-        let two_pi = std::f64::consts::TAU;
-        let w = (d + std::f64::consts::PI).rem_euclid(two_pi) - std::f64::consts::PI;
-        w - PROJECTION_GAP
+/// Add `scale * H` on the chord `c = x_b - x_a` of half-edge `o`'s two vertices, where `H`
+/// is a 2 x 2 Hessian of a function of the chord: blocks `(a,a) = (b,b) = H`, `(a,b) = -H`
+/// (lower triplets).
+fn add_chord_hessian(
+    net: &Network,
+    dofs: &Dofs,
+    o: HalfEdgeId,
+    h: &[[Real; 2]; 2],
+    scale: Real,
+    out: &mut Vec<(usize, usize, Real)>,
+) {
+    let va = dofs.vertex[net.origin(o).idx()];
+    let vb = dofs.vertex[net.target(o).idx()];
+    let blocks = [(va, va, 1.0), (vb, vb, 1.0), (vb, va, -1.0)];
+    for (bi, bj, sgn) in blocks {
+        if let (Some(i0), Some(j0)) = (bi, bj) {
+            for (di, row) in h.iter().enumerate() {
+                for (dj, hv) in row.iter().enumerate() {
+                    let (i, j) = (i0 + di, j0 + dj);
+                    let v = scale * sgn * hv;
+                    if i0 == j0 && sgn < 0.0 {
+                        // An arc from a vertex to its own image: both cross blocks land on
+                        // the diagonal block.
+                        if i >= j {
+                            out.push((i, j, 2.0 * v));
+                        }
+                    } else if i0 == j0 {
+                        if i >= j {
+                            out.push((i, j, v));
+                        }
+                    } else if i >= j {
+                        out.push((i, j, v));
+                    } else {
+                        out.push((j, i, v));
+                    }
+                }
+            }
+        }
     }
-    /// Turn the two tangents apart by `angle` in all (half each way).
+}
+
+impl Contact {
+    /// Tangency: `t_a - t_b - gap`, wrapped to `(-pi, pi]`; film floor: `|chord| - length`.
+    fn value(&self, net: &Network) -> Real {
+        match *self {
+            Contact::Tangency { a, b } => {
+                let d = net.tangent_angle(a) - net.tangent_angle(b);
+                let two_pi = std::f64::consts::TAU;
+                let w = (d + std::f64::consts::PI).rem_euclid(two_pi) - std::f64::consts::PI;
+                w - PROJECTION_GAP
+            }
+            Contact::FilmFloor { edge, length } => net.edge_chord(edge).norm() - length,
+        }
+    }
+    /// Turn the two tangents apart by `angle` in all (half each way); a film floor is
+    /// released as it is.
     fn open(&self, net: &mut Network, angle: Real) {
-        for (o, d) in [(self.a, 0.5 * angle), (self.b, -0.5 * angle)] {
-            let e = &mut net.edges[o.edge().idx()];
-            e.alpha += if o.dir() == 0 { d } else { -d };
+        if let Contact::Tangency { a, b } = *self {
+            for (o, d) in [(a, 0.5 * angle), (b, -0.5 * angle)] {
+                let e = &mut net.edges[o.edge().idx()];
+                e.alpha += if o.dir() == 0 { d } else { -d };
+            }
         }
     }
 
@@ -180,51 +236,55 @@ impl Contact {
         scale: Real,
         out: &mut Vec<(usize, usize, Real)>,
     ) {
-        for (o, sign) in [(self.a, 1.0), (self.b, -1.0)] {
-            let c = net.chord(o);
-            let r4 = c.norm_squared().powi(2);
-            // Hessian of atan2(c_y, c_x) in c: [[2xy, y^2 - x^2], [y^2 - x^2, -2xy]] / r^4.
-            let (x, y) = (c.x, c.y);
-            let h = [
-                [2.0 * x * y / r4, (y * y - x * x) / r4],
-                [(y * y - x * x) / r4, -2.0 * x * y / r4],
-            ];
-            let va = dofs.vertex[net.origin(o).idx()];
-            let vb = dofs.vertex[net.target(o).idx()];
-            // c = b - a: blocks (a,a) = H, (b,b) = H, (a,b) = -H.
-            let blocks = [(va, va, 1.0), (vb, vb, 1.0), (vb, va, -1.0)];
-            for (bi, bj, sgn) in blocks {
-                if let (Some(i0), Some(j0)) = (bi, bj) {
-                    for (di, row) in h.iter().enumerate() {
-                        for (dj, hv) in row.iter().enumerate() {
-                            let (i, j) = (i0 + di, j0 + dj);
-                            let v = scale * sign * sgn * hv;
-                            if i0 == j0 && sgn < 0.0 {
-                                // An arc from a vertex to its own image: both cross blocks
-                                // land on the diagonal block.
-                                if i >= j {
-                                    out.push((i, j, 2.0 * v));
-                                }
-                            } else if i0 == j0 {
-                                if i >= j {
-                                    out.push((i, j, v));
-                                }
-                            } else if i >= j {
-                                out.push((i, j, v));
-                            } else {
-                                out.push((j, i, v));
-                            }
-                        }
-                    }
+        match *self {
+            Contact::Tangency { a, b } => {
+                for (o, sign) in [(a, 1.0), (b, -1.0)] {
+                    let c = net.chord(o);
+                    let r4 = c.norm_squared().powi(2);
+                    // Hessian of atan2(c_y, c_x) in c: [[2xy, y^2 - x^2], [y^2 - x^2, -2xy]] / r^4.
+                    let (x, y) = (c.x, c.y);
+                    let h = [
+                        [2.0 * x * y / r4, (y * y - x * x) / r4],
+                        [(y * y - x * x) / r4, -2.0 * x * y / r4],
+                    ];
+                    add_chord_hessian(net, dofs, o, &h, scale * sign, out);
                 }
+            }
+            Contact::FilmFloor { edge, .. } => {
+                // Hessian of |c|: (I - u u^T) / |c|.
+                let c = net.edge_chord(edge);
+                let l = c.norm();
+                let u = c / l;
+                let h = [
+                    [(1.0 - u.x * u.x) / l, -u.x * u.y / l],
+                    [-u.x * u.y / l, (1.0 - u.y * u.y) / l],
+                ];
+                add_chord_hessian(net, dofs, edge.half(0), &h, scale, out);
             }
         }
     }
 
     fn gradient(&self, net: &Network, dofs: &Dofs) -> Vec<(usize, Real)> {
         let mut g = Vec::with_capacity(10);
-        tangent_gradient(net, dofs, self.a, 1.0, &mut g);
-        tangent_gradient(net, dofs, self.b, -1.0, &mut g);
+        match *self {
+            Contact::Tangency { a, b } => {
+                tangent_gradient(net, dofs, a, 1.0, &mut g);
+                tangent_gradient(net, dofs, b, -1.0, &mut g);
+            }
+            Contact::FilmFloor { edge, .. } => {
+                let h = edge.half(0);
+                let c = net.chord(h);
+                let u = c / c.norm();
+                if let Some(i) = dofs.vertex[net.origin(h).idx()] {
+                    g.push((i, -u.x));
+                    g.push((i + 1, -u.y));
+                }
+                if let Some(i) = dofs.vertex[net.target(h).idx()] {
+                    g.push((i, u.x));
+                    g.push((i + 1, u.y));
+                }
+            }
+        }
         g
     }
 }
@@ -240,7 +300,7 @@ fn swapped_pair(net: &Network, rot: &[HalfEdgeId]) -> Option<Contact> {
     (0..k)
         .map(|i| (i, (t[(i + 1) % k] - t[i]).rem_euclid(std::f64::consts::TAU)))
         .min_by(|x, y| x.1.total_cmp(&y.1))
-        .map(|(i, _)| Contact { a: rot[i], b: rot[(i + 1) % k] })
+        .map(|(i, _)| Contact::Tangency { a: rot[i], b: rot[(i + 1) % k] })
 }
 
 /// The consecutive pair at a vertex whose clockwise tangent gap is below [`CONTACT_CLOSE`]
@@ -255,7 +315,7 @@ fn closing_pair(net: &Network, rot: &[HalfEdgeId]) -> Option<Contact> {
         .map(|i| (i, (t[i] - t[(i + 1) % k]).rem_euclid(std::f64::consts::TAU)))
         .filter(|&(_, g)| g < CONTACT_CLOSE)
         .min_by(|x, y| x.1.total_cmp(&y.1))
-        .map(|(i, _)| Contact { a: rot[i], b: rot[(i + 1) % k] })
+        .map(|(i, _)| Contact::Tangency { a: rot[i], b: rot[(i + 1) % k] })
 }
 
 /// Constraint values and Jacobian of areas and active contacts.
@@ -330,6 +390,12 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
         .filter(|&e| net.edge_kind(crate::network::EdgeId(e)) == crate::network::EdgeKind::Film)
         .collect();
     let mut contacts: Vec<Contact> = Vec::new();
+    for &(edge, length) in &params.hold_films {
+        if (edge as usize) < net.n_edges() {
+            contacts.push(Contact::FilmFloor { edge: crate::network::EdgeId(edge), length });
+            p.push(0.0);
+        }
+    }
     let mut last_release = 0usize;
     let mut asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
     loop {
@@ -590,6 +656,7 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
         if params.film_stop > 0.0 {
             let shortest = films
                 .iter()
+                .filter(|&&e| !params.hold_films.iter().any(|h| h.0 == e))
                 .map(|&e| (e, net.edge_chord(crate::network::EdgeId(e)).norm()))
                 .min_by(|a, b| a.1.total_cmp(&b.1));
             if let Some((edge, length)) = shortest {
