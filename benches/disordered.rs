@@ -4,9 +4,12 @@
 //! state is certified a strict local minimum.
 //!
 //! `cargo bench --bench disordered` measures N = 100, 400 and 1500 (the paper's size; the
-//! issue's target is 2 s on one core). The cost against N is measured at four sizes; the two
-//! large ones (4000, 10^4, a minute and more per relaxation) run only with
+//! issue's target is 2 s on one core). The cost against N is measured at five sizes; the two
+//! large ones (4000, 10^4, about 10 s and a minute per relaxation) run only with
 //! `WETFOAM_BENCH_LARGE=1`. Building the Voronoi foam is outside the timed region (a few ms).
+//! Measured costs are in the module doc of [`wetfoam::topology`]. At 10^4 the default force
+//! tolerance (1e-12 E/N) is below the round-off floor of the geometry: that size is relaxed
+//! at `tolerance = 1e-11`.
 
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
 use std::time::Duration;
@@ -30,13 +33,13 @@ fn foam(n: usize) -> Network {
 }
 
 fn relax(mut net: Network) -> Network {
-    let report = relax_dry(
-        &mut net,
-        &Tensions::from_theta(0.0),
-        &SolverParams::default(),
-        &TopologyParams::default(),
-    )
-    .expect("relaxes");
+    let mut params = SolverParams::default();
+    if net.n_bubbles() >= 10_000 {
+        params.tolerance = 1e-11;
+    }
+    let report =
+        relax_dry(&mut net, &Tensions::from_theta(0.0), &params, &TopologyParams::default())
+            .expect("relaxes");
     assert!(report.converged() && report.certified(), "{:?}", report.termination);
     net
 }

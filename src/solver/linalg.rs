@@ -29,6 +29,8 @@ const REFINE_RTOL: Real = 1e-15;
 const LU_FALLBACK_RTOL: Real = 1e-8;
 /// Above this relative residual a solve is an error (the Newton step would be garbage).
 const ACCEPT_RTOL: Real = 1e-8;
+/// Refinement goes on while each step cuts the relative residual by at least this factor.
+const REFINE_STAGNATION: Real = 0.5;
 /// At most this many refinement steps.
 const MAX_REFINE: usize = 4;
 
@@ -105,7 +107,10 @@ fn to_faer(
 
 /// Iterative refinement of `K x = b` (`K` symmetric, lower triplets) with an approximate
 /// solver `solve` that overwrites its argument `r` by `K^-1 r`: at most [`MAX_REFINE`] steps,
-/// until the relative residual is below [`REFINE_RTOL`].
+/// until the relative residual is below [`REFINE_RTOL`] or stops falling (by the factor
+/// [`REFINE_STAGNATION`]: it has reached the round-off of the residual itself, measured
+/// 1e-14 to 1e-12 on 1500-bubble dry foams with films of 1e-4 next to films of 1); returns
+/// the iterate with the smallest residual.
 fn refine(
     n: usize,
     lower: &[(usize, usize, Real)],
@@ -115,7 +120,8 @@ fn refine(
     let bnorm = b.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(Real::MIN_POSITIVE);
     let mut x = vec![0.0; n];
     let mut r = b.to_vec();
-    let mut info = SolveInfo::default();
+    let mut best: Option<(Vec<Real>, SolveInfo)> = None;
+    let mut previous = Real::INFINITY;
     for step in 0..=MAX_REFINE {
         let mut dx = Mat::<Real>::from_fn(n, 1, |i, _| r[i]);
         solve(&mut dx);
@@ -125,13 +131,20 @@ fn refine(
         let ax = sym_matvec(n, lower, &x);
         r = b.iter().zip(&ax).map(|(bi, ai)| bi - ai).collect();
         let scale = bnorm.max(ax.iter().fold(0.0f64, |m, v| m.max(v.abs())));
-        info.residual = r.iter().fold(0.0f64, |m, v| m.max(v.abs())) / scale;
-        info.refinements = step;
-        if info.residual <= REFINE_RTOL {
+        let info = SolveInfo {
+            refinements: step,
+            residual: r.iter().fold(0.0f64, |m, v| m.max(v.abs())) / scale,
+        };
+        // A NaN residual is never better (and ends the loop below).
+        if best.as_ref().is_none_or(|(_, b)| info.residual < b.residual) {
+            best = Some((x.clone(), info));
+        }
+        if !(info.residual > REFINE_RTOL && info.residual <= REFINE_STAGNATION * previous) {
             break;
         }
+        previous = info.residual;
     }
-    (x, info)
+    best.expect("at least one step ran")
 }
 
 /// Diagnostics of one KKT solve.

@@ -9,7 +9,8 @@
 //! ```
 //!
 //! with inertia control by a curvature test (`W + delta I` until `dz^T W dz > 0`), a step
-//! guard (no chord collapses, no `|alpha|` reaches pi) and an l1 merit-function line search.
+//! guard (no chord shrinks or turns by more than `max_chord_change`, no `|alpha|` reaches pi)
+//! and an l1 merit-function line search.
 //! Every solve returns a [`SolveReport`] saying why it stopped. [`certify`] decides whether a
 //! converged state is a strict constrained local minimum; [`validity`] whether the state is a
 //! physical foam (no crossing arcs, positive borders).
@@ -39,14 +40,24 @@ pub struct SolverParams {
     pub max_iterations: usize,
     /// Largest change of a half-angle in one step, radians (default 0.5).
     pub max_alpha_step: Real,
-    /// Largest change of a chord in one step, as a fraction of its length (default 0.5).
+    /// Largest shrink of a chord in one step, as a fraction of its length, and largest turn
+    /// (`atan` of this); a chord may grow freely (default 0.5).
     pub max_chord_change: Real,
     /// Certify the final state as a strict local minimum (default true).
     pub certify: bool,
     /// Stop as soon as a film's chord falls below this length (0: never), so that a
     /// topological change can be made (see [`crate::sweep::solve_with_merges`]).
     pub film_stop: Real,
+    /// Stop before a Newton step that would take a film shorter than this below `film_stop`
+    /// when that film holds the step guard below [`COLLAPSE_STEP`] (0: never): such a film
+    /// is on its way out, and shrinking it by the guard's fraction per iteration throttles
+    /// the whole foam. Ends the solve with [`Termination::FilmsCollapsing`]; used by the dry
+    /// relaxation, which flips those films. Needs `film_stop > 0`.
+    pub collapse_stop: Real,
 }
+
+/// See [`SolverParams::collapse_stop`].
+pub const COLLAPSE_STEP: Real = 0.5;
 
 impl Default for SolverParams {
     fn default() -> Self {
@@ -58,6 +69,7 @@ impl Default for SolverParams {
             max_chord_change: 0.5,
             certify: true,
             film_stop: 0.0,
+            collapse_stop: 0.0,
         }
     }
 }
@@ -81,6 +93,10 @@ pub enum Termination {
     RoundOffFloor { residual: Real, floor: Real },
     /// A film became shorter than `film_stop`: a topological change is due.
     FilmBelowCritical { edge: u32, length: Real },
+    /// The Newton step would take these films (shortest first, each shorter than
+    /// `collapse_stop`) below `film_stop`, and they held the step guard below
+    /// [`COLLAPSE_STEP`]: topological changes are due. The state is the one before that step.
+    FilmsCollapsing { edges: Vec<u32> },
 }
 
 /// Outcome of a certification.

@@ -91,8 +91,86 @@ fn initial_pressures(asm: &Assembly, dofs: &Dofs) -> Result<Vec<Real>, String> {
     super::linalg::spd_solve(m, &jjt, &jg).map_err(|e| e.to_string())
 }
 
-/// Largest step fraction in `(0, 1]` that keeps every chord from collapsing and every
-/// half-angle inside `(-pi, pi)`.
+/// Largest `t` in `(0, 1]` such that the chord `c + s dc`, `s` in `[0, t]`, neither shrinks
+/// below `(1 - kappa) |c|` nor turns by more than `atan(kappa)` from `c` (`kappa` is
+/// `max_chord_change`). A chord may grow by any factor: a film born a few `L_c` long grows
+/// by ~1000 towards equilibrium, and a bound on `|dc| / |c|` (the earlier guard) held the
+/// whole foam's step to its size while it did, ten iterations per T1 (measured on a
+/// 1500-bubble Poisson foam: 376 iterations, 267 of them with `t < 0.01`; 132 with this
+/// guard). The shrink and turn bounds are those of `t |dc| <= kappa |c|` for a step along
+/// `-c` and across `c`.
+fn chord_limit(c: &nalgebra::Vector2<Real>, dc: &nalgebra::Vector2<Real>, kappa: Real) -> Real {
+    let l = c.norm();
+    let dd = dc.norm_squared();
+    if dd == 0.0 {
+        return 1.0;
+    }
+    if l == 0.0 {
+        return 0.0;
+    }
+    let mut t: Real = 1.0;
+    // Shrink: smallest positive root of |c + s dc|^2 = (1 - kappa)^2 |c|^2.
+    let cd = c.dot(dc);
+    if cd < 0.0 {
+        let q = (1.0 - (1.0 - kappa).powi(2)) * l * l;
+        let disc = cd * cd - dd * q;
+        if disc >= 0.0 {
+            // Root -(cd + sqrt(disc)) / dd, written stably as q / (-cd + sqrt(disc)).
+            t = t.min(q / (-cd + disc.sqrt()));
+        }
+    }
+    // Turn: the polar angle of c + s dc is monotone in s; tan(angle) <= kappa at s = t.
+    let a = cd / l;
+    let b = (c.x * dc.y - c.y * dc.x).abs() / l;
+    let (sin, cos) = (kappa / (1.0 + kappa * kappa).sqrt(), 1.0 / (1.0 + kappa * kappa).sqrt());
+    let den = b * cos - a * sin;
+    if den > 0.0 {
+        t = t.min(sin * l / den);
+    }
+    t
+}
+
+/// Films shorter than `collapse_stop` that the full step `dz` takes below `film_stop` and
+/// whose chord limits the step below [`super::COLLAPSE_STEP`], shortest first.
+fn collapsing_films(
+    net: &Network,
+    dofs: &Dofs,
+    films: &[u32],
+    dz: &[Real],
+    params: &SolverParams,
+) -> Vec<u32> {
+    let d = |v: Option<usize>| {
+        v.map_or(nalgebra::Vector2::zeros(), |i| nalgebra::Vector2::new(dz[i], dz[i + 1]))
+    };
+    let mut out: Vec<(u32, Real)> = Vec::new();
+    for &e in films {
+        let ed = &net.edges[e as usize];
+        let c = net.edge_chord(crate::network::EdgeId(e));
+        let l = c.norm();
+        if l >= params.collapse_stop {
+            continue;
+        }
+        let dc = d(dofs.vertex[ed.head.idx()]) - d(dofs.vertex[ed.tail.idx()]);
+        let cd = c.dot(&dc);
+        let dd = dc.norm_squared();
+        if cd >= 0.0 || dd == 0.0 {
+            continue;
+        }
+        // Shortest chord along c + s dc, s in [0, 1].
+        let s = (-cd / dd).min(1.0);
+        let closest = (c + dc * s).norm();
+        if closest < params.film_stop
+            && chord_limit(&c, &dc, params.max_chord_change) < super::COLLAPSE_STEP
+        {
+            out.push((e, l));
+        }
+    }
+    out.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+    out.into_iter().map(|(e, _)| e).collect()
+}
+
+/// Largest step fraction in `(0, 1]` that keeps every chord from collapsing or turning too
+/// far ([`chord_limit`]) and every half-angle inside `(-pi, pi)`.
 fn step_guard(net: &Network, dofs: &Dofs, z: &[Real], dz: &[Real], params: &SolverParams) -> Real {
     let mut t: Real = 1.0;
     let d = |v: Option<usize>| {
@@ -101,10 +179,7 @@ fn step_guard(net: &Network, dofs: &Dofs, z: &[Real], dz: &[Real], params: &Solv
     for (e, ed) in net.edges.iter().enumerate() {
         let c = net.edge_chord(crate::network::EdgeId(e as u32));
         let dc = d(dofs.vertex[ed.head.idx()]) - d(dofs.vertex[ed.tail.idx()]);
-        let ratio = dc.norm() / c.norm();
-        if ratio > params.max_chord_change {
-            t = t.min(params.max_chord_change / ratio);
-        }
+        t = t.min(chord_limit(&c, &dc, params.max_chord_change));
         let i = dofs.edge[e];
         let da = dz[i].abs();
         if da > params.max_alpha_step {
@@ -440,12 +515,12 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
             delta_floor = 0.0;
         }
         let mut delta = delta_floor;
-        let (dz, p_new) = loop {
+        let (dz, p_new, refinements) = loop {
             let t = kkt_triplets(&hess, &cons.jac, n, nc, delta);
             // LU with pivoting only once a regularised LDL^T has failed too: near convergence
             // an unpivoted LDL^T can lose accuracy, and a small `delta` (cheaper) restores it.
             match solver.solve_kkt(n + nc, n, &t, &rhs, delta >= LU_DELTA) {
-                Ok((x, _)) => {
+                Ok((x, info)) => {
                     let dz = x[..n].to_vec();
                     let wdz = sym_matvec(n, &hess, &dz);
                     let dz2: Real = dz.iter().map(|v| v * v).sum();
@@ -460,7 +535,7 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
                         - mu_trial * cons.viol.iter().map(|c| c.abs()).sum::<Real>();
                     let descends = slope < -CURVATURE * dz2;
                     if curv > CURVATURE * dz2 || descends || dz2 == 0.0 || delta > 1e12 {
-                        break (dz, p_new);
+                        break (dz, p_new, info.refinements);
                     }
                 }
                 Err(e) if delta > 1e12 => {
@@ -489,6 +564,13 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
         let slope: Real =
             asm.grad.iter().zip(&dz).map(|(g, d)| g * d).sum::<Real>() - mu * l1(&cons.viol);
         let t_guard = step_guard(net, &dofs, &z, &dz, params);
+        if params.collapse_stop > 0.0 && t_guard < super::COLLAPSE_STEP {
+            let edges = collapsing_films(net, &dofs, &films, &dz, params);
+            if !edges.is_empty() {
+                report.termination = Termination::FilmsCollapsing { edges };
+                break;
+            }
+        }
         let mut t = t_guard;
         let z0 = z.clone();
         let mut new_contacts: Vec<Contact> = Vec::new();
@@ -568,7 +650,7 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
         }
         if std::env::var_os("WETFOAM_TRACE").is_some() {
             eprintln!(
-                "iter {} t {t:.3e} delta {delta:.1e} contacts {} new {} res {:.3e} viol {:.3e}",
+                "iter {} t {t:.3e} delta {delta:.1e} refine {refinements} contacts {} new {} res {:.3e} viol {:.3e}",
                 report.iterations,
                 contacts.len(),
                 new_contacts.len(),

@@ -7,22 +7,25 @@
 //!
 //! # The dry relaxation
 //!
-//! Newton's step guard scales the whole step so that no chord changes by more than the
-//! fraction `max_chord_change` in one iteration. A film on its way through zero length thus
-//! shrinks geometrically and would never be flipped by the solver alone; the driver
-//! minimises in rounds that stop as soon as a film's chord is below `L_c` (the solver's
-//! `film_stop`) or after [`TopologyParams::round_iterations`] iterations, and after each
-//! round flips every film shorter than `L_c` (a set of films with no vertex in common,
-//! shortest first). The rounds go on until one converges with no film below `L_c`; that state
-//! is re-solved once with the caller's parameters, which certifies it (a strict constrained
-//! local minimum, [`crate::solver::certify`]).
+//! Newton's step guard scales the whole step so that no chord shrinks (or turns) by more than
+//! the fraction `max_chord_change` in one iteration (growth is free). A film on its way
+//! through zero length thus shrinks geometrically and would never be flipped by the solver
+//! alone; the driver minimises in rounds that stop as soon as a film's chord is below `L_c`
+//! (the solver's `film_stop`) or after [`TopologyParams::round_iterations`] iterations, and
+//! after each round flips every film shorter than `L_c` (a set of films with no vertex in
+//! common, shortest first). The rounds go on until one converges with no film below `L_c`;
+//! that state is re-solved once with the caller's parameters, which certifies it (a strict
+//! constrained local minimum, [`crate::solver::certify`]).
 //!
-//! The same guard makes every new film (born `3 L_c` long) throttle the whole foam while it
-//! grows, and far from equilibrium such a film can be crushed whichever way it is flipped;
-//! an edge flipped again gets a new film twice as long each time (up to `2^MAX_DOUBLINGS`
-//! times), see [`flip_short_films_with_history`]. The rounds use a larger chord-change
-//! fraction ([`TopologyParams::round_chord_change`]) than the caller's.
-//!
+//! While a film shrinks so, the guard holds the whole foam's step to its pace (`t ~ 1e-2`
+//! over its last iterations). A round therefore also stops *before* a Newton step that would
+//! take a film shorter than [`TopologyParams::collapse_factor`]` * L_c` below `L_c` while that
+//! film holds the guard below [`solver::COLLAPSE_STEP`] (the solver's `collapse_stop`,
+//! [`Termination::FilmsCollapsing`]), and those films are flipped too. Far from equilibrium a new film can be crushed whichever way it
+//! is flipped; an edge flipped again gets a new film twice as long each time (up to
+//! `2^MAX_DOUBLINGS` times), see [`flip_short_films_with_history`]. The rounds use a larger
+//! chord-change fraction ([`TopologyParams::round_chord_change`]) than the caller's.
+
 //! A start far from its targets (drawn areas on Voronoi cells, up to a factor 30 off) is
 //! taken there in stages: the targets go from the start's areas `a` to the final `A` along
 //! `a^(1 - s) A^s` (renormalised to the box), each stage changing no area by more than the
@@ -33,11 +36,15 @@
 //! failure without progress, the solver's round-off floor, or a stall of the residual just
 //! above the tolerance ([`STALL_ROUNDS`]).
 //!
-//! Measured cost (one core, release, Poisson-Voronoi cells, seed 1): N = 100: 2 T1s, 41 Newton
-//! iterations, 0.05 s; 400: 12, 138, 0.8 s; 1500: 38, 376, 7 s; 4000: 81, 598, 41 s;
-//! 10^4 (at `tolerance = 1e-11`, the default being below the round-off floor there): 176,
-//! 1094, 300 s. Most iterations go to the throttled growth of new films; an iteration costs
-//! about 1.5, 5.5, 19, 68 and 280 ms at these sizes.
+//! Measured cost (one core, release, Poisson-Voronoi cells, seed 1; medians of three on a
+//! shared machine on which the earlier driver, whose guard also bounded growth and which had
+//! no collapse stop, took 35, 138 and 376 iterations and 0.05, 0.85 and 8 to 10 s at the first
+//! three sizes): N = 100: 2 T1s, 12 Newton iterations, 0.02 s; 400: 19, 42, 0.27 s; 1500:
+//! 38, 77, 2.0 s; 4000: 83, 131, 10 to 12 s; 10^4 (at `tolerance = 1e-11`, the default
+//! being below the round-off floor there): 269, 209, 67 s (one run; the earlier driver took
+//! 1094 iterations and 300 s). Most rounds are one Newton step and the step that finds the
+//! next collapsing film; besides the factorisations, a round costs a symbolic analysis and
+//! the least-squares start pressures, ~20 % of the time at N = 1500.
 //!
 //! Entry points: [`relax_dry`], [`TopologyParams`], [`RelaxReport`], [`short_films`],
 //! [`t1::t1`], [`TopologyError`].
@@ -88,11 +95,24 @@ pub struct TopologyParams {
     /// took 5 to 30 times longer.
     pub round_iterations: usize,
     /// The solver's `max_chord_change` during the rounds (default 0.95, range `(0, 1)`):
-    /// the step guard scales the *whole* Newton step so that no chord changes by more than
-    /// this fraction, and a film born `3 L_c` long must grow by a factor ~1000. At 0.5 a
-    /// 400-bubble Poisson foam took 431 iterations, at 0.95 159 (measured). The final,
-    /// certifying solve uses the caller's value.
+    /// the step guard scales the *whole* Newton step so that no chord shrinks by more than
+    /// this fraction. Measured with an earlier guard that bounded growth too (a film born
+    /// `3 L_c` long must grow by a factor ~1000): at 0.5 a 400-bubble Poisson foam took 431
+    /// iterations, at 0.95 159. The final, certifying solve uses the caller's value.
     pub round_chord_change: Real,
+    /// Films shorter than `collapse_factor * L_c` that the Newton step would take below `L_c`
+    /// (and that hold the step guard below [`solver::COLLAPSE_STEP`]) end a round and are
+    /// flipped then; 0 turns this off. Default 100; range 0 or `[1, new_length_factor *
+    /// 2^MAX_DOUBLINGS)`: an edge flipped [`MAX_DOUBLINGS`] times gets a new film longer than
+    /// the collapse length, which must shrink under the guard before it can be flipped early
+    /// again (measured, at factor 300 a 400-bubble Poisson foam flipped one film 400 times).
+    /// The guard shrinks such a film by `round_chord_change` per iteration and scales the
+    /// whole step with it, to `t ~ 1e-2` over the last few iterations of its life. Measured on
+    /// Poisson foams (seeds 1 to 4, N = 400 and 1500): factor 100 took 26 to 77 iterations
+    /// against 95 to 132 without, the same or a few more T1s; factor 1000 took as few
+    /// iterations at N = 1500 but flipped twice as many films on some foams (films that would
+    /// have survived).
+    pub collapse_factor: Real,
     /// Cap on the rounds (default 400); reaching it ends the relaxation unconverged.
     pub max_rounds: usize,
     /// Largest factor by which one stage of the area continuation changes a target (default
@@ -112,6 +132,7 @@ impl Default for TopologyParams {
             new_length_factor: 3.0,
             round_iterations: 20,
             round_chord_change: 0.95,
+            collapse_factor: 100.0,
             max_rounds: 400,
             max_stage_ratio: 2.0,
             verify: cfg!(debug_assertions),
@@ -140,6 +161,16 @@ impl TopologyParams {
         }
         if !(self.round_chord_change > 0.0 && self.round_chord_change < 1.0) {
             return bad("round_chord_change", self.round_chord_change, "a fraction in (0, 1)");
+        }
+        let longest_new = self.new_length_factor * Real::from(1u32 << MAX_DOUBLINGS);
+        if !(self.collapse_factor == 0.0
+            || (self.collapse_factor >= 1.0 && self.collapse_factor < longest_new))
+        {
+            return bad(
+                "collapse_factor",
+                self.collapse_factor,
+                "0 or a factor in [1, new_length_factor * 2^MAX_DOUBLINGS)",
+            );
         }
         if self.max_rounds == 0 {
             return bad("max_rounds", 0.0, "at least 1");
@@ -246,10 +277,28 @@ pub fn flip_short_films_with_history(
     params: &TopologyParams,
     flips: &mut [u32],
 ) -> Result<Vec<T1Event>, TopologyError> {
+    flip_films_with_history(net, params, flips, &[])
+}
+
+/// [`flip_short_films_with_history`] on the films shorter than `L_c` and the films `extra`
+/// (whatever their length), shortest first.
+pub fn flip_films_with_history(
+    net: &mut Network,
+    params: &TopologyParams,
+    flips: &mut [u32],
+    extra: &[EdgeId],
+) -> Result<Vec<T1Event>, TopologyError> {
     let lc = params.critical_length;
     let mut touched: Vec<bool> = vec![false; net.n_vertices()];
     let mut events = Vec::new();
-    for (e, _) in short_films(net, lc) {
+    let mut candidates = short_films(net, lc);
+    for &e in extra {
+        if !candidates.iter().any(|c| c.0 == e) {
+            candidates.push((e, net.edge_chord(e).norm()));
+        }
+    }
+    candidates.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+    for (e, _) in candidates {
         let ed = net.edges[e.idx()];
         // Both end vertices and the far ends of the four adjacent films: flips around one
         // small region are done one round at a time.
@@ -264,7 +313,7 @@ pub fn flip_short_films_with_history(
             continue;
         }
         // Still short (an earlier flip may have moved an end)?
-        if net.edge_chord(e).norm() >= lc {
+        if net.edge_chord(e).norm() >= lc && !extra.contains(&e) {
             continue;
         }
         let k = flips[e.idx()].min(MAX_DOUBLINGS);
@@ -322,6 +371,7 @@ pub fn relax_dry(
         certify: false,
         max_chord_change: topo.round_chord_change,
         film_stop: topo.critical_length,
+        collapse_stop: topo.critical_length * topo.collapse_factor,
         ..params.clone()
     };
     let mut t1_count = 0;
@@ -331,6 +381,9 @@ pub fn relax_dry(
     let mut max_t1_area_change: Real = 0.0;
     let mut max_t1_area_ratio: Real = 0.0;
     let mut flips: Vec<u32> = vec![0; net.n_edges()];
+    // Whether the next round may stop on collapsing films: not right after a round whose
+    // collapsing films could not be flipped (it would stop at once again).
+    let mut collapse_ok = true;
     let mut last: Option<SolveReport> = None;
     let (mut best_residual, mut quiet_rounds): (Real, usize);
     'stages: for k in 1..=stages {
@@ -353,9 +406,31 @@ pub fn relax_dry(
                 break 'stages;
             }
             rounds += 1;
-            let rep = solver::minimise(net, tensions, &round_params);
+            let rep = if collapse_ok {
+                solver::minimise(net, tensions, &round_params)
+            } else {
+                let p = SolverParams { collapse_stop: 0.0, ..round_params.clone() };
+                solver::minimise(net, tensions, &p)
+            };
             iterations += rep.iterations;
-            let events = flip_short_films_with_history(net, topo, &mut flips)?;
+            let collapsing: Vec<EdgeId> = match &rep.termination {
+                Termination::FilmsCollapsing { edges } => {
+                    edges.iter().map(|&e| EdgeId(e)).collect()
+                }
+                _ => Vec::new(),
+            };
+            let events = flip_films_with_history(net, topo, &mut flips, &collapsing)?;
+            collapse_ok = !events.is_empty() || collapsing.is_empty();
+            if std::env::var_os("WETFOAM_TRACE").is_some() {
+                eprintln!(
+                    "round {rounds} stage {k}: {} iterations {:.3} s, {:?}, residual {:.2e}, {} T1s",
+                    rep.iterations,
+                    rep.wall_time_s,
+                    rep.termination,
+                    rep.max_force_residual,
+                    events.len()
+                );
+            }
             t1_count += events.len();
             for ev in &events {
                 max_t1_area_change = max_t1_area_change.max(ev.area_change);
