@@ -456,7 +456,8 @@ impl Network {
     /// borders. Events then add and remove only borders at the end, and bubble ids (and
     /// constraint rows) stay fixed through any sequence of events.
     pub fn bubbles_first(&mut self) {
-        let mut order: Vec<usize> = (0..self.faces.len()).filter(|&i| self.faces[i].is_bubble()).collect();
+        let mut order: Vec<usize> =
+            (0..self.faces.len()).filter(|&i| self.faces[i].is_bubble()).collect();
         order.extend((0..self.faces.len()).filter(|&i| !self.faces[i].is_bubble()));
         if order.iter().enumerate().all(|(k, &i)| k == i) {
             return;
