@@ -228,7 +228,7 @@ impl State {
         let last = net.held_films.is_empty();
         list(&mut s, "faces", &faces, last);
         if !last {
-            let held: Vec<String> = net.held_films.iter().map(|p| json(p)).collect();
+            let held: Vec<String> = net.held_films.iter().map(json).collect();
             list(&mut s, "held_films", &held, true);
         }
         let _ = writeln!(s, "}}");
