@@ -66,6 +66,10 @@ pub struct SweepParams {
     /// At a converged state, split where two sides come closer than this, in units of `L_c`
     /// (default 0: only where they cross).
     pub split_gap_factor: Real,
+    /// Every this many steps the held films are let go (those that can merge by now do, the
+    /// others are held again); 0: never (the default: measured on 100-bubble foams at
+    /// phi < 0.05, no held film could merge and the retries cost 10x the sweep).
+    pub release_interval: usize,
     pub solver: SolverParams,
     /// Index of the first step to run (`phi = phi_start + k * step` for `k >= start_index`):
     /// a resumed sweep passes the index after its last finished row, so that every `phi` is
@@ -87,6 +91,7 @@ impl Default for SweepParams {
             merge_neck_factor: 2.0,
             side_stop_in_solve: false,
             split_gap_factor: 0.0,
+            release_interval: 0,
             // Films held at or merged near L_c put the round-off floor of the forces at
             // eps X / L_c ~ 1e-11 (box X ~ 10) to 4e-11 (1500 bubbles): a sweep asks for
             // 1e-10 E/N, above it, instead of the single solve's 1e-12.
@@ -585,7 +590,26 @@ pub fn sweep(
             set_liquid_fraction(net, phi);
             solve_with_events(net, tensions, &params.solver, &ev)
         } else {
-            advance(net, tensions, params, phi)
+            let mut out = advance(net, tensions, params, phi);
+            if out.clean()
+                && params.release_interval > 0
+                && k % params.release_interval == 0
+                && !net.held_films.is_empty()
+            {
+                // Let the held films go: those whose merge has become possible merge, the
+                // others come back held.
+                let mut trial = net.clone();
+                trial.held_films.clear();
+                let tried = solve_with_events(&mut trial, tensions, &params.solver, &ev);
+                if tried.clean() && validity::check(&trial).is_valid() {
+                    *net = trial;
+                    let mut events = out.events;
+                    events.add(&tried.events);
+                    events.holds = tried.events.holds;
+                    out = EventSolve { events, ..tried };
+                }
+            }
+            out
         };
         let rep = &out.report;
         let val = validity::check(net);

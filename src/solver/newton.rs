@@ -738,7 +738,12 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
         if params.film_stop > 0.0 {
             let shortest = films
                 .iter()
-                .filter(|&&e| !params.hold_films.iter().any(|h| h.0 == e))
+                .filter(|&&e| {
+                    // Films held by an active floor are exempt; a released hold is not.
+                    !contacts.iter().any(|c| {
+                        matches!(c, Contact::FilmFloor { edge, .. } if edge.0 == e)
+                    })
+                })
                 .map(|&e| (e, net.edge_chord(crate::network::EdgeId(e)).norm()))
                 .min_by(|a, b| a.1.total_cmp(&b.1));
             if let Some((edge, length)) = shortest {
