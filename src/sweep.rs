@@ -88,7 +88,7 @@ impl Default for SweepParams {
             topology: true,
             event_bisections: 8,
             split_film_factor: 3.0,
-            merge_neck_factor: 2.0,
+            merge_neck_factor: 0.0,
             side_stop_in_solve: false,
             split_gap_factor: 0.0,
             release_interval: 0,

@@ -171,6 +171,16 @@ pub fn decorate_dry(scene: &Scene, dry: &Network, phi: Real) -> Result<Network, 
         .ok_or_else(|| format!("cannot decorate the relaxed Voronoi foam at phi = {phi}"))
 }
 
+/// Apply the scene's `[perturb]` to a start state: vertices moved by up to `amplitude` times
+/// the shortest chord, half-angles bent, both from the scene's seed; vertex order repaired.
+pub fn perturb_start(scene: &Scene, net: &mut Network) {
+    if scene.perturb.amplitude > 0.0 || scene.perturb.alpha_amplitude > 0.0 {
+        let d = scene.perturb.amplitude * net.shortest_chord();
+        perturb(net, d, scene.perturb.alpha_amplitude, scene.perturb.seed);
+        repair_vertex_order(net, START_GAP);
+    }
+}
+
 /// Build, perturb and solve a scene.
 pub fn run(scene: &Scene) -> Result<RunOutcome, String> {
     let t0 = Instant::now();
@@ -196,11 +206,7 @@ pub fn run(scene: &Scene) -> Result<RunOutcome, String> {
             }
         }
     };
-    if scene.perturb.amplitude > 0.0 || scene.perturb.alpha_amplitude > 0.0 {
-        let d = scene.perturb.amplitude * net.shortest_chord();
-        perturb(&mut net, d, scene.perturb.alpha_amplitude, scene.perturb.seed);
-        repair_vertex_order(&mut net, START_GAP);
-    }
+    perturb_start(scene, &mut net);
     let report = solver::minimise(&mut net, &tensions, &scene.solver);
     Ok(finish(scene, net, report, relax, &tensions, t0))
 }

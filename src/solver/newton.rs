@@ -740,9 +740,9 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
                 .iter()
                 .filter(|&&e| {
                     // Films held by an active floor are exempt; a released hold is not.
-                    !contacts.iter().any(|c| {
-                        matches!(c, Contact::FilmFloor { edge, .. } if edge.0 == e)
-                    })
+                    !contacts
+                        .iter()
+                        .any(|c| matches!(c, Contact::FilmFloor { edge, .. } if edge.0 == e))
                 })
                 .map(|&e| (e, net.edge_chord(crate::network::EdgeId(e)).norm()))
                 .min_by(|a, b| a.1.total_cmp(&b.1));

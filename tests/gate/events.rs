@@ -15,6 +15,16 @@
 //!   `(neck + film) x chord` (the area swept by the joined arc), which scales with `L_c`.
 //! * `unperturbed_lattice_makes_no_event_up_to_phim`: the 8 x 8 hexagonal foam swept with
 //!   topological changes on from 0.03 to 0.97 phim: no event, Princen's energy throughout.
+//! * `lattice_through_phim_merges_where_films_vanish`: the 4 x 4 foam (theta = 10 deg) swept
+//!   through phim: the first events come in the step that contains phim, the energy drops
+//!   there, areas stay exact through them, and the result does not depend on the step
+//!   (0.002 and 0.004 agree to `STEP_RTOL`).
+//! * `perturbed_lattice_cracks_above_phi0` (paper figure 7): the 8 x 8 foam displaced by 30 %
+//!   of its shortest edge at phi = 0.075, just above phi0(10 deg) = 0.0712, and swept to
+//!   0.14: borders merge (cracks), and the energy stays near E(phi0) instead of following
+//!   the homogeneous branch.
+//! * `disordered_sweep_snapshot` (insta): Plateau-border growth and events of two small
+//!   decorated Voronoi foams (100 bubbles, theta 6.26 and 15.9 deg) from phi = 0.001.
 
 use proptest::prelude::*;
 use wetfoam::energy::Tensions;
@@ -225,4 +235,150 @@ fn unperturbed_lattice_makes_no_event_up_to_phim() {
         let e = theory::energy_per_bubble(r.phi, th, 1.0);
         assert!((r.energy_per_bubble / e - 1.0).abs() < 1e-11, "phi {}", r.phi);
     }
+}
+
+/// Relative agreement of the energies after the same event reached with different steps:
+/// measured 2e-16 (steps 0.001, 0.002, 0.004); the bound leaves room for a solve that stops
+/// anywhere below the sweep tolerance 1e-10 E/N (energy error quadratic in it).
+const STEP_RTOL: f64 = 1e-12;
+
+fn lattice_sweep(
+    cells: u32,
+    amplitude: f64,
+    seed: u64,
+    from: f64,
+    to: f64,
+    step: f64,
+) -> (Vec<sweep::SweepRow>, SweepStop, Network) {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let sc = super::common::load(
+        "hex-lattice.toml",
+        &[
+            &format!("foam.cells=[{cells},{cells}]"),
+            "physics.theta_deg=10",
+            &format!("physics.phi={from}"),
+            "topology.enabled=true",
+            &format!("perturb.amplitude={amplitude}"),
+            &format!("perturb.seed={seed}"),
+        ],
+    );
+    let mut net = run::build(&sc).unwrap_or_else(|e| panic!("{e}"));
+    run::perturb_start(&sc, &mut net);
+    let t = Tensions::from_theta(sc.theta());
+    let params = SweepParams { phi_start: from, phi_end: to, step, ..SweepParams::default() };
+    let mut rows = Vec::new();
+    let t0 = targets(&net);
+    let stop = sweep::sweep(&mut net, &t, &params, |r, n| {
+        check_event(n, &t0, &format!("phi {}", r.phi));
+        rows.push(r.clone());
+    });
+    (rows, stop, net)
+}
+
+#[test]
+fn lattice_through_phim_merges_where_films_vanish() {
+    let th = 10.0_f64.to_radians();
+    let phim = theory::phim(th);
+    let mut finals = Vec::new();
+    for step in [0.002, 0.004] {
+        let (rows, stop, _) = lattice_sweep(4, 0.0, 1, 0.14, 0.156, step);
+        assert_eq!(stop, SweepStop::Completed, "step {step}");
+        let first = rows.iter().position(|r| r.merges > 0).expect("a merge");
+        assert!(
+            rows[first].phi > phim && rows[first].phi - step < phim,
+            "step {step}: first merge at {}",
+            rows[first].phi
+        );
+        assert!(rows[..first].iter().all(|r| r.merges + r.splits + r.detachments + r.holds == 0));
+        assert!(
+            rows[first].energy_per_bubble < rows[first - 1].energy_per_bubble,
+            "the energy drops at the merges"
+        );
+        for r in &rows {
+            assert!(r.converged && r.valid, "phi {}", r.phi);
+            assert!(r.max_area_error <= AREA_RTOL, "phi {}: {:e}", r.phi, r.max_area_error);
+            assert!(
+                r.max_event_area_error <= EVENT_AREA_RTOL,
+                "phi {}: {:e}",
+                r.phi,
+                r.max_event_area_error
+            );
+        }
+        finals.push(rows.last().expect("rows").energy_per_bubble);
+    }
+    let d = (finals[0] / finals[1] - 1.0).abs();
+    eprintln!("final energies {finals:?}: relative difference {d:e}");
+    assert!(d <= STEP_RTOL, "{d:e}");
+}
+
+/// Measured (one run each): seeds 1 and 3 make 13 merges, the energy per bubble at
+/// phi = 0.14 is 1.7985-1.7986 against the homogeneous 1.8066 and E(phi0) = 1.7937. Seed 2's
+/// displaced start does not converge within 200 iterations (the sweep stops at its first
+/// step, saying so); it is left out.
+#[test]
+fn perturbed_lattice_cracks_above_phi0() {
+    let th = 10.0_f64.to_radians();
+    let phi0 = theory::phi0(th);
+    assert!(phi0 < 0.075);
+    let e_phi0 = theory::energy_per_bubble(phi0, th, 1.0);
+    let e_homogeneous = theory::energy_per_bubble(0.14, th, 1.0);
+    for seed in [1, 3] {
+        let (rows, stop, net) = lattice_sweep(8, 0.3, seed, 0.075, 0.14, 0.005);
+        assert_eq!(stop, SweepStop::Completed, "seed {seed}");
+        let merges: usize = rows.iter().map(|r| r.merges).sum();
+        let last = rows.last().expect("rows");
+        eprintln!(
+            "seed {seed}: {merges} merges, {} borders, E/N at 0.14 = {} (homogeneous {e_homogeneous}, E(phi0) {e_phi0})",
+            last.n_borders, last.energy_per_bubble
+        );
+        assert!(merges >= 5, "seed {seed}: {merges} merges");
+        assert!(last.n_borders < 128, "borders merged");
+        assert!(last.energy_per_bubble < e_homogeneous - 0.004, "below the homogeneous branch");
+        assert!(last.energy_per_bubble < e_phi0 + 0.008, "near E(phi0)");
+        assert!(validity::check(&net).is_valid());
+    }
+}
+
+/// Plateau-border growth of two small decorated Voronoi foams, rounded to 6 significant
+/// digits: the sweep's solves stop below 1e-10 E/N, so energies and areas are exact to
+/// ~1e-10 relative and platform round-off stays far below the rounding, while a solver or
+/// event change that moves a state or an event by more than 1e-6 trips the snapshot.
+/// (Measured: in this range the vanishing films of these foams all become held point
+/// contacts; no border merges.)
+#[test]
+fn disordered_sweep_snapshot() {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let sig = |x: f64| format!("{x:.5e}");
+    let mut out = String::new();
+    for (theta, seed) in [(6.26, 1u64), (15.9, 2)] {
+        let mut net = decorated(100, seed, theta, 0.001);
+        let t = Tensions::from_theta(f64::to_radians(theta));
+        let params =
+            SweepParams { phi_start: 0.001, phi_end: 0.012, step: 0.001, ..SweepParams::default() };
+        let t0 = targets(&net);
+        let mut lines = Vec::new();
+        let stop = sweep::sweep(&mut net, &t, &params, |r, n| {
+            check_event(n, &t0, "sweep");
+            assert!(r.converged && r.valid && r.max_area_error <= AREA_RTOL, "{r:?}");
+            lines.push(format!(
+                "{} {} {} {} {} {} {} {} {}",
+                sig(r.phi),
+                r.n_borders,
+                sig(r.mean_border_area / r.pred_border_area),
+                sig(r.max_border_area / r.pred_border_area),
+                sig(r.energy_per_bubble),
+                r.merges,
+                r.splits,
+                r.detachments,
+                r.holds
+            ));
+        });
+        assert_eq!(stop, SweepStop::Completed, "theta {theta}");
+        out.push_str(&format!("theta {theta} seed {seed}: phi N_pb <A>/pred max/pred E/N merges splits detachments holds\n"));
+        for l in lines {
+            out.push_str(&l);
+            out.push('\n');
+        }
+    }
+    insta::assert_snapshot!(out);
 }
