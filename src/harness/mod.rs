@@ -3,7 +3,7 @@
 //! * [`theory`]: Princen's closed forms for the hexagonal foam (the only place they live);
 //! * [`scene`]: scene files, overrides, validation with precise errors;
 //! * [`run`]: build a scene's foam, perturb, solve, check, and summarise as JSON;
-//! * [`report`]: regenerate `REPORT.md`;
+//! * [`report`]: regenerate `REPORT.md` ([`wet_report`]: its wet-sweep sections);
 //! * [`sweep_cmd`], [`resume`]: `wetfoam sweep`, its CSV and its resume file.
 
 pub mod princen;
@@ -15,3 +15,4 @@ pub mod scene;
 pub mod svg;
 pub mod sweep_cmd;
 pub mod theory;
+pub mod wet_report;

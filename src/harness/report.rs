@@ -64,7 +64,7 @@ pub struct Section {
     pub seconds: Real,
 }
 
-fn e(x: Real) -> String {
+pub(super) fn e(x: Real) -> String {
     if x.is_nan() {
         "–".into()
     } else if x == 0.0 {
@@ -627,6 +627,8 @@ fn sections() -> Vec<(&'static str, SectionFn)> {
         ("timing", |o| timing(o.quick)),
         ("work-precision", work_precision_section),
         ("figures", figures),
+        ("wet-ordered", super::wet_report::ordered),
+        ("wet-disordered", super::wet_report::disordered),
     ]
 }
 
@@ -719,7 +721,7 @@ comes from this run. Units: `2 gamma_f = 1`, bubble area 1.\n",
 }
 
 /// Write a figure under `out_dir/figures/` atomically.
-fn write_figure(out_dir: &Path, name: &str, content: &str) -> Result<(), String> {
+pub(super) fn write_figure(out_dir: &Path, name: &str, content: &str) -> Result<(), String> {
     let dir = out_dir.join("figures");
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let path = dir.join(name);
