@@ -62,5 +62,56 @@ fn dry_relaxation(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, dry_relaxation);
+/// One step of a wet sweep with events (issue 4/5): a relaxed Poisson-Voronoi foam
+/// decorated at phi = 0.001 (theta = 6.26 deg) and solved there with events, then moved to
+/// phi = 0.002 by [`wetfoam::sweep::sweep`] (one step: box growth, solve, events located by
+/// bisection). Setup (relaxation, decoration, first solve) is outside the timed region.
+/// Measured (one run, loaded machine): N = 100: 46 ms; N = 400: 5.3 s (the step meets
+/// vanishing films: bisection, merges undone, holds); N = 1500: the start does not solve.
+fn sweep_step(c: &mut Criterion) {
+    use wetfoam::sweep::{self, SweepParams};
+    faer::set_global_parallelism(faer::Par::Seq);
+    let mut sizes = vec![100usize, 400, 1500];
+    if std::env::var_os("WETFOAM_BENCH_LARGE").is_some() {
+        sizes.extend([4000, 10_000]);
+    }
+    let theta = 6.26_f64.to_radians();
+    let t = Tensions::from_theta(theta);
+    let mut group = c.benchmark_group("sweep_step_poisson_voronoi");
+    group.sample_size(10);
+    for n in sizes {
+        let dry = relax(foam(n));
+        let alpha = wetfoam::harness::run::decoration_alpha(theta);
+        let mut start = wetfoam::network::decorate::wet_from_dry(&dry, 0.001, alpha)
+            .expect("decorates");
+        let params = SweepParams {
+            phi_start: 0.001,
+            phi_end: 0.002,
+            step: 0.001,
+            ..SweepParams::default()
+        };
+        // Step 0: the decorated foam solved at 0.001 (with its events).
+        let first = SweepParams { phi_end: 0.001, ..params.clone() };
+        let stop = sweep::sweep(&mut start, &t, &first, |_, _| {});
+        if stop != sweep::SweepStop::Completed {
+            // Measured at N = 1500 (seed 1): Cycle { a: 94, b: 97, times: 4 }.
+            eprintln!("sweep_step N = {n}: the start at phi = 0.001 does not solve: {stop:?}; skipped");
+            continue;
+        }
+        group.measurement_time(Duration::from_secs_f64(1.0 + 0.005 * n as f64));
+        group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+            b.iter_batched(
+                || start.clone(),
+                |mut net| {
+                    let p = SweepParams { start_index: 1, ..params.clone() };
+                    sweep::sweep(&mut net, &t, &p, |_, _| {})
+                },
+                BatchSize::LargeInput,
+            )
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, dry_relaxation, sweep_step);
 criterion_main!(benches);
