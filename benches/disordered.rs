@@ -82,20 +82,18 @@ fn sweep_step(c: &mut Criterion) {
     for n in sizes {
         let dry = relax(foam(n));
         let alpha = wetfoam::harness::run::decoration_alpha(theta);
-        let mut start = wetfoam::network::decorate::wet_from_dry(&dry, 0.001, alpha)
-            .expect("decorates");
-        let params = SweepParams {
-            phi_start: 0.001,
-            phi_end: 0.002,
-            step: 0.001,
-            ..SweepParams::default()
-        };
+        let mut start =
+            wetfoam::network::decorate::wet_from_dry(&dry, 0.001, alpha).expect("decorates");
+        let params =
+            SweepParams { phi_start: 0.001, phi_end: 0.002, step: 0.001, ..SweepParams::default() };
         // Step 0: the decorated foam solved at 0.001 (with its events).
         let first = SweepParams { phi_end: 0.001, ..params.clone() };
         let stop = sweep::sweep(&mut start, &t, &first, |_, _| {});
         if stop != sweep::SweepStop::Completed {
             // Measured at N = 1500 (seed 1): Cycle { a: 94, b: 97, times: 4 }.
-            eprintln!("sweep_step N = {n}: the start at phi = 0.001 does not solve: {stop:?}; skipped");
+            eprintln!(
+                "sweep_step N = {n}: the start at phi = 0.001 does not solve: {stop:?}; skipped"
+            );
             continue;
         }
         group.measurement_time(Duration::from_secs_f64(1.0 + 0.005 * n as f64));

@@ -33,13 +33,30 @@ fn sweep_scene(
     to: Real,
     step: Real,
 ) -> Result<Outcome, String> {
+    sweep_scene_lc(name, sets, from, to, step, SweepParams::default().critical_length)
+}
+
+fn sweep_scene_lc(
+    name: &str,
+    sets: &[String],
+    from: Real,
+    to: Real,
+    step: Real,
+    lc: Real,
+) -> Result<Outcome, String> {
     let mut sets = sets.to_vec();
     sets.push(format!("physics.phi={from}"));
     let sc = scene_with(name, &sets)?;
     let mut net = run::build(&sc)?;
     run::perturb_start(&sc, &mut net);
     let t = Tensions::from_theta(sc.theta());
-    let params = SweepParams { phi_start: from, phi_end: to, step, ..SweepParams::default() };
+    let params = SweepParams {
+        phi_start: from,
+        phi_end: to,
+        step,
+        critical_length: lc,
+        ..SweepParams::default()
+    };
     let t0 = Instant::now();
     let mut rows = Vec::new();
     let stop = sweep::sweep(&mut net, &t, &params, |r, _| rows.push(r.clone()));
@@ -129,6 +146,40 @@ of E/N at 0.156 across the three steps {}.\n",
         super::report::e(spread)
     );
     ok &= spread <= 1e-12;
+    // The critical length: how the result moves with L_c.
+    let _ = writeln!(
+        body,
+        "**The critical length.** The same sweep (step 0.002) with `L_c` from 1e-6 to 1e-3: where \
+the first merges come and the state after them.\n\n| L_c | first merges at row phi | merges | \
+E/N there | E/N at 0.156 | relative to L_c = 1e-4 |\n|---|---|---|---|---|---|"
+    );
+    let reference = finals.get(1).copied().unwrap_or(Real::NAN);
+    for lc in [1e-6, 1e-5, 1e-4, 1e-3] {
+        match sweep_scene_lc("hex-lattice.toml", &sets(4, 0.0, 1), 0.14, 0.156, 0.002, lc) {
+            Ok(o) => {
+                let k = o.rows.iter().position(|r| r.merges > 0);
+                let [m, ..] = totals(&o.rows);
+                let last = o.rows.last().map_or(Real::NAN, |r| r.energy_per_bubble);
+                let (at, there) = k.map_or(("none".into(), Real::NAN), |k| {
+                    (format!("{:.4}", o.rows[k].phi), o.rows[k].energy_per_bubble)
+                });
+                let _ = writeln!(
+                    body,
+                    "| {lc:.0e} | {at} | {m} | {there:.10} | {last:.13} | {} | {}",
+                    super::report::e(last / reference - 1.0),
+                    if o.stop == SweepStop::Completed {
+                        "".to_string()
+                    } else {
+                        stop_text(&o.stop)
+                    }
+                );
+            }
+            Err(e) => {
+                let _ = writeln!(body, "| {lc:.0e} | failed: {e} | | | | |");
+            }
+        }
+    }
+    let _ = writeln!(body);
     // 2. Ordered instability (figure 7).
     let cells = if opts.quick { 8 } else { 16 };
     let _ = writeln!(
@@ -312,6 +363,91 @@ splits | holds | borders at the end | median s/step | stop |\n|---|---|---|---|-
         headline: "paper range 0.03-0.25 not reached: sweeps stop at phi ~ 0.02-0.05 (see table)"
             .into(),
         tolerance: "–".into(),
+        body,
+        seconds: t0.elapsed().as_secs_f64(),
+    }
+}
+
+/// Stiff disordered cases of issue 5: bubble areas differing 100-fold (dry, and wet at a tiny
+/// liquid fraction) and, in the full report, the 10^4-bubble dry relaxation.
+pub fn stiff(opts: &ReportOptions) -> Section {
+    let t0 = Instant::now();
+    let mut body = String::new();
+    let mut ok = true;
+    let _ = writeln!(
+        body,
+        "Bidisperse Poisson-Voronoi foams (areas 1 : 100, 30 % large) and large foams, run \
+through `wetfoam run` (dry: relaxation with T1s to a certified minimum; wet: decorated, one \
+fixed-topology solve).\n\n| case | converged | certified | valid | iterations | max area error \
+| polydispersity | time (s) | note |\n|---|---|---|---|---|---|---|---|---|"
+    );
+    let mut cases: Vec<(&str, &str, Vec<String>)> = vec![
+        (
+            "100-fold areas, dry, N = 400",
+            "voronoi-dry.toml",
+            vec![
+                "foam.n_bubbles=400".into(),
+                "foam.area_distribution=\"bidisperse\"".into(),
+                "foam.ratio=100".into(),
+            ],
+        ),
+        (
+            "100-fold areas, wet phi = 0.001, N = 100",
+            "voronoi-wet.toml",
+            vec![
+                "foam.n_bubbles=100".into(),
+                "foam.area_distribution=\"bidisperse\"".into(),
+                "foam.ratio=100".into(),
+                "physics.phi=0.001".into(),
+            ],
+        ),
+    ];
+    if !opts.quick {
+        cases.push((
+            "N = 10^4, dry (tolerance 1e-11)",
+            "voronoi-dry.toml",
+            vec!["foam.n_bubbles=10000".into(), "solver.tolerance=1e-11".into()],
+        ));
+    }
+    for (label, file, sets) in cases {
+        let t = Instant::now();
+        let out = scene_with(file, &sets).and_then(|sc| run::run(&sc));
+        match out {
+            Ok(o) => {
+                let s = &o.summary;
+                let dry = file.contains("dry");
+                if dry {
+                    ok &= s.converged && s.valid && s.certified_minimum;
+                }
+                let note = if s.converged {
+                    String::new()
+                } else {
+                    format!("fixed topology: shortest film {:.1e} (films vanish: a wet sweep with events is needed)", s.min_film_length)
+                };
+                let _ = writeln!(
+                    body,
+                    "| {label} | {} | {} | {} | {} | {} | {:.3} | {:.2} | {note} |",
+                    s.converged,
+                    s.certified_minimum,
+                    s.valid,
+                    s.iterations,
+                    super::report::e(s.max_area_error),
+                    s.polydispersity,
+                    t.elapsed().as_secs_f64()
+                );
+            }
+            Err(e) => {
+                ok = false;
+                let _ = writeln!(body, "| {label} | failed: {e} | | | | | | | |");
+            }
+        }
+    }
+    Section {
+        name: "stiff-disordered",
+        title: "Stiff disordered cases".into(),
+        verdict: if ok { Verdict::Pass } else { Verdict::Fail },
+        headline: "100-fold areas and large N, dry: certified minima; wet 100-fold at fixed topology: films vanish".into(),
+        tolerance: "certified".into(),
         body,
         seconds: t0.elapsed().as_secs_f64(),
     }

@@ -360,11 +360,12 @@ const WET_HEX_RTOL: f64 = 1e-11;
 /// foam (p = 0.03) and a lognormal one (p = 0.14): within `WET_ITERATIONS` a film is below
 /// `L_c` and no certified valid state is reached. The hexagonal foam (p = 0) keeps its
 /// topology up to phim(theta) = 0.128 and matches Princen. So the collapse of `E (1 + p)` at
-/// `phi > 0` cannot be measured before wet merges exist; when they do, this test fails (the
-/// disordered solves start to succeed) and is to be turned into the collapse measurement.
-/// (Measured last session with a merges-only driver, since replaced by `sweep::solve_with_events`, on the
-/// Poisson foam: 42 merges at phi = 0.03 and 138 at 0.09, then a border of negative area,
-/// i.e. a split is due: merges alone do not reach an equilibrium either.)
+/// `phi > 0` cannot be measured at fixed topology. The wet events exist now
+/// (`sweep::solve_with_events`), but sweeps of decorated disordered foams do not yet reach
+/// phi = 0.03 (measured on 100-bubble foams: they stop at 0.02-0.05, every vanishing film
+/// held as a point contact; REPORT.md, wet-disordered), so the collapse is still not
+/// measured. When a fixed-topology solve starts to succeed, this test fails and is to be
+/// turned into the collapse measurement.
 #[test]
 fn wet_scaling_needs_wet_topological_changes() {
     use wetfoam::network::decorate::wet_from_dry;
@@ -455,4 +456,23 @@ fn voronoi_scene_reports_the_disordered_observables() {
 
 fn films(net: &Network) -> Vec<EdgeId> {
     (0..net.n_edges() as u32).map(EdgeId).filter(|&e| net.edge_kind(e) == EdgeKind::Film).collect()
+}
+
+/// Stiff case of issue 5: bubble areas differing 100-fold (bidisperse 1 : 100, 30 % large).
+/// Measured: 100 bubbles relax with 44 T1s in 154 iterations to a certified minimum, area
+/// error 2.3e-14.
+#[test]
+fn hundredfold_areas_relax_to_a_certified_minimum() {
+    let out = super::common::run_scene(
+        "voronoi-dry.toml",
+        &["foam.n_bubbles=100", "foam.area_distribution=\"bidisperse\"", "foam.ratio=100"],
+    );
+    let s = &out.summary;
+    assert!(s.converged && s.valid && s.certified_minimum, "{s:?}");
+    assert_eq!(s.mean_sides, 6.0);
+    assert!(s.max_area_error <= 1e-12, "{:e}", s.max_area_error);
+    let t: Vec<f64> = out.network.faces.iter().filter_map(|f| f.target()).collect();
+    let (lo, hi) = t.iter().fold((f64::INFINITY, 0.0_f64), |(a, b), &x| (a.min(x), b.max(x)));
+    assert!((hi / lo - 100.0).abs() < 1e-9, "area ratio {}", hi / lo);
+    out.network.check_invariants().expect("invariants");
 }
