@@ -70,6 +70,9 @@ pub struct SweepParams {
     /// others are held again); 0: never (the default: measured on 100-bubble foams at
     /// phi < 0.05, no held film could merge and the retries cost 10x the sweep).
     pub release_interval: usize,
+    /// Stop with [`SweepStop::TimeLimit`] after the first step that ends past this many
+    /// seconds of wall time (0: no limit, the default).
+    pub time_limit_s: Real,
     pub solver: SolverParams,
     /// Index of the first step to run (`phi = phi_start + k * step` for `k >= start_index`):
     /// a resumed sweep passes the index after its last finished row, so that every `phi` is
@@ -92,6 +95,7 @@ impl Default for SweepParams {
             side_stop_in_solve: false,
             split_gap_factor: 0.0,
             release_interval: 0,
+            time_limit_s: 0.0,
             // Films held at or merged near L_c put the round-off floor of the forces at
             // eps X / L_c ~ 1e-11 (box X ~ 10) to 4e-11 (1500 bubbles): a sweep asks for
             // 1e-10 E/N, above it, instead of the single solve's 1e-12.
@@ -196,6 +200,8 @@ pub enum TopologyError {
     Cycle { a: u32, b: u32, times: usize },
     #[error("after an event the network is inconsistent: {message}")]
     Invariant { message: String },
+    #[error("the sweep's wall-time limit passed during the events of a step")]
+    TimeLimit,
 }
 
 /// Settings of the event loop.
@@ -208,6 +214,8 @@ pub struct EventParams {
     /// Split as soon as two sides touch during a solve (true), or only at converged
     /// states (false: sides may pass through each other on the way).
     pub side_stop_in_solve: bool,
+    /// Give up (with [`TopologyError::TimeLimit`]) once this instant has passed.
+    pub deadline: Option<Instant>,
     /// A converged state is split where two sides come closer than this, in units of `L_c`
     /// (0: only where they cross).
     pub split_gap_factor: Real,
@@ -221,6 +229,7 @@ impl EventParams {
             split_film_factor: p.split_film_factor,
             merge_neck_factor: p.merge_neck_factor,
             side_stop_in_solve: p.side_stop_in_solve,
+            deadline: None,
             split_gap_factor: p.split_gap_factor,
             max_events: MAX_EVENTS_PER_SOLVE,
         }
@@ -341,6 +350,11 @@ pub fn solve_with_events(
     let mut before_merge: std::collections::BTreeMap<[u32; 2], (Network, EventCounts)> =
         Default::default();
     loop {
+        if ev.deadline.is_some_and(|d| Instant::now() > d) {
+            let report =
+                solver::minimise(net, tensions, &SolverParams { max_iterations: 0, ..p.clone() });
+            return EventSolve { report, events, error: Some(TopologyError::TimeLimit) };
+        }
         let p = with_holds(net, &p, lc);
         let rep = solver::minimise(net, tensions, &p);
         release_grown(net, lc);
@@ -522,6 +536,8 @@ pub enum SweepStop {
     FilmBelowCritical { phi: Real, edge: u32, length: Real },
     /// A topological change that no rule makes.
     Topology { phi: Real, error: TopologyError },
+    /// The wall-time limit was reached after the step at `phi`.
+    TimeLimit { phi: Real, seconds: Real },
 }
 
 /// Move a clean state at its liquid fraction to `phi_to`, bisecting back to locate events
@@ -531,12 +547,21 @@ fn advance(
     tensions: &Tensions,
     params: &SweepParams,
     phi_to: Real,
+    deadline: Option<Instant>,
 ) -> EventSolve {
-    let ev = EventParams::from_sweep(params);
+    let ev = EventParams { deadline, ..EventParams::from_sweep(params) };
     let lc = params.critical_length;
     let mut total = EventCounts::default();
     let mut phi_lo = liquid_fraction(net);
     for _ in 0..ev.max_events {
+        if deadline.is_some_and(|d| Instant::now() > d) {
+            let report = solver::minimise(
+                net,
+                tensions,
+                &SolverParams { max_iterations: 0, ..params.solver.clone() },
+            );
+            return EventSolve { report, events: total, error: Some(TopologyError::TimeLimit) };
+        }
         let mut trial = net.clone();
         set_liquid_fraction(&mut trial, phi_to);
         let (clean, report) =
@@ -579,7 +604,9 @@ pub fn sweep(
 ) -> SweepStop {
     let t0 = Instant::now();
     let n_steps = ((params.phi_end - params.phi_start) / params.step).round().max(0.0) as usize;
-    let ev = EventParams::from_sweep(params);
+    let deadline = (params.time_limit_s > 0.0)
+        .then(|| t0 + std::time::Duration::from_secs_f64(params.time_limit_s));
+    let ev = EventParams { deadline, ..EventParams::from_sweep(params) };
     for k in params.start_index..=n_steps {
         let phi = params.phi_start + k as Real * params.step;
         let out = if !params.topology {
@@ -590,7 +617,7 @@ pub fn sweep(
             set_liquid_fraction(net, phi);
             solve_with_events(net, tensions, &params.solver, &ev)
         } else {
-            let mut out = advance(net, tensions, params, phi);
+            let mut out = advance(net, tensions, params, phi, deadline);
             if out.clean()
                 && params.release_interval > 0
                 && k % params.release_interval == 0
@@ -647,6 +674,10 @@ pub fn sweep(
                 phi,
                 defects: val.defects.iter().map(|d| format!("{d:?}")).collect(),
             };
+        }
+        let elapsed = t0.elapsed().as_secs_f64();
+        if params.time_limit_s > 0.0 && elapsed > params.time_limit_s && k < n_steps {
+            return SweepStop::TimeLimit { phi, seconds: elapsed };
         }
         if !params.topology {
             if let Some((edge, length)) = shortest_film(net) {

@@ -44,6 +44,18 @@ fn sweep_scene_lc(
     step: Real,
     lc: Real,
 ) -> Result<Outcome, String> {
+    sweep_scene_full(name, sets, from, to, step, lc, 0.0)
+}
+
+fn sweep_scene_full(
+    name: &str,
+    sets: &[String],
+    from: Real,
+    to: Real,
+    step: Real,
+    lc: Real,
+    time_limit_s: Real,
+) -> Result<Outcome, String> {
     let mut sets = sets.to_vec();
     sets.push(format!("physics.phi={from}"));
     let sc = scene_with(name, &sets)?;
@@ -55,6 +67,7 @@ fn sweep_scene_lc(
         phi_end: to,
         step,
         critical_length: lc,
+        time_limit_s,
         ..SweepParams::default()
     };
     let t0 = Instant::now();
@@ -274,6 +287,8 @@ pub fn disordered(opts: &ReportOptions) -> Section {
     let cases: &[(Real, u64)] =
         if opts.quick { &[(6.26, 1)] } else { &[(6.26, 1), (6.26, 2), (15.9, 1), (15.9, 2)] };
     let to = if opts.quick { 0.02 } else { 0.05 };
+    // Seconds per sweep (a sweep that meets many vanishing films slows down: see the table).
+    let limit = if opts.quick { 20.0 } else { 60.0 };
     let _ = writeln!(
         body,
         "Decorated Poisson-Voronoi foams of 100 bubbles (relaxed dry, decorated at phi = 0.001) \
@@ -281,7 +296,7 @@ swept up in steps of 0.001 towards {to}. The paper's protocol (1500 bubbles, 0.0
 **not reached**: every vanishing film we meet at these liquid fractions has no valid merged \
 state (the joined sides of the merged border cross: the borders' corners are too thin), so \
 it is held at 2 L_c as a point contact (`holds`), and after some tens of holds a solve fails. \
-The table says where each sweep stops and why.\n\n| theta | seed | rows | last phi | merges | \
+The table says where each sweep stops and why (each is given {limit} s).\n\n| theta | seed | rows | last phi | merges | \
 splits | holds | borders at the end | median s/step | stop |\n|---|---|---|---|---|---|---|---|---|---|"
     );
     let mut plot = svg::Plot::new("Plateau-border growth over the range reached (paper figure 9)")
@@ -295,7 +310,7 @@ splits | holds | borders at the end | median s/step | stop |\n|---|---|---|---|-
             format!("foam.seed={seed}"),
             format!("physics.theta_deg={theta}"),
         ];
-        match sweep_scene("voronoi-wet.toml", &sets, 0.001, to, 0.001) {
+        match sweep_scene_full("voronoi-wet.toml", &sets, 0.001, to, 0.001, 1e-4, limit) {
             Ok(o) => {
                 let [m, s, _, h] = totals(&o.rows);
                 let good: Vec<&SweepRow> =
