@@ -382,3 +382,57 @@ fn disordered_sweep_snapshot() {
     }
     insta::assert_snapshot!(out);
 }
+
+/// Detachment: merging away every film of one bubble of the 4 x 4 lattice (halfway between
+/// phi0 and phim, theta = 10 deg), the last merge detaches it: it becomes a circle of two
+/// arcs between two vertices of degree 2, floating in its border (a new loop), with the
+/// invariants true and every area exact to round-off right after each event. (Measured: the
+/// re-solve from this artificial state, six merges at one bubble, does not converge within
+/// 200 iterations; the circle's vertices of degree 2 slide freely along it, a zero mode the
+/// solver only regularises. So the re-solve is printed, not asserted.)
+#[test]
+fn merging_a_bubbles_last_film_detaches_it() {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let th = 10.0_f64.to_radians();
+    let phi = 0.5 * (theory::phi0(th) + theory::phim(th));
+    let mut net = wetfoam::harness::princen::solve(10.0, phi, 4, None).expect("solves").network;
+    net.bubbles_first();
+    let t0 = targets(&net);
+    let bubble = wetfoam::network::FaceId(0);
+    let films_of = |net: &Network| -> Vec<EdgeId> {
+        (0..net.n_edges() as u32)
+            .map(EdgeId)
+            .filter(|&e| {
+                net.edge_kind(e) == EdgeKind::Film
+                    && (net.face(e.half(0)) == bubble || net.face(e.half(1)) == bubble)
+            })
+            .collect()
+    };
+    let mut detached = None;
+    for _ in 0..6 {
+        let Some(&film) = films_of(&net).first() else { break };
+        let before = bubble_areas(&net);
+        let ev = merge::wet_merge(&mut net, film, 0.0).expect("merges");
+        check_event(&net, &t0, "merge of a film of bubble 0");
+        let jump = worst_rel(&bubble_areas(&net), &before, &t0);
+        assert!(jump <= EVENT_AREA_RTOL, "{jump:e}");
+        if ev.detached.is_some() {
+            detached = ev.detached;
+            break;
+        }
+    }
+    assert_eq!(detached, Some(bubble), "the last merge detaches bubble 0");
+    assert!(films_of(&net).is_empty());
+    let lp = net.faces[0].loops[0];
+    let arcs: Vec<_> = net.loop_iter(lp).collect();
+    assert_eq!(arcs.len(), 2, "a circle of two arcs");
+    let out = net.outgoing();
+    for h in &arcs {
+        assert_eq!(out[net.origin(*h).idx()].len(), 2, "its vertices have degree 2");
+    }
+    let rep = solve(&mut net, 10.0);
+    eprintln!(
+        "re-solve after the detachment: {:?} in {} iterations",
+        rep.termination, rep.iterations
+    );
+}
