@@ -25,6 +25,8 @@
 //!   the homogeneous branch.
 //! * `disordered_sweep_snapshot` (insta): Plateau-border growth and events of two small
 //!   decorated Voronoi foams (100 bubbles, theta 6.26 and 15.9 deg) from phi = 0.001.
+//! * `merging_a_bubbles_last_film_detaches_it`: the detachment, structurally.
+//! * `a_bubble_almost_detached_has_arcs_beyond_a_semicircle`: a stiff case of issue 5.
 
 use proptest::prelude::*;
 use wetfoam::energy::Tensions;
@@ -435,4 +437,55 @@ fn merging_a_bubbles_last_film_detaches_it() {
         "re-solve after the detachment: {:?} in {} iterations",
         rep.termination, rep.iterations
     );
+}
+
+/// Stiff case of issue 5, arcs of more than a semicircle (a bubble almost detached): films
+/// of one bubble of the 4 x 4 lattice (theta = 10 deg, halfway between phi0 and phim)
+/// merged away one after the other (exact areas), and each of the five states solved from
+/// there. Measured: each solve converges in 5-6 iterations to a valid state; with one film
+/// left the bubble's side is an arc of half-angle 2.954 rad (339 degrees of arc). The states
+/// with two or more films left are certified strict minima; the last is not (the bubble
+/// hanging from one film has a soft mode: the certification's margin fails), and the test
+/// says so rather than asserting it.
+#[test]
+fn a_bubble_almost_detached_has_arcs_beyond_a_semicircle() {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let th = 10.0_f64.to_radians();
+    let phi = 0.5 * (theory::phi0(th) + theory::phim(th));
+    let mut net = wetfoam::harness::princen::solve(10.0, phi, 4, None).expect("solves").network;
+    net.bubbles_first();
+    let t0 = targets(&net);
+    let bubble = wetfoam::network::FaceId(0);
+    let tensions = Tensions::from_theta(th);
+    let mut widest = 0.0_f64;
+    for k in 0..5 {
+        let film = (0..net.n_edges() as u32)
+            .map(EdgeId)
+            .find(|&e| {
+                net.edge_kind(e) == EdgeKind::Film
+                    && (net.face(e.half(0)) == bubble || net.face(e.half(1)) == bubble)
+            })
+            .expect("a film of bubble 0");
+        merge::wet_merge(&mut net, film, 0.0).expect("merges");
+        let mut w = net.clone();
+        let rep = solver::minimise(&mut w, &tensions, &SolverParams::default());
+        eprintln!(
+            "after {} merges: {:?} in {} iterations, certified {}",
+            k + 1,
+            rep.termination,
+            rep.iterations,
+            rep.certified()
+        );
+        assert!(rep.converged(), "after {} merges: {:?}", k + 1, rep.termination);
+        assert!(rep.max_area_error <= AREA_RTOL);
+        if k < 4 {
+            assert!(rep.certified(), "after {} merges", k + 1);
+        }
+        let v = validity::check(&w);
+        assert!(v.is_valid(), "after {} merges: {:?}", k + 1, v.defects);
+        check_event(&w, &t0, "after the re-solve");
+        widest = w.edges.iter().map(|e| e.alpha.abs()).fold(0.0, f64::max);
+    }
+    eprintln!("widest arc with one film left: half-angle {widest:.3} rad");
+    assert!(widest > 0.5 * std::f64::consts::PI + 1.0, "{widest}");
 }
