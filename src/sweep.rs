@@ -266,19 +266,11 @@ impl EventSolve {
     }
 }
 
-/// Largest change of a bubble area made by an event, relative to its target. Events renumber
-/// edges and vertices but never faces except borders (bubbles keep their ids: borders are
-/// removed or appended, and removal swaps the last face in, which is a border only when no
-/// bubble follows it). Bubbles are matched by their targets' order.
+/// Largest change of a bubble area made by an event, relative to its target. Bubbles keep
+/// their ids through events (they are numbered first: see [`Network::bubbles_first`]), so
+/// the areas before and after match in order.
 fn event_area_change(net: &Network, before: &[Real], targets_before: &[Real]) -> Real {
-    let after: Vec<Real> = net
-        .faces
-        .iter()
-        .enumerate()
-        .filter(|(_, f)| f.is_bubble())
-        .map(|(i, _)| net.face_area(crate::network::FaceId(i as u32)))
-        .collect();
-    after
+    net.bubble_areas()
         .iter()
         .zip(before)
         .zip(targets_before)
@@ -365,13 +357,7 @@ pub fn solve_with_events(
         if events.total() >= ev.max_events {
             return done(rep, events, Some(TopologyError::TooMany { max: ev.max_events }));
         }
-        let bubble_before: Vec<Real> = net
-            .faces
-            .iter()
-            .enumerate()
-            .filter(|(_, f)| f.is_bubble())
-            .map(|(i, _)| net.face_area(crate::network::FaceId(i as u32)))
-            .collect();
+        let bubble_before = net.bubble_areas();
         let failed = !matches!(
             rep.termination,
             solver::Termination::Converged | solver::Termination::FilmBelowCritical { .. }

@@ -332,23 +332,21 @@ fn film_half(net: &Network, u: VertexId, f: FaceId) -> HalfEdgeId {
 }
 
 /// [`preserve_area`] for a half-edge on face `f` (either direction of its edge).
-fn preserve_area_half(net: &mut Network, h: HalfEdgeId, f: FaceId, target: Real) {
-    if h.dir() == 0 {
-        preserve_area(net, h.edge(), f, target);
-    } else {
-        // Bend the reverse: area of f depends on -alpha; solve on a flipped copy.
-        let e = h.edge();
-        let ed = net.edges[e.idx()];
-        net.edges[e.idx()] =
-            super::Edge { tail: ed.head, head: ed.tail, shift: -ed.shift, alpha: -ed.alpha };
-        // Swap the half-edge roles in place: positions of next/face_of for 2e and 2e+1.
-        swap_halves(net, e);
-        preserve_area(net, e, f, target);
+/// A reverse half-edge's edge is flipped first, so that `h` becomes its forward half (the
+/// network does not care which way an edge runs), and left flipped.
+pub(crate) fn preserve_area_half(net: &mut Network, h: HalfEdgeId, f: FaceId, target: Real) {
+    if h.dir() == 1 {
+        flip_edge(net, h.edge());
     }
+    preserve_area(net, h.edge(), f, target);
 }
 
-/// Rename the two half-edges of `e` everywhere (after its tail and head were swapped).
-pub(crate) fn swap_halves(net: &mut Network, e: EdgeId) {
+/// Reverse edge `e` (tail <-> head, shift and half-angle negated), renaming its two
+/// half-edges everywhere.
+fn flip_edge(net: &mut Network, e: EdgeId) {
+    let ed = net.edges[e.idx()];
+    net.edges[e.idx()] =
+        super::Edge { tail: ed.head, head: ed.tail, shift: -ed.shift, alpha: -ed.alpha };
     let (h0, h1) = (e.half(0), e.half(1));
     let swap = |h: HalfEdgeId| {
         if h == h0 {
@@ -373,7 +371,7 @@ pub(crate) fn swap_halves(net: &mut Network, e: EdgeId) {
 
 /// Set the half-angle of edge `e` (its forward half-edge lies on face `f`) so that `f` has
 /// area `target`; keeps the current value if no half-angle in `(-pi, pi)` does it.
-pub(crate) fn preserve_area(net: &mut Network, e: EdgeId, f: FaceId, target: Real) {
+fn preserve_area(net: &mut Network, e: EdgeId, f: FaceId, target: Real) {
     let keep = net.edges[e.idx()].alpha;
     net.edges[e.idx()].alpha = 0.0;
     let a0 = net.face_area(f);

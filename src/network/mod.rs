@@ -366,6 +366,14 @@ impl Network {
         (0..self.faces.len() as u32).map(|f| self.face_area(FaceId(f))).collect()
     }
 
+    /// Areas of the bubbles, in face order (the order of their targets and constraint rows).
+    pub fn bubble_areas(&self) -> Vec<Real> {
+        (0..self.faces.len() as u32)
+            .filter(|&f| self.faces[f as usize].is_bubble())
+            .map(|f| self.face_area(FaceId(f)))
+            .collect()
+    }
+
     /// Outgoing half-edges at each vertex.
     pub fn outgoing(&self) -> Vec<Vec<HalfEdgeId>> {
         let mut out = vec![Vec::new(); self.n_vertices()];

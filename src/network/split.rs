@@ -16,7 +16,7 @@
 //! Entry points: [`side_contacts`] finds the pairs, [`wet_split`] makes one split. Anything
 //! outside the case above is a [`SplitError`] and leaves the network untouched.
 
-use super::merge::{preserve_area, prev, rebuild_loops, swap_halves};
+use super::merge::{preserve_area_half, prev, rebuild_loops};
 use super::{Edge, EdgeId, Face, FaceId, FaceKind, HalfEdgeId, Network, VertexId};
 use crate::geometry::intersect::{closest_points, intersections, PlacedArc};
 use crate::math::{cross, Real, Shift, Vec2};
@@ -360,27 +360,10 @@ pub fn wet_split(
             b
         }
     };
-    // h1a/h1b have the border on their left: their twins lie on A. preserve_area bends the
-    // forward half-edge's face, so pass the face of the forward half (the border) and the
-    // target computed for A through the twin: use the bubble side explicitly.
+    // h1a/h1b have the border on their left: their reverse halves lie on A (h2a/h2b on B).
     let ea = longer(net, ea1, eb1);
-    preserve_bubble_area(net, ea, fa, area_a);
+    preserve_area_half(net, ea.half(1), fa, area_a);
     let eb = longer(net, ea2, eb2);
-    preserve_bubble_area(net, eb, fb, area_b);
+    preserve_area_half(net, eb.half(1), fb, area_b);
     Ok(SplitEvent { bubbles: [fa, fb], borders: [p, new_border], film: ef })
-}
-
-/// Bend edge `e` (whose reverse half lies on bubble `f`) so that `f` has area `target`.
-fn preserve_bubble_area(net: &mut Network, e: EdgeId, f: FaceId, target: Real) {
-    // Flip the edge so that its forward half lies on f, bend, and leave it flipped (the
-    // network does not care which way an edge runs).
-    flip_edge(net, e);
-    preserve_area(net, e, f, target);
-}
-
-/// Reverse edge `e`'s direction (tail <-> head, shift and half-angle negated).
-fn flip_edge(net: &mut Network, e: EdgeId) {
-    let ed = net.edges[e.idx()];
-    net.edges[e.idx()] = Edge { tail: ed.head, head: ed.tail, shift: -ed.shift, alpha: -ed.alpha };
-    swap_halves(net, e);
 }

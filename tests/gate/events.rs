@@ -61,11 +61,6 @@ fn targets(net: &Network) -> Vec<f64> {
     net.faces.iter().filter_map(|f| f.target()).collect()
 }
 
-fn bubble_areas(net: &Network) -> Vec<f64> {
-    let a = net.face_areas();
-    net.faces.iter().zip(a).filter(|(f, _)| f.is_bubble()).map(|(_, a)| a).collect()
-}
-
 fn worst_rel(a: &[f64], b: &[f64], t: &[f64]) -> f64 {
     a.iter().zip(b).zip(t).map(|((x, y), t)| (x - y).abs() / t).fold(0.0, f64::max)
 }
@@ -78,7 +73,7 @@ fn check_event(net: &Network, t0: &[f64], what: &str) {
     let areas = net.face_areas();
     let liquid: f64 =
         net.faces.iter().zip(&areas).filter(|(f, _)| !f.is_bubble()).map(|(_, a)| a).sum();
-    let bubbles: f64 = bubble_areas(net).iter().sum();
+    let bubbles: f64 = net.bubble_areas().iter().sum();
     let box_area = net.lattice.area();
     assert!(
         (liquid - (box_area - bubbles)).abs() <= 1e-12 * box_area,
@@ -116,10 +111,10 @@ proptest! {
         let n_borders = net.faces.iter().filter(|f| !f.is_bubble()).count();
         // Merge the shortest film (exact areas).
         let film = shortest_film(&net);
-        let before = bubble_areas(&net);
+        let before = net.bubble_areas();
         let ev = merge::wet_merge(&mut net, film, 0.0).expect("the shortest film merges");
         check_event(&net, &t0, "merge");
-        let jump = worst_rel(&bubble_areas(&net), &before, &t0);
+        let jump = worst_rel(&net.bubble_areas(), &before, &t0);
         prop_assert!(jump <= EVENT_AREA_RTOL, "merge moved an area by {jump:e}");
         prop_assert_eq!(net.faces.iter().filter(|f| !f.is_bubble()).count(), n_borders - 1);
         // Split the merged border where its two new sides (bubbles A and B) are nearest.
@@ -132,10 +127,10 @@ proptest! {
                 pair == [a, b] || pair == [b, a]
             })
             .unwrap_or_else(|| panic!("no contact between bubbles {a:?} and {b:?}: {contacts:?}"));
-        let before = bubble_areas(&net);
+        let before = net.bubble_areas();
         split::wet_split(&mut net, c, 3.0 * LC).expect("splits");
         check_event(&net, &t0, "split");
-        let jump = worst_rel(&bubble_areas(&net), &before, &t0);
+        let jump = worst_rel(&net.bubble_areas(), &before, &t0);
         prop_assert!(jump <= EVENT_AREA_RTOL, "split moved an area by {jump:e}");
         prop_assert_eq!(net.faces.iter().filter(|f| !f.is_bubble()).count(), n_borders);
     }
@@ -197,11 +192,11 @@ fn merge_with_open_neck_moves_areas_by_o_lc() {
             .filter(|&e| w.edge_kind(e) == EdgeKind::Side)
             .map(|e| w.edge_chord(e).norm())
             .fold(0.0, f64::max);
-        let before = bubble_areas(&w);
+        let before = w.bubble_areas();
         merge::wet_merge(&mut w, film, neck).expect("merges");
         check_event(&w, &t0, "merge with a neck");
         let moved =
-            bubble_areas(&w).iter().zip(&before).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            w.bubble_areas().iter().zip(&before).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         let bound = (neck + flen) * chord;
         eprintln!(
             "neck {neck:e}: film {flen:.2e}, largest area change {moved:.2e} (bound {bound:.2e})"
@@ -395,28 +390,16 @@ fn disordered_sweep_snapshot() {
 #[test]
 fn merging_a_bubbles_last_film_detaches_it() {
     faer::set_global_parallelism(faer::Par::Seq);
-    let th = 10.0_f64.to_radians();
-    let phi = 0.5 * (theory::phi0(th) + theory::phim(th));
-    let mut net = wetfoam::harness::princen::solve(10.0, phi, 4, None).expect("solves").network;
-    net.bubbles_first();
+    let mut net = lattice_halfway();
     let t0 = targets(&net);
     let bubble = wetfoam::network::FaceId(0);
-    let films_of = |net: &Network| -> Vec<EdgeId> {
-        (0..net.n_edges() as u32)
-            .map(EdgeId)
-            .filter(|&e| {
-                net.edge_kind(e) == EdgeKind::Film
-                    && (net.face(e.half(0)) == bubble || net.face(e.half(1)) == bubble)
-            })
-            .collect()
-    };
     let mut detached = None;
     for _ in 0..6 {
-        let Some(&film) = films_of(&net).first() else { break };
-        let before = bubble_areas(&net);
+        let Some(&film) = films_of(&net, bubble).first() else { break };
+        let before = net.bubble_areas();
         let ev = merge::wet_merge(&mut net, film, 0.0).expect("merges");
         check_event(&net, &t0, "merge of a film of bubble 0");
-        let jump = worst_rel(&bubble_areas(&net), &before, &t0);
+        let jump = worst_rel(&net.bubble_areas(), &before, &t0);
         assert!(jump <= EVENT_AREA_RTOL, "{jump:e}");
         if ev.detached.is_some() {
             detached = ev.detached;
@@ -424,7 +407,7 @@ fn merging_a_bubbles_last_film_detaches_it() {
         }
     }
     assert_eq!(detached, Some(bubble), "the last merge detaches bubble 0");
-    assert!(films_of(&net).is_empty());
+    assert!(films_of(&net, bubble).is_empty());
     let lp = net.faces[0].loops[0];
     let arcs: Vec<_> = net.loop_iter(lp).collect();
     assert_eq!(arcs.len(), 2, "a circle of two arcs");
@@ -451,21 +434,13 @@ fn merging_a_bubbles_last_film_detaches_it() {
 fn a_bubble_almost_detached_has_arcs_beyond_a_semicircle() {
     faer::set_global_parallelism(faer::Par::Seq);
     let th = 10.0_f64.to_radians();
-    let phi = 0.5 * (theory::phi0(th) + theory::phim(th));
-    let mut net = wetfoam::harness::princen::solve(10.0, phi, 4, None).expect("solves").network;
-    net.bubbles_first();
+    let mut net = lattice_halfway();
     let t0 = targets(&net);
     let bubble = wetfoam::network::FaceId(0);
     let tensions = Tensions::from_theta(th);
     let mut widest = 0.0_f64;
     for k in 0..5 {
-        let film = (0..net.n_edges() as u32)
-            .map(EdgeId)
-            .find(|&e| {
-                net.edge_kind(e) == EdgeKind::Film
-                    && (net.face(e.half(0)) == bubble || net.face(e.half(1)) == bubble)
-            })
-            .expect("a film of bubble 0");
+        let film = *films_of(&net, bubble).first().expect("a film of bubble 0");
         merge::wet_merge(&mut net, film, 0.0).expect("merges");
         let mut w = net.clone();
         let rep = solver::minimise(&mut w, &tensions, &SolverParams::default());
@@ -488,4 +463,24 @@ fn a_bubble_almost_detached_has_arcs_beyond_a_semicircle() {
     }
     eprintln!("widest arc with one film left: half-angle {widest:.3} rad");
     assert!(widest > 0.5 * std::f64::consts::PI + 1.0, "{widest}");
+}
+
+/// The 4 x 4 lattice at theta = 10 deg halfway between phi0 and phim, solved, bubbles first.
+fn lattice_halfway() -> Network {
+    let th = 10.0_f64.to_radians();
+    let phi = 0.5 * (theory::phi0(th) + theory::phim(th));
+    let mut net = wetfoam::harness::princen::solve(10.0, phi, 4, None).expect("solves").network;
+    net.bubbles_first();
+    net
+}
+
+/// The films of `bubble`.
+fn films_of(net: &Network, bubble: wetfoam::network::FaceId) -> Vec<EdgeId> {
+    (0..net.n_edges() as u32)
+        .map(EdgeId)
+        .filter(|&e| {
+            net.edge_kind(e) == EdgeKind::Film
+                && (net.face(e.half(0)) == bubble || net.face(e.half(1)) == bubble)
+        })
+        .collect()
 }
