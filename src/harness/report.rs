@@ -722,7 +722,7 @@ comes from this run. Units: `2 gamma_f = 1`, bubble area 1.\n",
 }
 
 /// Write a figure under `out_dir/figures/` atomically.
-pub(super) fn write_figure(out_dir: &Path, name: &str, content: &str) -> Result<(), String> {
+fn write_figure(out_dir: &Path, name: &str, content: &str) -> Result<(), String> {
     let dir = out_dir.join("figures");
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let path = dir.join(name);
@@ -731,25 +731,35 @@ pub(super) fn write_figure(out_dir: &Path, name: &str, content: &str) -> Result<
     std::fs::rename(&tmp, &path).map_err(|e| format!("{}: {e}", path.display()))
 }
 
+/// Write figure `name` under `out_dir/figures/` and reference it in `body` with its caption
+/// (or say in `body` why it could not be written). Returns whether it was written.
+pub(super) fn put_figure(
+    out_dir: &Path,
+    name: &str,
+    caption: &str,
+    svg_text: &str,
+    body: &mut String,
+) -> bool {
+    match write_figure(out_dir, name, svg_text) {
+        Ok(()) => {
+            let _ = writeln!(body, "![{caption}](validation/figures/{name})\n\n*{caption}*\n");
+            true
+        }
+        Err(e) => {
+            let _ = writeln!(body, "Could not write {name}: {e}\n");
+            false
+        }
+    }
+}
+
 /// The paper's figures 3, 4, 5 and 6 from our own simulations.
 fn figures(opts: &ReportOptions) -> Section {
     let t0 = Instant::now();
     let mut body = String::new();
     let mut ok = true;
-    let mut put =
-        |name: &str, caption: &str, svg_text: String, body: &mut String| match write_figure(
-            &opts.out_dir,
-            name,
-            &svg_text,
-        ) {
-            Ok(()) => {
-                let _ = writeln!(body, "![{caption}](validation/figures/{name})\n\n*{caption}*\n");
-            }
-            Err(e) => {
-                ok = false;
-                let _ = writeln!(body, "Could not write {name}: {e}\n");
-            }
-        };
+    let mut put = |name: &str, caption: &str, svg_text: String, body: &mut String| {
+        ok &= put_figure(&opts.out_dir, name, caption, &svg_text, body);
+    };
     // Figure 3: hexagonal foams at phi0(theta) and near phim(theta), theta = 6.26 deg.
     let th = 6.26_f64.to_radians();
     for (label, phi) in [("phi0", theory::phi0(th)), ("phim", 0.995 * theory::phim(th))] {

@@ -3,7 +3,7 @@
 //! small decorated disordered foams (how far they get, Plateau-border growth, a picture of
 //! the wet foam: the paper's figures 1a and 9 over the range we reach).
 
-use super::report::{write_figure, ReportOptions, Section, Verdict};
+use super::report::{put_figure, ReportOptions, Section, Verdict};
 use super::{run, scene, svg, theory};
 use crate::energy::Tensions;
 use crate::math::Real;
@@ -25,54 +25,22 @@ fn scene_with(name: &str, sets: &[String]) -> Result<scene::Scene, String> {
     scene::load(&path, sets).map_err(|e| e.to_string())
 }
 
-/// Build a scene at `from` (perturbed as the scene says) and sweep it to `to`.
-fn sweep_scene(
-    name: &str,
-    sets: &[String],
-    from: Real,
-    to: Real,
-    step: Real,
-) -> Result<Outcome, String> {
-    sweep_scene_lc(name, sets, from, to, step, SweepParams::default().critical_length)
+/// The sweep parameters of the report: `from` to `to` in `step`, the rest default.
+fn span(from: Real, to: Real, step: Real) -> SweepParams {
+    SweepParams { phi_start: from, phi_end: to, step, ..SweepParams::default() }
 }
 
-fn sweep_scene_lc(
-    name: &str,
-    sets: &[String],
-    from: Real,
-    to: Real,
-    step: Real,
-    lc: Real,
-) -> Result<Outcome, String> {
-    sweep_scene_full(name, sets, from, to, step, lc, 0.0)
-}
-
-fn sweep_scene_full(
-    name: &str,
-    sets: &[String],
-    from: Real,
-    to: Real,
-    step: Real,
-    lc: Real,
-    time_limit_s: Real,
-) -> Result<Outcome, String> {
+/// Build a scene at `params.phi_start` (perturbed as the scene says) and sweep it.
+fn sweep_scene(name: &str, sets: &[String], params: &SweepParams) -> Result<Outcome, String> {
     let mut sets = sets.to_vec();
-    sets.push(format!("physics.phi={from}"));
+    sets.push(format!("physics.phi={}", params.phi_start));
     let sc = scene_with(name, &sets)?;
     let mut net = run::build(&sc)?;
     run::perturb_start(&sc, &mut net);
     let t = Tensions::from_theta(sc.theta());
-    let params = SweepParams {
-        phi_start: from,
-        phi_end: to,
-        step,
-        critical_length: lc,
-        time_limit_s,
-        ..SweepParams::default()
-    };
     let t0 = Instant::now();
     let mut rows = Vec::new();
-    let stop = sweep::sweep(&mut net, &t, &params, |r, _| rows.push(r.clone()));
+    let stop = sweep::sweep(&mut net, &t, params, |r, _| rows.push(r.clone()));
     Ok(Outcome { rows, stop, net, seconds: t0.elapsed().as_secs_f64() })
 }
 
@@ -121,7 +89,7 @@ E/N at 0.156 | median s/step |\n|---|---|---|---|---|---|---|"
         ]
     };
     for step in [0.004, 0.002, 0.001] {
-        match sweep_scene("hex-lattice.toml", &sets(4, 0.0, 1), 0.14, 0.156, step) {
+        match sweep_scene("hex-lattice.toml", &sets(4, 0.0, 1), &span(0.14, 0.156, step)) {
             Ok(o) => {
                 let k = o.rows.iter().position(|r| r.merges > 0);
                 let [m, ..] = totals(&o.rows);
@@ -168,7 +136,11 @@ E/N there | E/N at 0.156 | relative to L_c = 1e-4 |\n|---|---|---|---|---|---|"
     );
     let reference = finals.get(1).copied().unwrap_or(Real::NAN);
     for lc in [1e-6, 1e-5, 1e-4, 1e-3] {
-        match sweep_scene_lc("hex-lattice.toml", &sets(4, 0.0, 1), 0.14, 0.156, 0.002, lc) {
+        match sweep_scene(
+            "hex-lattice.toml",
+            &sets(4, 0.0, 1),
+            &SweepParams { critical_length: lc, ..span(0.14, 0.156, 0.002) },
+        ) {
             Ok(o) => {
                 let k = o.rows.iter().position(|r| r.merges > 0);
                 let [m, ..] = totals(&o.rows);
@@ -217,7 +189,7 @@ the end | E/N at 0.14 | homogeneous E/N | E(phi0)/N | stop | time (s) |\n|---|--
     .series(svg::Series::line("E(phi0)", vec![(phi0, e_phi0), (0.15, e_phi0)]));
     let mut cracked: Option<Network> = None;
     for (amp, marker) in [(0.05, svg::Marker::Circle), (0.3, svg::Marker::Triangle)] {
-        match sweep_scene("hex-lattice.toml", &sets(cells, amp, 1), 0.075, 0.14, 0.005) {
+        match sweep_scene("hex-lattice.toml", &sets(cells, amp, 1), &span(0.075, 0.14, 0.005)) {
             Ok(o) => {
                 let [m, s, _, h] = totals(&o.rows);
                 let last = o.rows.last();
@@ -244,17 +216,9 @@ the end | E/N at 0.14 | homogeneous E/N | E(phi0)/N | stop | time (s) |\n|---|--
             }
         }
     }
-    let put = |name: &str, caption: &str, text: String, body: &mut String| match write_figure(
-        &opts.out_dir,
-        name,
-        &text,
-    ) {
-        Ok(()) => {
-            let _ = writeln!(body, "\n![{caption}](validation/figures/{name})\n\n*{caption}*\n");
-        }
-        Err(e) => {
-            let _ = writeln!(body, "\nCould not write {name}: {e}\n");
-        }
+    let put = |name: &str, caption: &str, text: String, body: &mut String| {
+        body.push('\n');
+        put_figure(&opts.out_dir, name, caption, &text, body);
     };
     put("fig7-ordered-instability.svg", "Energy per bubble along the two sweeps: the small displacement follows the homogeneous branch, the large one cracks and stays near E(phi0)", plot.to_svg(760.0, 480.0), &mut body);
     if let Some(net) = cracked {
@@ -310,7 +274,11 @@ splits | holds | borders at the end | median s/step | stop |\n|---|---|---|---|-
             format!("foam.seed={seed}"),
             format!("physics.theta_deg={theta}"),
         ];
-        match sweep_scene_full("voronoi-wet.toml", &sets, 0.001, to, 0.001, 1e-4, limit) {
+        match sweep_scene(
+            "voronoi-wet.toml",
+            &sets,
+            &SweepParams { time_limit_s: limit, ..span(0.001, to, 0.001) },
+        ) {
             Ok(o) => {
                 let [m, s, _, h] = totals(&o.rows);
                 let good: Vec<&SweepRow> =
@@ -348,11 +316,8 @@ splits | holds | borders at the end | median s/step | stop |\n|---|---|---|---|-
         }
     }
     let put = |name: &str, caption: &str, text: String, body: &mut String| {
-        if let Err(e) = write_figure(&opts.out_dir, name, &text) {
-            let _ = writeln!(body, "\nCould not write {name}: {e}\n");
-        } else {
-            let _ = writeln!(body, "\n![{caption}](validation/figures/{name})\n\n*{caption}*\n");
-        }
+        body.push('\n');
+        put_figure(&opts.out_dir, name, caption, &text, body);
     };
     put("fig9-pb-growth.svg", "Largest and mean border area over the predicted mean, against phi, up to where each sweep stops", plot.to_svg(760.0, 480.0), &mut body);
     if picture.is_none() {
@@ -362,7 +327,7 @@ splits | holds | borders at the end | median s/step | stop |\n|---|---|---|---|-
             "foam.seed=1".to_string(),
             "physics.theta_deg=6.26".to_string(),
         ];
-        if let Ok(o) = sweep_scene("voronoi-wet.toml", &sets, 0.001, 0.015, 0.001) {
+        if let Ok(o) = sweep_scene("voronoi-wet.toml", &sets, &span(0.001, 0.015, 0.001)) {
             picture = Some(o.net);
         }
     }
