@@ -20,14 +20,17 @@
 //!
 //! Clean means: converged, no film below `L_c`, no two sides of a border crossing (or closer
 //! than `split_gap_factor * L_c`). The inserted film is `split_film_factor * L_c` long (3 by
-//! default) and a merge opens a neck `merge_neck_factor * L_c` wide (2), so that neither
-//! event is undone by the other at once.
+//! default) so that the merge rule does not remove it at once; a merge keeps the bubble
+//! areas exactly (`merge_neck_factor = 0`).
 //!
-//! Known limit (measured, see the issue-4 note): on decorated disordered foams the first
-//! merges of a sweep can cycle: the merged border's sides close up (a collapsed channel
-//! whose sides cross), the split film shrinks again, and neither topology has a nearby
-//! equilibrium. The loop then ends with [`TopologyError::TooMany`] after
-//! [`EventParams::max_events`] events, never with a silent wrong state.
+//! **Holds.** When a merge has no valid outcome (the converged merged border's new sides
+//! cross, so the split puts the film back, or the next solve fails), the state before the
+//! merge comes back and the film is held at `HOLD_FACTOR * L_c` by an active-set floor in
+//! the solver ([`SolverParams::hold_films`]): two borders touching at a point. Holds live in
+//! [`Network::held_films`] (saved with the state) and go when the film lengthens. A pair
+//! that still cycles ends with [`TopologyError::Cycle`], never with a silent wrong state.
+//! Measured limit: on decorated disordered foams nearly every vanishing film below
+//! phi ~ 0.05 becomes a hold, and the sweeps stop at 0.014-0.033 (REPORT.md).
 
 use crate::energy::Tensions;
 use crate::math::Real;
@@ -57,12 +60,10 @@ pub struct SweepParams {
     /// Length of a film inserted by a split, in units of `L_c` (default 3).
     pub split_film_factor: Real,
     /// Width of the neck a merge opens between the joined sides, in units of `L_c`
-    /// (default 2: wider than any split threshold, so a merge is not undone at once).
+    /// (default 0: the joined arcs are bent so that the bubbles keep their areas exactly;
+    /// measured with 2 on the 4 x 4 lattice through phim: 3 merges where 0 gives 5, and areas
+    /// moved by up to 20 % before the re-solve).
     pub merge_neck_factor: Real,
-    /// Split as soon as two sides come closer than `L_c` during a solve (true), or only
-    /// where they cross at a converged state (false, the default: sides may pass through
-    /// each other on the way, as they do in a Newton step far from equilibrium).
-    pub side_stop_in_solve: bool,
     /// At a converged state, split where two sides come closer than this, in units of `L_c`
     /// (default 0: only where they cross).
     pub split_gap_factor: Real,
@@ -92,7 +93,6 @@ impl Default for SweepParams {
             event_bisections: 8,
             split_film_factor: 3.0,
             merge_neck_factor: 0.0,
-            side_stop_in_solve: false,
             split_gap_factor: 0.0,
             release_interval: 0,
             time_limit_s: 0.0,
@@ -211,9 +211,6 @@ pub struct EventParams {
     pub split_film_factor: Real,
     /// Width of the neck a merge opens, in units of `L_c`.
     pub merge_neck_factor: Real,
-    /// Split as soon as two sides touch during a solve (true), or only at converged
-    /// states (false: sides may pass through each other on the way).
-    pub side_stop_in_solve: bool,
     /// Give up (with [`TopologyError::TimeLimit`]) once this instant has passed.
     pub deadline: Option<Instant>,
     /// A converged state is split where two sides come closer than this, in units of `L_c`
@@ -228,7 +225,6 @@ impl EventParams {
             critical_length: p.critical_length,
             split_film_factor: p.split_film_factor,
             merge_neck_factor: p.merge_neck_factor,
-            side_stop_in_solve: p.side_stop_in_solve,
             deadline: None,
             split_gap_factor: p.split_gap_factor,
             max_events: MAX_EVENTS_PER_SOLVE,
@@ -322,11 +318,11 @@ pub fn solve_with_events(
     ev: &EventParams,
 ) -> EventSolve {
     let lc = ev.critical_length;
-    let p = SolverParams {
-        film_stop: lc,
-        side_stop: if ev.side_stop_in_solve { lc } else { 0.0 },
-        ..params.clone()
-    };
+    // Splits are made only where the sides of a converged state cross: sides may pass
+    // through each other on the way, as they do in a Newton step far from equilibrium
+    // (measured: stopping the solve as soon as two sides touch made merges and splits
+    // undo each other at once).
+    let p = SolverParams { film_stop: lc, ..params.clone() };
     net.bubbles_first();
     let mut events = EventCounts::default();
     let mut split_pairs: std::collections::BTreeMap<[u32; 2], usize> = Default::default();

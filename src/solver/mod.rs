@@ -48,9 +48,6 @@ pub struct SolverParams {
     /// Stop as soon as a film's chord falls below this length (0: never), so that a
     /// topological change can be made (see [`crate::sweep::solve_with_events`]).
     pub film_stop: Real,
-    /// Stop as soon as two sides of one border that share no vertex come closer than this
-    /// (0: never), so that the border can be split (see [`crate::sweep::solve_with_events`]).
-    pub side_stop: Real,
     /// Films `(edge, length)` whose chord is held at least at `length` while the film
     /// pushes against it (an active set, released when the film would lengthen); the
     /// `film_stop` does not apply to them (default none).
@@ -76,7 +73,6 @@ impl Default for SolverParams {
             max_chord_change: 0.5,
             certify: true,
             film_stop: 0.0,
-            side_stop: 0.0,
             hold_films: Vec::new(),
             collapse_stop: 0.0,
         }
@@ -102,9 +98,6 @@ pub enum Termination {
     RoundOffFloor { residual: Real, floor: Real },
     /// A film became shorter than `film_stop`: a topological change is due.
     FilmBelowCritical { edge: u32, length: Real },
-    /// Two sides of border `border` came closer than `side_stop` (or crossed): a split is
-    /// due.
-    SidesTouching { border: u32, gap: Real },
     /// The Newton step would take these films (shortest first, each shorter than
     /// `collapse_stop`) below `film_stop`, and they held the step guard below
     /// [`COLLAPSE_STEP`]: topological changes are due. The state is the one before that step.

@@ -630,8 +630,6 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
         let slope: Real =
             asm.grad.iter().zip(&dz).map(|(g, d)| g * d).sum::<Real>() - mu * l1(&cons.viol);
         let t_guard = step_guard(net, &dofs, &z, &dz, params);
-        let crossings0 =
-            if params.side_stop > 0.0 { side_crossings(net, params.side_stop) } else { 0 };
         if params.collapse_stop > 0.0 && t_guard < super::COLLAPSE_STEP {
             let edges = collapsing_films(net, &dofs, &films, &dz, params);
             if !edges.is_empty() {
@@ -662,15 +660,6 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
                 repair_vertex_order(net, PROJECTION_GAP);
                 z = dofs.gather(net);
                 now = count_inverted(net);
-            }
-            if params.side_stop > 0.0 && side_crossings(net, params.side_stop) > crossings0 {
-                // Two sides of a border would pass through each other: shorten the step so
-                // that the contact is met (and a split made) where they touch.
-                t *= 0.5;
-                if t < MIN_STEP {
-                    break false;
-                }
-                continue;
             }
             let trial = assemble(net, &dofs, Level::Value, None);
             let mut viol: Vec<Real> =
@@ -754,13 +743,6 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
                 }
             }
         }
-        if params.side_stop > 0.0 {
-            if let Some(c) = crate::network::split::side_contacts(net, params.side_stop).first() {
-                report.termination = Termination::SidesTouching { border: c.border.0, gap: c.gap };
-                report.energy = assemble(net, &dofs, Level::Value, None).energy;
-                break;
-            }
-        }
         for c in new_contacts.drain(..) {
             contacts.push(c);
             p.push(0.0);
@@ -773,10 +755,4 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
     }
     report.wall_time_s = start.elapsed().as_secs_f64();
     report
-}
-
-/// Number of pairs of sides of one border that cross (see
-/// [`crate::network::split::side_contacts`]).
-fn side_crossings(net: &Network, lc: Real) -> usize {
-    crate::network::split::side_contacts(net, lc).iter().filter(|c| c.gap == 0.0).count()
 }
