@@ -29,8 +29,13 @@
 //! the solver ([`SolverParams::hold_films`]): two borders touching at a point. Holds live in
 //! [`Network::held_films`] (saved with the state) and go when the film lengthens. A pair
 //! that still cycles ends with [`TopologyError::Cycle`], never with a silent wrong state.
-//! Measured limit: on decorated disordered foams nearly every vanishing film below
-//! phi ~ 0.05 becomes a hold, and the sweeps stop at 0.014-0.033 (REPORT.md).
+//!
+//! **Merges one at a time.** A film that falls below `L_c` during a solve is held at its
+//! floor and the solve goes on ([`SolverParams::hold_new_films`]); from the converged state
+//! the films pressing on their floors are merged one by one, each followed by a converged
+//! solve, and a merge with no valid outcome is undone and held. Measured on a 100-bubble
+//! decorated foam (theta = 6.26 deg, seed 1): merging mid-solve, at the first stop, stopped
+//! the sweep at phi = 0.027; one at a time it runs from 0.026 to 0.25 (200 to 130 borders).
 
 use crate::energy::Tensions;
 use crate::math::Real;
@@ -282,7 +287,12 @@ fn pair_of(net: &Network, e: EdgeId) -> [u32; 2] {
 
 /// `params` with the held films of `net` (films whose bubble pair is in
 /// `net.held_films`, held at `HOLD_FACTOR * lc`); holds whose film is gone are dropped.
-fn with_holds(net: &mut Network, params: &SolverParams, lc: Real) -> SolverParams {
+fn with_holds(
+    net: &mut Network,
+    params: &SolverParams,
+    lc: Real,
+    extra: &[[u32; 2]],
+) -> SolverParams {
     let mut p = params.clone();
     let films: Vec<(EdgeId, [u32; 2])> = (0..net.n_edges() as u32)
         .map(EdgeId)
@@ -292,7 +302,7 @@ fn with_holds(net: &mut Network, params: &SolverParams, lc: Real) -> SolverParam
     net.held_films.retain(|k| films.iter().any(|(_, q)| q == k));
     p.hold_films = films
         .iter()
-        .filter(|(_, q)| net.held_films.contains(q))
+        .filter(|(_, q)| net.held_films.contains(q) || extra.contains(q))
         .map(|(e, _)| (e.0, HOLD_FACTOR * lc))
         .collect();
     p
@@ -311,6 +321,14 @@ fn release_grown(net: &mut Network, lc: Real) {
 
 /// Solve at the current box, making every event the solve meets, until a clean state (see
 /// the module doc). The report is the last solve's.
+///
+/// Merges are made one at a time from converged states: a film that falls below `L_c`
+/// during a solve is first held at its floor (`HOLD_FACTOR * L_c`) and the solve goes on to
+/// convergence; then the films still pressing on their floors are merged one by one, each
+/// followed by a converged solve. A merge whose solve fails, or whose border is split back
+/// into the same film, is undone and its film held for good ([`Network::held_films`]).
+/// Measured on 100-bubble decorated foams: merging at the first stop, mid-solve, cascaded
+/// through states with crossing sides and ended in failed solves.
 pub fn solve_with_events(
     net: &mut Network,
     tensions: &Tensions,
@@ -318,166 +336,214 @@ pub fn solve_with_events(
     ev: &EventParams,
 ) -> EventSolve {
     let lc = ev.critical_length;
-    // Splits are made only where the sides of a converged state cross: sides may pass
-    // through each other on the way, as they do in a Newton step far from equilibrium
-    // (measured: stopping the solve as soon as two sides touch made merges and splits
-    // undo each other at once).
-    let p = SolverParams { film_stop: lc, ..params.clone() };
+    let p = SolverParams { film_stop: lc, hold_new_films: HOLD_FACTOR * lc, ..params.clone() };
     net.bubbles_first();
+    let trace = std::env::var_os("WETFOAM_TRACE_EVENTS").is_some();
     let mut events = EventCounts::default();
     let mut split_pairs: std::collections::BTreeMap<[u32; 2], usize> = Default::default();
-    // Merges since the last converged solve (undone together if the next solve fails).
-    let mut pending: Vec<[u32; 2]> = Vec::new();
-    let trace_hold = |key: [u32; 2], why: &str| {
-        if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() {
-            eprintln!("bubbles {key:?}: {why}; back to their film, held");
-        }
-    };
-    // The state before the last merge of each bubble pair, to go back to when the pair
-    // cycles (its film is then held: `Network::held_films`).
-    let mut before_merge: std::collections::BTreeMap<[u32; 2], (Network, EventCounts)> =
-        Default::default();
+    let mut restops: std::collections::BTreeMap<[u32; 2], usize> = Default::default();
+    // Films that fell below L_c in this solve, held at their floors until they are merged.
+    let mut candidates: Vec<[u32; 2]> = Vec::new();
+    // The merge being tried: its pair and the state, counts and candidates before it.
+    let mut trying: Option<Tried> = None;
+    let done = |rep, events, error| EventSolve { report: rep, events, error };
     loop {
         if ev.deadline.is_some_and(|d| Instant::now() > d) {
             let report =
                 solver::minimise(net, tensions, &SolverParams { max_iterations: 0, ..p.clone() });
             return EventSolve { report, events, error: Some(TopologyError::TimeLimit) };
         }
-        let p = with_holds(net, &p, lc);
-        let rep = solver::minimise(net, tensions, &p);
-        release_grown(net, lc);
-        if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() && !p.hold_films.is_empty() {
-            eprintln!("holding {:?}: {:?}", p.hold_films, rep.termination);
+        let sp = with_holds(net, &p, lc, &candidates);
+        let rep = solver::minimise(net, tensions, &sp);
+        for &e in &rep.new_holds {
+            let key = pair_of(net, EdgeId(e));
+            if !candidates.contains(&key) {
+                candidates.push(key);
+            }
         }
-        let done = |rep, events, error| EventSolve { report: rep, events, error };
+        release_grown(net, lc);
+        drop_grown(net, lc, &mut candidates);
+        if trace {
+            eprintln!(
+                "solve: {:?} ({} it), {} held, {} candidates",
+                rep.termination,
+                rep.iterations,
+                net.held_films.len(),
+                candidates.len()
+            );
+        }
         if events.total() >= ev.max_events {
             return done(rep, events, Some(TopologyError::TooMany { max: ev.max_events }));
         }
-        let bubble_before = net.bubble_areas();
         let failed = !matches!(
             rep.termination,
             solver::Termination::Converged | solver::Termination::FilmBelowCritical { .. }
         );
         if failed {
-            // A solve that fails right after merges: go back to before the latest of them and
-            // hold its film instead (the merged border had no equilibrium to reach).
-            // Go back to before the oldest merge since the last converged solve and hold
-            // all their films.
-            let keys = std::mem::take(&mut pending);
-            if let Some((saved, counts)) = keys.first().and_then(|k| before_merge.get(k)).cloned() {
-                *net = saved;
-                events = EventCounts { holds: counts.holds + keys.len(), ..counts };
-                for key in keys {
-                    trace_hold(key, "the solve after its merge failed");
-                    before_merge.remove(&key);
-                    if !net.held_films.contains(&key) {
-                        net.held_films.push(key);
-                    }
-                }
+            // The merge being tried has no equilibrium to reach: undo it, hold its film.
+            if let Some(t) = trying.take() {
+                undo_merge(net, &mut events, &mut candidates, t, trace, "the solve failed");
                 continue;
             }
             return done(rep, events, None);
         }
-        let film = match rep.termination {
-            solver::Termination::FilmBelowCritical { edge, .. } => Some(edge),
-            solver::Termination::Converged => merge::short_wet_films(net, lc)
-                .into_iter()
-                .find(|&e| !net.held_films.contains(&pair_of(net, e)))
-                .map(|e| e.0),
-            _ => None,
-        };
-        if let Some(edge) = film {
+        if let solver::Termination::FilmBelowCritical { edge, .. } = rep.termination {
             let key = pair_of(net, EdgeId(edge));
-            before_merge.entry(key).or_insert_with(|| (net.clone(), events));
-            pending.push(key);
-            match merge::wet_merge(net, EdgeId(edge), ev.merge_neck_factor * lc) {
-                Ok(m) => {
-                    if m.detached.is_some() {
-                        events.detachments += 1;
-                    } else {
-                        events.merges += 1;
-                    }
+            if candidates.contains(&key) || net.held_films.contains(&key) {
+                // A held film whose floor the solver released (its multiplier said it
+                // would lengthen) and which then shrank again: hold it again, a few times.
+                let n = restops.entry(key).or_insert(0);
+                *n += 1;
+                if *n > MAX_CYCLES {
+                    let error = TopologyError::Cycle { a: key[0], b: key[1], times: *n };
+                    return done(rep, events, Some(error));
                 }
-                Err(e) => {
-                    return done(
-                        rep,
-                        events,
-                        Some(TopologyError::Merge { edge, message: e.to_string() }),
-                    )
-                }
+            } else {
+                candidates.push(key);
             }
-        } else {
-            pending.clear();
-            let contacts = split::side_contacts(net, ev.split_gap_factor * lc + Real::MIN_POSITIVE);
-            let Some(c) = contacts.first() else {
-                return done(rep, events, None);
-            };
-            if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() {
+            continue;
+        }
+        // Converged. Crossing sides first: split them.
+        let contacts = split::side_contacts(net, ev.split_gap_factor * lc + Real::MIN_POSITIVE);
+        if let Some(c) = contacts.first() {
+            if trace {
                 eprintln!(
-                    "split at border {} sides {:?} gap {:e} span {:?} ({} contacts)",
+                    "split at border {} sides {:?} gap {:e} ({} contacts)",
                     c.border.0,
                     c.sides,
                     c.gap,
-                    c.span.map(|[x, y]| (x - y).norm()),
                     contacts.len()
                 );
             }
+            let bubble_before = net.bubble_areas();
             match split::wet_split(net, c, ev.split_film_factor * lc) {
                 Ok(sp) => {
-                    events.splits += 1;
                     let [a, b] = sp.bubbles;
                     let key = [a.0.min(b.0), a.0.max(b.0)];
+                    if trying.as_ref().is_some_and(|t| t.key == key) {
+                        // Merged, then split back: the merged border has no valid
+                        // equilibrium (its new sides cross) and the film had none either:
+                        // two borders touching at a point. Undo the merge, hold the film.
+                        let t = trying.take().expect("checked");
+                        undo_merge(net, &mut events, &mut candidates, t, trace, "split back");
+                        continue;
+                    }
+                    events.splits += 1;
                     let n = split_pairs.entry(key).or_insert(0);
                     *n += 1;
                     if *n > MAX_CYCLES {
                         let error = TopologyError::Cycle { a: key[0], b: key[1], times: *n };
                         return done(rep, events, Some(error));
                     }
-                    if !net.held_films.contains(&key) && before_merge.contains_key(&key) {
-                        // Merged, then split back: the merged border has no valid
-                        // equilibrium (its new sides cross) and the film had none either
-                        // (it shrank through L_c): two borders touching at a point. Go back
-                        // to the film before its first merge and hold it at the critical
-                        // scale.
-                        trace_hold(key, "split back after its merge");
-                        if let Some((saved, counts)) = before_merge.remove(&key) {
-                            *net = saved;
-                            events = EventCounts { holds: counts.holds + 1, ..counts };
-                            net.held_films.push(key);
-                            continue;
-                        }
-                    }
                 }
                 Err(e) => {
-                    return done(
-                        rep,
-                        events,
-                        Some(TopologyError::Split { border: c.border.0, message: e.to_string() }),
-                    )
+                    let error = TopologyError::Split { border: c.border.0, message: e.to_string() };
+                    return done(rep, events, Some(error));
                 }
             }
+            if let Err(e) = after_event(net, &bubble_before, &mut events) {
+                return done(rep, events, Some(e));
+            }
+            continue;
         }
-        if let Err(e) = net.check_invariants() {
-            let rep = solver::SolveReport { termination: rep.termination, ..rep };
-            return done(rep, events, Some(TopologyError::Invariant { message: e.to_string() }));
+        // A clean converged state: the merge being tried stands if the state is valid (a
+        // corner of the merged border turned inside out is not).
+        if trying.is_some() && !validity::check(net).is_valid() {
+            let t = trying.take().expect("checked");
+            undo_merge(net, &mut events, &mut candidates, t, trace, "invalid state");
+            continue;
         }
-        let targets: Vec<Real> = net.faces.iter().filter_map(|f| f.target()).collect();
-        let err = event_area_change(net, &bubble_before, &targets);
-        events.max_event_area_error = events.max_event_area_error.max(err);
-        if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() {
-            let worst_border = net
-                .faces
-                .iter()
-                .enumerate()
-                .filter(|(_, f)| !f.is_bubble())
-                .map(|(i, _)| (i, net.face_area(crate::network::FaceId(i as u32))))
-                .min_by(|a, b| a.1.total_cmp(&b.1));
-            eprintln!(
-                "event after {:?} ({} it): {events:?} area error {err:.2e} smallest border {worst_border:?}",
-                rep.termination, rep.iterations
-            );
+        trying = None;
+        // Converged films below L_c that are not held (the stop only sees them shrink).
+        for e in merge::short_wet_films(net, lc) {
+            let key = pair_of(net, e);
+            if !net.held_films.contains(&key) && !candidates.contains(&key) {
+                candidates.push(key);
+            }
+        }
+        let Some(key) = candidates.first().copied() else {
+            return done(rep, events, None);
+        };
+        let Some(edge) = film_of(net, key) else {
+            candidates.remove(0);
+            continue;
+        };
+        trying = Some(Tried { key, net: net.clone(), events, candidates: candidates.clone() });
+        candidates.remove(0);
+        let bubble_before = net.bubble_areas();
+        match merge::wet_merge(net, edge, ev.merge_neck_factor * lc) {
+            Ok(m) => {
+                if m.detached.is_some() {
+                    events.detachments += 1;
+                } else {
+                    events.merges += 1;
+                }
+            }
+            Err(e) => {
+                let error = TopologyError::Merge { edge: edge.0, message: e.to_string() };
+                return done(rep, events, Some(error));
+            }
+        }
+        if trace {
+            eprintln!("merge of bubbles {key:?} (film {})", edge.0);
+        }
+        if let Err(e) = after_event(net, &bubble_before, &mut events) {
+            return done(rep, events, Some(e));
         }
     }
+}
+
+/// A merge being tried: its bubble pair and what came before it.
+struct Tried {
+    key: [u32; 2],
+    net: Network,
+    events: EventCounts,
+    candidates: Vec<[u32; 2]>,
+}
+
+/// Undo the merge being tried (it had no valid outcome: `why`) and hold its film for good.
+fn undo_merge(
+    net: &mut Network,
+    events: &mut EventCounts,
+    candidates: &mut Vec<[u32; 2]>,
+    tried: Tried,
+    trace: bool,
+    why: &str,
+) {
+    if trace {
+        eprintln!("bubbles {:?}: {why} after their merge; back to their film, held", tried.key);
+    }
+    *net = tried.net;
+    *events = EventCounts { holds: tried.events.holds + 1, ..tried.events };
+    *candidates = tried.candidates;
+    candidates.retain(|k| *k != tried.key);
+    net.held_films.push(tried.key);
+}
+
+/// Check the invariants after an event and record its area change.
+fn after_event(
+    net: &Network,
+    bubble_before: &[Real],
+    events: &mut EventCounts,
+) -> Result<(), TopologyError> {
+    net.check_invariants().map_err(|e| TopologyError::Invariant { message: e.to_string() })?;
+    let targets: Vec<Real> = net.faces.iter().filter_map(|f| f.target()).collect();
+    let err = event_area_change(net, bubble_before, &targets);
+    events.max_event_area_error = events.max_event_area_error.max(err);
+    Ok(())
+}
+
+/// The film between the bubble pair `key`, if there is one.
+fn film_of(net: &Network, key: [u32; 2]) -> Option<EdgeId> {
+    (0..net.n_edges() as u32)
+        .map(EdgeId)
+        .find(|&e| net.edge_kind(e) == EdgeKind::Film && pair_of(net, e) == key)
+}
+
+/// Drop the candidates whose film has gone or grown past its floor.
+fn drop_grown(net: &Network, lc: Real, candidates: &mut Vec<[u32; 2]>) {
+    let floor = HOLD_FACTOR * lc * (1.0 + 1e-6);
+    candidates.retain(|&k| film_of(net, k).is_some_and(|e| net.edge_chord(e).norm() <= floor));
 }
 
 /// A fixed-topology solve with event detection: clean iff converged with no film or side
@@ -490,7 +556,7 @@ fn solve_clean(
     split_gap: Real,
 ) -> (bool, solver::SolveReport) {
     let p = SolverParams { film_stop: lc, ..params.clone() };
-    let p = with_holds(net, &p, lc);
+    let p = with_holds(net, &p, lc, &[]);
     let rep = solver::minimise(net, tensions, &p);
     release_grown(net, lc);
     let clean = rep.converged()

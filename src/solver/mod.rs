@@ -52,6 +52,10 @@ pub struct SolverParams {
     /// pushes against it (an active set, released when the film would lengthen); the
     /// `film_stop` does not apply to them (default none).
     pub hold_films: Vec<(u32, Real)>,
+    /// When positive, a film whose chord falls below `film_stop` does not end the solve:
+    /// it is held at this length from then on (a floor as in `hold_films`) and listed in
+    /// [`SolveReport::new_holds`] (default 0: stop).
+    pub hold_new_films: Real,
     /// Stop before a Newton step that would take a film shorter than this below `film_stop`
     /// when that film holds the step guard below [`COLLAPSE_STEP`] (0: never): such a film
     /// is on its way out, and shrinking it by the guard's fraction per iteration throttles
@@ -74,6 +78,7 @@ impl Default for SolverParams {
             certify: true,
             film_stop: 0.0,
             hold_films: Vec::new(),
+            hold_new_films: 0.0,
             collapse_stop: 0.0,
         }
     }
@@ -135,6 +140,10 @@ pub struct SolveReport {
     pub wall_time_s: Real,
     /// Force residual after each iteration (for convergence plots).
     pub history: Vec<Real>,
+    /// Films held during the solve because they fell below `film_stop`
+    /// ([`SolverParams::hold_new_films`]).
+    #[serde(default)]
+    pub new_holds: Vec<u32>,
 }
 
 impl SolveReport {
@@ -152,6 +161,7 @@ impl SolveReport {
             certification: None,
             wall_time_s: 0.0,
             history: Vec::new(),
+            new_holds: Vec::new(),
         }
     }
     pub fn converged(&self) -> bool {

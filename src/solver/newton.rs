@@ -42,6 +42,8 @@ const BLOCKED_STEP: Real = 0.1;
 const BLOCKED_DELTA: Real = 1e-1;
 /// A stalled residual within this factor of the round-off floor estimate ends the solve.
 const FLOOR_FACTOR: Real = 10.0;
+/// A held film's floor released and re-held this many times in one solve stays held.
+const REHOLD_LIMIT: usize = 2;
 /// Iterations without halving the residual that count as a stall.
 const STALL_WINDOW: usize = 10;
 /// Arcs at a vertex closer than this (radians) are held in contact.
@@ -171,15 +173,28 @@ fn collapsing_films(
 
 /// Largest step fraction in `(0, 1]` that keeps every chord from collapsing or turning too
 /// far ([`chord_limit`]) and every half-angle inside `(-pi, pi)`.
-fn step_guard(net: &Network, dofs: &Dofs, z: &[Real], dz: &[Real], params: &SolverParams) -> Real {
+///
+/// Films held at a floor (`held`) are exempt from the chord limit: the floor keeps them from
+/// collapsing, and a held film of length ~ `L_c` turning under a foam-scale step would
+/// otherwise hold every step to ~ `L_c` (measured on disordered sweeps: steps of 1e-3).
+fn step_guard(
+    net: &Network,
+    dofs: &Dofs,
+    z: &[Real],
+    dz: &[Real],
+    params: &SolverParams,
+    held: &[u32],
+) -> Real {
     let mut t: Real = 1.0;
     let d = |v: Option<usize>| {
         v.map_or(nalgebra::Vector2::zeros(), |i| nalgebra::Vector2::new(dz[i], dz[i + 1]))
     };
     for (e, ed) in net.edges.iter().enumerate() {
-        let c = net.edge_chord(crate::network::EdgeId(e as u32));
-        let dc = d(dofs.vertex[ed.head.idx()]) - d(dofs.vertex[ed.tail.idx()]);
-        t = t.min(chord_limit(&c, &dc, params.max_chord_change));
+        if !held.contains(&(e as u32)) {
+            let c = net.edge_chord(crate::network::EdgeId(e as u32));
+            let dc = d(dofs.vertex[ed.head.idx()]) - d(dofs.vertex[ed.tail.idx()]);
+            t = t.min(chord_limit(&c, &dc, params.max_chord_change));
+        }
         let i = dofs.edge[e];
         let da = dz[i].abs();
         if da > params.max_alpha_step {
@@ -472,6 +487,8 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
         }
     }
     let mut last_release = 0usize;
+    let mut reheld: std::collections::BTreeMap<u32, usize> = Default::default();
+    let mut holds = params.hold_films.clone();
     let mut asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
     loop {
         // Hold arcs that are about to touch at a vertex (a border corner closing into a cusp
@@ -520,7 +537,15 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
         if converged_on_set || stalled {
             // Release contacts whose multiplier says the arcs want to open, and go on if any
             // was released.
-            let keep: Vec<bool> = p[m..].iter().map(|&l| l >= -force_tol).collect();
+            let keep: Vec<bool> = p[m..]
+                .iter()
+                .zip(&contacts)
+                .map(|(&l, c)| {
+                    l >= -force_tol
+                        || matches!(c, Contact::FilmFloor { edge, .. }
+                            if reheld.get(&edge.0).is_some_and(|&n| n >= REHOLD_LIMIT))
+                })
+                .collect();
             if keep.iter().all(|k| *k) {
                 if converged_on_set {
                     report.termination = Termination::Converged;
@@ -629,7 +654,14 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
         let merit0 = asm.energy + mu * l1(&cons.viol);
         let slope: Real =
             asm.grad.iter().zip(&dz).map(|(g, d)| g * d).sum::<Real>() - mu * l1(&cons.viol);
-        let t_guard = step_guard(net, &dofs, &z, &dz, params);
+        let held: Vec<u32> = contacts
+            .iter()
+            .filter_map(|c| match c {
+                Contact::FilmFloor { edge, .. } => Some(edge.0),
+                _ => None,
+            })
+            .collect();
+        let t_guard = step_guard(net, &dofs, &z, &dz, params, &held);
         if params.collapse_stop > 0.0 && t_guard < super::COLLAPSE_STEP {
             let edges = collapsing_films(net, &dofs, &films, &dz, params);
             if !edges.is_empty() {
@@ -716,7 +748,7 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
         }
         if std::env::var_os("WETFOAM_TRACE").is_some() {
             eprintln!(
-                "iter {} t {t:.3e} delta {delta:.1e} refine {refinements} contacts {} new {} res {:.3e} viol {:.3e}",
+                "iter {} t {t:.3e} guard {t_guard:.3e} delta {delta:.1e} refine {refinements} contacts {} new {} res {:.3e} viol {:.3e}",
                 report.iterations,
                 contacts.len(),
                 new_contacts.len(),
@@ -725,14 +757,21 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
             );
         }
         if params.film_stop > 0.0 {
+            // Held films are exempt: a released floor whose film comes back below its length
+            // is held again (below), not stopped at.
+            if params.hold_new_films > 0.0 {
+                for &e in &films {
+                    if !holds.iter().any(|&(h, _)| h == e)
+                        && net.edge_chord(crate::network::EdgeId(e)).norm() < params.film_stop
+                    {
+                        holds.push((e, params.hold_new_films));
+                        report.new_holds.push(e);
+                    }
+                }
+            }
             let shortest = films
                 .iter()
-                .filter(|&&e| {
-                    // Films held by an active floor are exempt; a released hold is not.
-                    !contacts
-                        .iter()
-                        .any(|c| matches!(c, Contact::FilmFloor { edge, .. } if edge.0 == e))
-                })
+                .filter(|&&e| !holds.iter().any(|&(h, _)| h == e))
                 .map(|&e| (e, net.edge_chord(crate::network::EdgeId(e)).norm()))
                 .min_by(|a, b| a.1.total_cmp(&b.1));
             if let Some((edge, length)) = shortest {
@@ -741,6 +780,21 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
                     report.energy = assemble(net, &dofs, Level::Value, None).energy;
                     break;
                 }
+            }
+        }
+        // Released floors whose film shrank back below its length: hold again (and for good
+        // after REHOLD_LIMIT times: the multiplier test at a stall is then not to be trusted).
+        for &(edge, length) in &holds {
+            let e = crate::network::EdgeId(edge);
+            let c = Contact::FilmFloor { edge: e, length };
+            if (edge as usize) < net.n_edges()
+                && net.edge_chord(e).norm() < length
+                && !contacts.contains(&c)
+                && !new_contacts.contains(&c)
+            {
+                let n = reheld.entry(edge).or_insert(0);
+                *n += 1;
+                new_contacts.push(c);
             }
         }
         for c in new_contacts.drain(..) {
