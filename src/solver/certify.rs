@@ -8,7 +8,7 @@
 //! and certify when one succeeds. `sigma > 0` is a margin so that round-off cannot certify a
 //! zero mode.
 
-use super::linalg::is_positive_definite;
+use super::linalg::{is_positive_definite, DefinitenessTest};
 use super::Certification;
 use crate::energy::Dofs;
 use crate::math::Real;
@@ -66,6 +66,8 @@ pub fn certify(
         return Certification { strict_minimum: true, rho: 0.0, sigma };
     }
     let mut last_rho = 0.0;
+    // One pattern for the whole ladder: analysed once.
+    let mut test: Option<DefinitenessTest> = None;
     for rel in RHO_LADDER {
         let rho = rel * wmax / jnorm2.max(1e-300);
         last_rho = rho;
@@ -81,7 +83,10 @@ pub fn certify(
                 }
             }
         }
-        if let Ok(true) = is_positive_definite(n, &t) {
+        if test.is_none() {
+            test = DefinitenessTest::new(n, &t).ok();
+        }
+        if let Some(Ok(true)) = test.as_ref().map(|d| d.is_positive_definite(&t)) {
             return Certification { strict_minimum: true, rho, sigma };
         }
     }

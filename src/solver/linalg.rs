@@ -2,10 +2,12 @@
 //!
 //! * [`SymmetricSolver::solve_kkt`]: supernodal `LDL^T` with AMD ordering and signed dynamic
 //!   regularisation (+ on primal pivots, - on multiplier pivots), followed by iterative
-//!   refinement against the assembled matrix; the symbolic analysis is cached while the
-//!   sparsity pattern is unchanged.
+//!   refinement against the assembled matrix; the symbolic analysis and the factor's storage
+//!   are kept while the sparsity pattern is unchanged.
 //! * [`is_positive_definite`]: sparse Cholesky `LL^T`; failure (`NonPositivePivot`) is the test
-//!   of definiteness used to certify minima.
+//!   of definiteness used to certify minima ([`DefinitenessTest`] for several matrices of one
+//!   pattern).
+//! * [`normal_solve`]: the least-squares normal equations `(J J^T) y = b` by sparse Cholesky.
 //!
 //! Matrices are given as lower-triangle triplets `(i, j, v)`, `i >= j`; duplicates are summed.
 
@@ -16,7 +18,7 @@ use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::prelude::*;
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, LdltRef, SymbolicCholesky, SymmetricOrdering,
+    factorize_symbolic_cholesky, LdltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::sparse::{Argsort, Pair, SparseColMat, SymbolicSparseColMat, Triplet};
 use faer::{Conj, Side};
@@ -66,6 +68,105 @@ pub fn normal_matrix(asm: &Assembly, dofs: &Dofs) -> NormalMatrix {
         }
     }
     (jjt, by_col)
+}
+
+/// Solve the normal equations `(J J^T) y = b` for `J` (`m` rows, `n` columns) given as
+/// triplets `(row, col, value)`, duplicates summed, by sparse Cholesky: the result of
+/// [`spd_solve`] on the triplets of [`normal_matrix`], bit for bit, about four times faster
+/// (measured at 10^4 bubbles: 130 ms per solve, of which 90 ms to sort the 10^6 products
+/// through faer's triplet constructor).
+///
+/// The products `J_ic J_kc` are those of [`normal_matrix`], made in the same order; each
+/// column of the lower triangle collects its products in that order (a counting sort, as
+/// faer's constructor does) and sorts them by row with the same unstable sort, on keys of
+/// the same type and with the same comparisons, so that duplicates are summed in the same
+/// order as [`SparseColMat::try_new_from_triplets`] sums them. Only the data layout differs:
+/// each column's rows and values are contiguous instead of scattered over the triplets.
+pub fn normal_solve(
+    m: usize,
+    n: usize,
+    jac: &[(usize, usize, Real)],
+    b: &[Real],
+) -> Result<Vec<Real>, LinalgError> {
+    // J by columns, each in the order of `jac` (as `normal_matrix` has them).
+    let mut col_ptr = vec![0usize; n + 1];
+    for &(_, c, _) in jac {
+        col_ptr[c + 1] += 1;
+    }
+    for c in 0..n {
+        col_ptr[c + 1] += col_ptr[c];
+    }
+    let mut fill = col_ptr.clone();
+    let mut by_col = vec![(0usize, 0.0); jac.len()];
+    for &(r, c, v) in jac {
+        by_col[fill[c]] = (r, v);
+        fill[c] += 1;
+    }
+    let column = |c: usize| &by_col[col_ptr[c]..col_ptr[c + 1]];
+    // Products (r1, r2, v1 v2), r1 >= r2, counted and then placed by lower column r2.
+    let mut ptr = vec![0usize; m + 1];
+    for c in 0..n {
+        let col = column(c);
+        for &(r1, _) in col {
+            for &(r2, _) in col {
+                if r1 >= r2 {
+                    ptr[r2 + 1] += 1;
+                }
+            }
+        }
+    }
+    for j in 0..m {
+        ptr[j + 1] += ptr[j];
+    }
+    let mut fill = ptr.clone();
+    let mut rows = vec![0usize; ptr[m]];
+    let mut prods = vec![0.0; ptr[m]];
+    for c in 0..n {
+        let col = column(c);
+        for &(r1, v1) in col {
+            for &(r2, v2) in col {
+                if r1 >= r2 {
+                    rows[fill[r2]] = r1;
+                    prods[fill[r2]] = v1 * v2;
+                    fill[r2] += 1;
+                }
+            }
+        }
+    }
+    // Per column: faer sorts the positions (`usize`, ascending) with
+    // `sort_unstable_by_key` on (row, col); the same sort of the local positions with the
+    // row as key makes the same comparisons, hence the same permutation.
+    let mut out_ptr = Vec::with_capacity(m + 1);
+    let mut out_rows = Vec::new();
+    let mut out_vals: Vec<Real> = Vec::new();
+    let mut order: Vec<usize> = Vec::new();
+    out_ptr.push(0);
+    for j in 0..m {
+        let (r, v) = (&rows[ptr[j]..ptr[j + 1]], &prods[ptr[j]..ptr[j + 1]]);
+        order.clear();
+        order.extend(0..r.len());
+        order.sort_unstable_by_key(|&k| (r[k], j));
+        let mut prev = usize::MAX;
+        for &k in &order {
+            if r[k] == prev {
+                let last = out_vals.len() - 1;
+                out_vals[last] += v[k];
+            } else {
+                prev = r[k];
+                out_rows.push(r[k]);
+                out_vals.push(v[k]);
+            }
+        }
+        out_ptr.push(out_rows.len());
+    }
+    let symbolic = SymbolicSparseColMat::new_checked(m, m, out_ptr, None, out_rows);
+    let a = SparseColMat::new(symbolic, out_vals);
+    let llt = a
+        .sp_cholesky(Side::Lower)
+        .map_err(|e| LinalgError::Assembly(format!("Cholesky: {e:?}")))?;
+    let rhs = Mat::<Real>::from_fn(m, 1, |i, _| b[i]);
+    let x = llt.solve(&rhs);
+    Ok((0..m).map(|i| x[(i, 0)]).collect())
 }
 
 /// `J^T y` with `J` given by columns.
@@ -158,6 +259,8 @@ pub struct SolveInfo {
 /// triplet values fill it (duplicates summed), and the symbolic Cholesky factorisation.
 struct Pattern {
     key: u64,
+    n: usize,
+    len: usize,
     matrix: SymbolicSparseColMat<usize>,
     order: Argsort<usize>,
     cholesky: SymbolicCholesky<usize>,
@@ -179,7 +282,7 @@ impl Pattern {
             params,
         )
         .map_err(|e| LinalgError::Symbolic(format!("{e:?}")))?;
-        Ok(Pattern { key: pattern_hash(n, lower), matrix, order, cholesky })
+        Ok(Pattern { key: pattern_hash(n, lower), n, len: lower.len(), matrix, order, cholesky })
     }
 
     fn numeric(
@@ -192,10 +295,16 @@ impl Pattern {
     }
 }
 
-/// A symmetric indefinite solver with a cached symbolic analysis.
+/// A symmetric indefinite solver with a cached symbolic analysis and the storage of the
+/// factor (kept from one solve to the next: a factor of 10^4 bubbles is 30 MB, and fresh
+/// zeroed pages cost their page faults each time). The analysis is redone whenever the
+/// sparsity pattern changes (a topological change, a contact), so one solver may serve
+/// any sequence of solves, as [`super::Workspace`] does across the rounds of a relaxation.
 #[derive(Default)]
 pub struct SymmetricSolver {
     cached: Option<Pattern>,
+    l_vals: Vec<Real>,
+    mem: Option<MemBuffer>,
 }
 
 impl SymmetricSolver {
@@ -214,19 +323,29 @@ impl SymmetricSolver {
         allow_lu: bool,
     ) -> Result<(Vec<Real>, SolveInfo), LinalgError> {
         let key = pattern_hash(n, lower);
-        if self.cached.as_ref().map(|c| c.key) != Some(key) {
-            self.cached = Some(Pattern::new(n, lower)?);
+        if self.cached.as_ref().map(|c| (c.key, c.n, c.len)) != Some((key, n, lower.len())) {
+            self.cached = None;
+            let pattern = Pattern::new(n, lower)?;
+            let par = faer::get_global_parallelism();
+            let sym = &pattern.cholesky;
+            self.l_vals = vec![0.0; sym.len_val()];
+            self.mem = Some(MemBuffer::new(
+                sym.factorize_numeric_ldlt_scratch::<Real>(par, Default::default())
+                    .or(sym.solve_in_place_scratch::<Real>(1, par)),
+            ));
+            self.cached = Some(pattern);
         }
         let pattern = self.cached.as_ref().expect("cached above");
         let a = pattern.numeric(lower)?;
 
         let sym = &pattern.cholesky;
         let par = faer::get_global_parallelism();
-        let mut l_vals = vec![0.0; sym.len_val()];
-        let mut mem = MemBuffer::new(
-            sym.factorize_numeric_ldlt_scratch::<Real>(par, Default::default())
-                .or(sym.solve_in_place_scratch::<Real>(1, par)),
-        );
+        let l_vals = &mut self.l_vals;
+        let mem = self.mem.as_mut().expect("allocated with the pattern");
+        if !matches!(sym.raw(), SymbolicCholeskyRaw::Supernodal(_)) {
+            // The supernodal factorisation clears its storage itself.
+            l_vals.fill(0.0);
+        }
         // No expected signs: W may be indefinite off the null space of J, and a sign-driven
         // regularisation would replace its legitimate negative pivots (and the multiplier
         // pivots -J W^-1 J^T need not be negative either). Only vanishing pivots are
@@ -238,12 +357,12 @@ impl SymmetricSolver {
             dynamic_regularization_epsilon: 1e-13,
         };
         let factored = sym.factorize_numeric_ldlt(
-            &mut l_vals,
+            l_vals,
             a.as_ref(),
             Side::Lower,
             reg,
             par,
-            MemStack::new(&mut mem),
+            MemStack::new(mem),
             Default::default(),
         );
         if let Err(faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index }) = factored
@@ -251,9 +370,9 @@ impl SymmetricSolver {
             // A pivot vanished in AMD order: LU with partial pivoting instead.
             return lu_solve(n, lower, b).map_err(|_| LinalgError::ZeroPivot { pivot: index });
         }
-        let ldlt = LdltRef::new(sym, &l_vals);
+        let ldlt = LdltRef::new(sym, l_vals);
         let (x, info) = refine(n, lower, b, |dx| {
-            ldlt.solve_in_place_with_conj(Conj::No, dx.as_mut(), par, MemStack::new(&mut mem))
+            ldlt.solve_in_place_with_conj(Conj::No, dx.as_mut(), par, MemStack::new(mem))
         });
         if allow_lu && (info.residual.is_nan() || info.residual > LU_FALLBACK_RTOL) {
             // Ill-conditioned or badly pivoted (LDL^T pivots in AMD order without
@@ -279,33 +398,54 @@ impl SymmetricSolver {
 
 /// Whether the symmetric matrix (lower triplets) is positive definite, by sparse Cholesky.
 pub fn is_positive_definite(n: usize, lower: &[(usize, usize, Real)]) -> Result<bool, LinalgError> {
-    let a = to_faer(n, lower)?;
-    let sym = factorize_symbolic_cholesky(
-        a.symbolic(),
-        Side::Lower,
-        SymmetricOrdering::Amd,
-        Default::default(),
-    )
-    .map_err(|e| LinalgError::Symbolic(format!("{e:?}")))?;
-    let par = faer::get_global_parallelism();
-    let mut l_vals = vec![0.0; sym.len_val()];
-    let mut mem =
-        MemBuffer::new(sym.factorize_numeric_llt_scratch::<Real>(par, Default::default()));
-    let reg = LltRegularization {
-        dynamic_regularization_delta: 0.0,
-        dynamic_regularization_epsilon: 0.0,
-    };
-    Ok(sym
-        .factorize_numeric_llt(
-            &mut l_vals,
-            a.as_ref(),
-            Side::Lower,
-            reg,
-            par,
-            MemStack::new(&mut mem),
-            Default::default(),
-        )
-        .is_ok())
+    DefinitenessTest::new(n, lower)?.is_positive_definite(lower)
+}
+
+/// [`is_positive_definite`] for a sequence of matrices of one sparsity pattern (the triplets
+/// in the same order, as the penalty ladder of [`super::certify`] gives them): the pattern,
+/// its AMD ordering and the symbolic factorisation are computed once. Each test gives the
+/// result of [`is_positive_definite`] bit for bit (same ordering, same sums of duplicates).
+pub struct DefinitenessTest {
+    pattern: Pattern,
+}
+
+impl DefinitenessTest {
+    pub fn new(n: usize, lower: &[(usize, usize, Real)]) -> Result<Self, LinalgError> {
+        Ok(DefinitenessTest { pattern: Pattern::new(n, lower)? })
+    }
+
+    /// Whether the matrix with these triplets (the pattern given to [`Self::new`]) is
+    /// positive definite.
+    pub fn is_positive_definite(
+        &self,
+        lower: &[(usize, usize, Real)],
+    ) -> Result<bool, LinalgError> {
+        let p = &self.pattern;
+        if (pattern_hash(p.n, lower), lower.len()) != (p.key, p.len) {
+            return Err(LinalgError::Assembly("the pattern changed".into()));
+        }
+        let a = p.numeric(lower)?;
+        let sym = &p.cholesky;
+        let par = faer::get_global_parallelism();
+        let mut l_vals = vec![0.0; sym.len_val()];
+        let mut mem =
+            MemBuffer::new(sym.factorize_numeric_llt_scratch::<Real>(par, Default::default()));
+        let reg = LltRegularization {
+            dynamic_regularization_delta: 0.0,
+            dynamic_regularization_epsilon: 0.0,
+        };
+        Ok(sym
+            .factorize_numeric_llt(
+                &mut l_vals,
+                a.as_ref(),
+                Side::Lower,
+                reg,
+                par,
+                MemStack::new(&mut mem),
+                Default::default(),
+            )
+            .is_ok())
+    }
 }
 
 /// Solve `A x = b` for a symmetric positive definite `A` (lower triplets) by sparse Cholesky.

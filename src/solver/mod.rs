@@ -11,9 +11,10 @@
 //! with inertia control by a curvature test (`W + delta I` until `dz^T W dz > 0`), a step
 //! guard (no chord shrinks or turns by more than `max_chord_change`, no `|alpha|` reaches pi)
 //! and an l1 merit-function line search.
-//! Every solve returns a [`SolveReport`] saying why it stopped. [`certify`] decides whether a
-//! converged state is a strict constrained local minimum; [`validity`] whether the state is a
-//! physical foam (no crossing arcs, positive borders).
+//! Every solve returns a [`SolveReport`] saying why it stopped; [`minimise_with`] keeps a
+//! [`Workspace`] (the symbolic analysis of the KKT matrix) from one solve to the next.
+//! [`certify`] decides whether a converged state is a strict constrained local minimum;
+//! [`validity`] whether the state is a physical foam (no crossing arcs, positive borders).
 
 pub mod certify;
 pub mod descent;
@@ -24,7 +25,17 @@ pub mod validity;
 use crate::math::Real;
 use serde::{Deserialize, Serialize};
 
-pub use newton::minimise;
+pub use newton::{minimise, minimise_with};
+
+/// State that [`minimise_with`] keeps from one solve to the next: the KKT solver with its
+/// symbolic analysis (reused while the sparsity pattern is unchanged: a round that made no
+/// topological change, the final certifying solve of a relaxation) and the storage of its
+/// factor. It holds no numbers of a solution: a solve with a used workspace gives bit for
+/// bit the result of one with a fresh workspace.
+#[derive(Default)]
+pub struct Workspace {
+    kkt: linalg::SymmetricSolver,
+}
 
 /// Tuning of the minimiser (physics lives elsewhere).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

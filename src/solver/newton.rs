@@ -1,7 +1,7 @@
 //! The KKT Newton iteration (see the module doc of [`crate::solver`]).
 
-use super::linalg::{sym_matvec, SymmetricSolver};
-use super::{certify, SolveReport, SolverParams, Termination};
+use super::linalg::sym_matvec;
+use super::{certify, SolveReport, SolverParams, Termination, Workspace};
 use crate::energy::{assemble, Assembly, Dofs, Level, Tensions};
 use crate::math::Real;
 use crate::network::order::repair_vertex_order;
@@ -83,12 +83,11 @@ fn initial_pressures(asm: &Assembly, dofs: &Dofs) -> Result<Vec<Real>, String> {
     if m == 0 {
         return Ok(Vec::new());
     }
-    let (jjt, _) = super::linalg::normal_matrix(asm, dofs);
     let mut jg = vec![0.0; m];
     for &(r, c, v) in &asm.jac {
         jg[r] += v * asm.grad[c];
     }
-    super::linalg::spd_solve(m, &jjt, &jg).map_err(|e| e.to_string())
+    super::linalg::normal_solve(m, dofs.n, &asm.jac, &jg).map_err(|e| e.to_string())
 }
 
 /// Largest `t` in `(0, 1]` such that the chord `c + s dc`, `s` in `[0, t]`, neither shrinks
@@ -432,6 +431,16 @@ fn residual(grad: &[Real], jac: &[(usize, usize, Real)], p: &[Real]) -> Vec<Real
 /// Minimise the energy of `net` at fixed bubble areas, in place. The final state is left in
 /// `net` whatever the outcome; the report says how it ended.
 pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -> SolveReport {
+    minimise_with(net, tensions, params, &mut Workspace::default())
+}
+
+/// [`minimise`] with a [`Workspace`] kept by the caller across solves (same result).
+pub fn minimise_with(
+    net: &mut Network,
+    tensions: &Tensions,
+    params: &SolverParams,
+    workspace: &mut Workspace,
+) -> SolveReport {
     let start = Instant::now();
     let dofs = Dofs::new(net, tensions, VertexId(0));
     let targets = dofs.targets.clone();
@@ -449,7 +458,7 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
             return report;
         }
     };
-    let mut solver = SymmetricSolver::new();
+    let solver = &mut workspace.kkt;
     let mut mu: Real = 0.0;
     let mut delta_prev: Real = 0.0;
     let mut delta_floor: Real = 0.0;
@@ -476,7 +485,6 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
     loop {
         // Hold arcs that are about to touch at a vertex (a border corner closing into a cusp
         // at theta = 0): their opening mode is degenerate there.
-        let before = contacts.len();
         for rot in &rotations {
             if let Some(c) = closing_pair(net, rot) {
                 if !contacts.contains(&c) {
@@ -485,9 +493,7 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
                 }
             }
         }
-        if contacts.len() != before {
-            solver = SymmetricSolver::new();
-        }
+        // A changed set of contacts changes the KKT pattern: the solver redoes its analysis.
         let cons = constraints(net, &dofs, &asm, &targets, &contacts);
         let nc = cons.viol.len();
         let r = residual(&asm.grad, &cons.jac, &p);
@@ -571,10 +577,18 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
         // Newton step with inertia control by the curvature test.
         let mut rhs: Vec<Real> = r.iter().map(|v| -v).collect();
         rhs.extend(cons.viol.iter().map(|v| -v));
-        let mut hess = asm.hess.clone();
-        for (k, c) in contacts.iter().enumerate() {
-            c.add_hessian(net, &dofs, -p[m + k], &mut hess);
-        }
+        // W with the contacts' curvature terms (a copy only when there are contacts).
+        let with_contacts: Vec<(usize, usize, Real)>;
+        let hess: &[(usize, usize, Real)] = if contacts.is_empty() {
+            &asm.hess
+        } else {
+            let mut h = asm.hess.clone();
+            for (k, c) in contacts.iter().enumerate() {
+                c.add_hessian(net, &dofs, -p[m + k], &mut h);
+            }
+            with_contacts = h;
+            &with_contacts
+        };
         // First try: no regularisation unless a poor step asked for a floor (which decays).
         delta_floor *= 0.25;
         if delta_floor < DELTA_MIN {
@@ -582,13 +596,13 @@ pub fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -
         }
         let mut delta = delta_floor;
         let (dz, p_new, refinements) = loop {
-            let t = kkt_triplets(&hess, &cons.jac, n, nc, delta);
+            let t = kkt_triplets(hess, &cons.jac, n, nc, delta);
             // LU with pivoting only once a regularised LDL^T has failed too: near convergence
             // an unpivoted LDL^T can lose accuracy, and a small `delta` (cheaper) restores it.
             match solver.solve_kkt(n + nc, n, &t, &rhs, delta >= LU_DELTA) {
                 Ok((x, info)) => {
                     let dz = x[..n].to_vec();
-                    let wdz = sym_matvec(n, &hess, &dz);
+                    let wdz = sym_matvec(n, hess, &dz);
                     let dz2: Real = dz.iter().map(|v| v * v).sum();
                     let curv: Real =
                         dz.iter().zip(&wdz).map(|(a, b)| a * b).sum::<Real>() + delta * dz2;

@@ -44,7 +44,11 @@
 //! being below the round-off floor there): 269, 209, 67 s (one run; the earlier driver took
 //! 1094 iterations and 300 s). Most rounds are one Newton step and the step that finds the
 //! next collapsing film; besides the factorisations, a round costs a symbolic analysis and
-//! the least-squares start pressures, ~20 % of the time at N = 1500.
+//! the least-squares start pressures, ~20 % of the time at N = 1500. The rounds share one
+//! [`solver::Workspace`] (the final solve reuses the last round's analysis, the factor's
+//! storage is kept) and the start pressures are built without faer's triplet sort (same
+//! numbers bit for bit): measured on a loaded 2-core machine, two runs each, 10^4 went from
+//! 60 and 53 s to 50 and 49 s, N <= 4000 by ~5 %.
 //!
 //! Entry points: [`relax_dry`], [`TopologyParams`], [`RelaxReport`], [`short_films`],
 //! [`t1::t1`], [`TopologyError`].
@@ -385,6 +389,7 @@ pub fn relax_dry(
     // collapsing films could not be flipped (it would stop at once again).
     let mut collapse_ok = true;
     let mut last: Option<SolveReport> = None;
+    let mut workspace = solver::Workspace::default();
     let (mut best_residual, mut quiet_rounds): (Real, usize);
     'stages: for k in 1..=stages {
         (best_residual, quiet_rounds) = (Real::INFINITY, 0);
@@ -407,10 +412,10 @@ pub fn relax_dry(
             }
             rounds += 1;
             let rep = if collapse_ok {
-                solver::minimise(net, tensions, &round_params)
+                solver::minimise_with(net, tensions, &round_params, &mut workspace)
             } else {
                 let p = SolverParams { collapse_stop: 0.0, ..round_params.clone() };
-                solver::minimise(net, tensions, &p)
+                solver::minimise_with(net, tensions, &p, &mut workspace)
             };
             iterations += rep.iterations;
             let collapsing: Vec<EdgeId> = match &rep.termination {
@@ -489,7 +494,7 @@ pub fn relax_dry(
     }
     let solve = if termination == RelaxTermination::Converged {
         rounds += 1;
-        let rep = solver::minimise(net, tensions, params);
+        let rep = solver::minimise_with(net, tensions, params, &mut workspace);
         iterations += rep.iterations;
         if !rep.converged() {
             termination = RelaxTermination::SolverFailed { termination: rep.termination.clone() };
