@@ -97,7 +97,7 @@ enum Command {
         /// A subset of every section, in well under two minutes.
         #[arg(long)]
         quick: bool,
-        /// Only this section (princen-energy, critical-fractions, lattice, dry, extreme, timing, work-precision).
+        /// Only this section (princen-energy, critical-fractions, lattice, dry, extreme, timing, work-precision, figures, wet-ordered, wet-disordered, wet-polydisperse, stiff-disordered).
         #[arg(long)]
         only: Option<String>,
     },

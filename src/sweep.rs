@@ -437,6 +437,12 @@ pub fn solve_with_events(
                     }
                 }
                 Err(e) => {
+                    if let Some(t) = trying.take() {
+                        // The merged border pinches where no split applies (a corner on
+                        // the opposite side): no valid outcome of the merge either.
+                        undo_merge(net, &mut events, &mut candidates, t, trace, "no split");
+                        continue;
+                    }
                     let error = TopologyError::Split { border: c.border.0, message: e.to_string() };
                     return done(rep, events, Some(error));
                 }

@@ -629,6 +629,7 @@ fn sections() -> Vec<(&'static str, SectionFn)> {
         ("figures", figures),
         ("wet-ordered", super::wet_report::ordered),
         ("wet-disordered", super::wet_report::disordered),
+        ("wet-polydisperse", super::wet_report::polydisperse),
         ("stiff-disordered", super::wet_report::stiff),
     ]
 }

@@ -32,6 +32,16 @@ fn span(from: Real, to: Real, step: Real) -> SweepParams {
 
 /// Build a scene at `params.phi_start` (perturbed as the scene says) and sweep it.
 fn sweep_scene(name: &str, sets: &[String], params: &SweepParams) -> Result<Outcome, String> {
+    sweep_scene_with_states(name, sets, params, &[]).map(|(o, _)| o)
+}
+
+/// [`sweep_scene`], also keeping the states of the rows nearest to each of `at` (phi).
+fn sweep_scene_with_states(
+    name: &str,
+    sets: &[String],
+    params: &SweepParams,
+    at: &[Real],
+) -> Result<(Outcome, Vec<(Real, Network)>), String> {
     let mut sets = sets.to_vec();
     sets.push(format!("physics.phi={}", params.phi_start));
     let sc = scene_with(name, &sets)?;
@@ -40,8 +50,14 @@ fn sweep_scene(name: &str, sets: &[String], params: &SweepParams) -> Result<Outc
     let t = Tensions::from_theta(sc.theta());
     let t0 = Instant::now();
     let mut rows = Vec::new();
-    let stop = sweep::sweep(&mut net, &t, params, |r, _| rows.push(r.clone()));
-    Ok(Outcome { rows, stop, net, seconds: t0.elapsed().as_secs_f64() })
+    let mut states = Vec::new();
+    let stop = sweep::sweep(&mut net, &t, params, |r, n| {
+        rows.push(r.clone());
+        if let Some(&p) = at.iter().find(|&&p| (r.phi - p).abs() < 0.5 * params.step) {
+            states.push((p, n.clone()));
+        }
+    });
+    Ok((Outcome { rows, stop, net, seconds: t0.elapsed().as_secs_f64() }, states))
 }
 
 fn totals(rows: &[SweepRow]) -> [usize; 4] {
@@ -244,105 +260,316 @@ the end | E/N at 0.14 | homogeneous E/N | E(phi0)/N | stop | time (s) |\n|---|--
     }
 }
 
-/// Sweeps of small decorated Voronoi foams: how far they get.
+/// The paper's five PB tensions (2 gamma_f = 1): theta = 2.6 to 15.9 deg.
+pub const PAPER_GAMMAS: [Real; 5] = [0.5005, 0.501, 0.503, 0.507, 0.52];
+
+/// Least-squares fit `ln y = a + b x`: `(b, r^2)`.
+pub fn exp_fit(points: &[(Real, Real)]) -> (Real, Real) {
+    let pts: Vec<(Real, Real)> =
+        points.iter().filter(|p| p.1 > 0.0).map(|&(x, y)| (x, y.ln())).collect();
+    let n = pts.len() as Real;
+    if n < 3.0 {
+        return (Real::NAN, Real::NAN);
+    }
+    let (mx, my) =
+        (pts.iter().map(|p| p.0).sum::<Real>() / n, pts.iter().map(|p| p.1).sum::<Real>() / n);
+    let sxx: Real = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: Real = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let syy: Real = pts.iter().map(|p| (p.1 - my).powi(2)).sum();
+    let b = sxy / sxx;
+    (b, if syy > 0.0 { b * sxy / syy } else { 1.0 })
+}
+
+/// The row nearest to `phi`.
+fn row_at(rows: &[SweepRow], phi: Real) -> Option<&SweepRow> {
+    rows.iter().min_by(|a, b| (a.phi - phi).abs().total_cmp(&(b.phi - phi).abs()))
+}
+
+/// Slope of `E/N` against phi over rows in `[lo, hi]` (least squares).
+fn energy_slope(rows: &[SweepRow], lo: Real, hi: Real) -> Real {
+    let pts: Vec<(Real, Real)> = rows
+        .iter()
+        .filter(|r| r.phi >= lo - 1e-9 && r.phi <= hi + 1e-9)
+        .map(|r| (r.phi, r.energy_per_bubble))
+        .collect();
+    let n = pts.len() as Real;
+    let mx = pts.iter().map(|p| p.0).sum::<Real>() / n;
+    let my = pts.iter().map(|p| p.1).sum::<Real>() / n;
+    let sxx: Real = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<Real>() / sxx
+}
+
+/// Sweeps of decorated disordered foams at the paper's contact angles (and theta = 0):
+/// how far they get, Plateau-border growth (figure 9), cracks (figure 8), energy (figure 10).
 pub fn disordered(opts: &ReportOptions) -> Section {
+    use rayon::prelude::*;
     let t0 = Instant::now();
     let mut body = String::new();
-    let cases: &[(Real, u64)] =
-        if opts.quick { &[(6.26, 1)] } else { &[(6.26, 1), (6.26, 2), (15.9, 1), (15.9, 2)] };
-    let to = if opts.quick { 0.02 } else { 0.05 };
-    // Seconds per sweep (a sweep that meets many vanishing films slows down: see the table).
-    let limit = if opts.quick { 20.0 } else { 60.0 };
+    let n = 100;
+    let gammas: Vec<Real> =
+        if opts.quick { vec![0.503] } else { std::iter::once(0.5).chain(PAPER_GAMMAS).collect() };
+    let to = if opts.quick { 0.06 } else { 0.25 };
+    let snaps: Vec<Real> = (1..=6).map(|k| 0.04 * k as Real).filter(|&p| p <= to).collect();
     let _ = writeln!(
         body,
-        "Decorated Poisson-Voronoi foams of 100 bubbles (relaxed dry, decorated at phi = 0.001) \
-swept up in steps of 0.001 towards {to}. The paper's protocol (1500 bubbles, 0.03 to 0.25) is \
-**not reached**: every vanishing film we meet at these liquid fractions has no valid merged \
-state (the joined sides of the merged border cross: the borders' corners are too thin), so \
-it is held at 2 L_c as a point contact (`holds`), and after some tens of holds a solve fails. \
-The table says where each sweep stops and why (each is given {limit} s).\n\n| theta | seed | rows | last phi | merges | \
-splits | holds | borders at the end | median s/step | stop |\n|---|---|---|---|---|---|---|---|---|---|"
+        "Decorated Poisson-Voronoi foams of {n} bubbles (seed 1, relaxed dry, decorated at \
+phi = 0.001) swept to {to} in steps of 0.001 at the paper's contact angles (gamma = 0.5005 ... \
+0.52 with 2 gamma_f = 1) and at theta = 0, which Surface Evolver cannot run. Every sweep \
+starts from the same foam, so differences are due to theta alone. The paper's 1500 bubbles \
+are **not run here**: see the speed line below.\n\n| theta (deg) | gamma | rows | last phi | \
+merges | splits | detachments | holds | borders at the end | E/N at 0.03 | E/N at the end | \
+s | stop |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
-    let mut plot = svg::Plot::new("Plateau-border growth over the range reached (paper figure 9)")
+    let cases: Vec<(Real, Result<(Outcome, Vec<(Real, Network)>), String>)> = gammas
+        .par_iter()
+        .map(|&g| {
+            let theta = (0.5 / g).acos().to_degrees();
+            let sets = vec![
+                format!("foam.n_bubbles={n}"),
+                "foam.seed=1".to_string(),
+                format!("physics.theta_deg={theta:?}"),
+            ];
+            let want = if g == PAPER_GAMMAS[0] || opts.quick { snaps.clone() } else { vec![] };
+            (g, sweep_scene_with_states("voronoi-wet.toml", &sets, &span(0.001, to, 0.001), &want))
+        })
+        .collect();
+    let mut all_ok = true;
+    let mut growth =
+        svg::Plot::new("Largest Plateau border over the predicted mean (paper figure 9)")
+            .x_label("liquid fraction phi")
+            .y_label("A_pb^max / <A_pb>_pred")
+            .y_log(true)
+            .legend(svg::Legend::TopLeft);
+    let mut mean = svg::Plot::new("Mean Plateau border over the predicted mean (figure 9, inset)")
         .x_label("liquid fraction phi")
-        .y_label("A_pb / <A_pb>_pred")
+        .y_label("<A_pb> / <A_pb>_pred")
         .legend(svg::Legend::TopLeft);
-    let mut picture: Option<Network> = None;
-    for &(theta, seed) in cases {
-        let sets = vec![
-            "foam.n_bubbles=100".to_string(),
-            format!("foam.seed={seed}"),
-            format!("physics.theta_deg={theta}"),
-        ];
-        match sweep_scene(
-            "voronoi-wet.toml",
-            &sets,
-            &SweepParams { time_limit_s: limit, ..span(0.001, to, 0.001) },
-        ) {
-            Ok(o) => {
-                let [m, s, _, h] = totals(&o.rows);
-                let good: Vec<&SweepRow> =
-                    o.rows.iter().filter(|r| r.converged && r.valid).collect();
+    let mut energy = svg::Plot::new("Energy per bubble rescaled by (1+p) (paper figure 10)")
+        .x_label("liquid fraction phi")
+        .y_label("(1+p) E/N")
+        .legend(svg::Legend::TopRight);
+    let mut trends = String::from(
+        "\n**Trends** (the paper's section 5, fitted over 0.03 <= phi <= the last row):\n\n| theta \
+(deg) | growth rate b of A_pb^max/pred ~ e^(b phi) | r^2 | <A_pb>/pred at the end | dE/dphi over \
+0.03-0.08 | dE/dphi over the last 0.05 |\n|---|---|---|---|---|---|\n",
+    );
+    let mut pictures = Vec::new();
+    for (g, res) in cases {
+        let theta = (0.5 / g).acos().to_degrees();
+        match res {
+            Ok((o, states)) => {
+                let [m, s, d, h] = totals(&o.rows);
+                let good: Vec<SweepRow> =
+                    o.rows.iter().filter(|r| r.converged && r.valid).cloned().collect();
+                let done = o.stop == SweepStop::Completed;
+                all_ok &= done;
                 let last = good.last();
+                let at03 = row_at(&good, 0.03).map_or(Real::NAN, |r| r.energy_per_bubble);
                 let _ = writeln!(
                     body,
-                    "| {theta} | {seed} | {} | {:.3} | {m} | {s} | {h} | {} | {:.3} | {} |",
+                    "| {theta:.2} | {g} | {} | {:.3} | {m} | {s} | {d} | {h} | {} | {at03:.6} | {:.6} | \
+{:.1} | {} |",
                     o.rows.len(),
                     last.map_or(Real::NAN, |r| r.phi),
                     last.map_or(0, |r| r.n_borders),
-                    median_step_time(&o.rows),
+                    last.map_or(Real::NAN, |r| r.energy_per_bubble),
+                    o.seconds,
                     stop_text(&o.stop)
                 );
-                plot = plot
-                    .series(svg::Series::line(
-                        format!("max, theta {theta} seed {seed}"),
-                        good.iter()
-                            .map(|r| (r.phi, r.max_border_area / r.pred_border_area))
-                            .collect(),
-                    ))
-                    .series(svg::Series::line(
-                        format!("mean, theta {theta} seed {seed}"),
-                        good.iter()
-                            .map(|r| (r.phi, r.mean_border_area / r.pred_border_area))
-                            .collect(),
-                    ));
-                if picture.is_none() && o.stop == SweepStop::Completed {
-                    picture = Some(o.net);
+                let p = crate::observe::foam_polydispersity(&o.net);
+                let label = format!("theta {theta:.1}");
+                let fit: Vec<(Real, Real)> = good
+                    .iter()
+                    .filter(|r| r.phi >= 0.03 - 1e-9)
+                    .map(|r| (r.phi, r.max_border_area / r.pred_border_area))
+                    .collect();
+                let (b, r2) = exp_fit(&fit);
+                let end = last.map_or(Real::NAN, |r| r.mean_border_area / r.pred_border_area);
+                let hi = last.map_or(Real::NAN, |r| r.phi);
+                let _ = writeln!(
+                    trends,
+                    "| {theta:.2} | {b:.2} | {r2:.3} | {end:.3} | {:.4} | {:.4} |",
+                    energy_slope(&good, 0.03, 0.08),
+                    energy_slope(&good, hi - 0.05, hi)
+                );
+                growth = growth.series(svg::Series::line(
+                    label.clone(),
+                    good.iter().map(|r| (r.phi, r.max_border_area / r.pred_border_area)).collect(),
+                ));
+                mean = mean.series(svg::Series::line(
+                    label.clone(),
+                    good.iter().map(|r| (r.phi, r.mean_border_area / r.pred_border_area)).collect(),
+                ));
+                energy = energy.series(svg::Series::line(
+                    label,
+                    good.iter().map(|r| (r.phi, (1.0 + p) * r.energy_per_bubble)).collect(),
+                ));
+                if !states.is_empty() {
+                    pictures = states;
                 }
             }
             Err(e) => {
-                let _ = writeln!(body, "| {theta} | {seed} | failed: {e} | | | | | | | |");
+                all_ok = false;
+                let _ = writeln!(body, "| {theta:.2} | {g} | failed: {e} | | | | | | | | | | |");
             }
         }
     }
+    body.push_str(&trends);
     let put = |name: &str, caption: &str, text: String, body: &mut String| {
         body.push('\n');
         put_figure(&opts.out_dir, name, caption, &text, body);
     };
-    put("fig9-pb-growth.svg", "Largest and mean border area over the predicted mean, against phi, up to where each sweep stops", plot.to_svg(760.0, 480.0), &mut body);
-    if picture.is_none() {
-        // Draw the first case's last state even when its sweep stopped early.
-        let sets = vec![
-            "foam.n_bubbles=100".to_string(),
-            "foam.seed=1".to_string(),
-            "physics.theta_deg=6.26".to_string(),
-        ];
-        if let Ok(o) = sweep_scene("voronoi-wet.toml", &sets, &span(0.001, 0.015, 0.001)) {
-            picture = Some(o.net);
-        }
-    }
-    if let Some(net) = picture {
-        let phi = sweep::liquid_fraction(&net);
-        let style = svg::FoamStyle { width_px: 600.0, ..svg::FoamStyle::default() };
-        put("fig1a-wet-disordered.svg", &format!("A wet disordered foam from our sweep (100 bubbles, phi = {phi:.3}; paper figure 1a)"), svg::foam_svg(&net, &style), &mut body);
+    put(
+        "fig9-pb-growth.svg",
+        "Largest border area over the predicted mean, log axis (paper figure 9)",
+        growth.to_svg(760.0, 480.0),
+        &mut body,
+    );
+    put(
+        "fig9-inset-mean.svg",
+        "Mean border area over the predicted mean (figure 9, inset): above 1 once borders merge",
+        mean.to_svg(760.0, 420.0),
+        &mut body,
+    );
+    put("fig10-energy.svg", "Energy per bubble times (1+p) against phi (paper figure 10; one foam, so p is the same for every curve)", energy.to_svg(760.0, 480.0), &mut body);
+    let style = svg::FoamStyle { width_px: 420.0, ..svg::FoamStyle::default() };
+    let theta0 = (0.5 / if opts.quick { 0.503 } else { PAPER_GAMMAS[0] }).acos().to_degrees();
+    for (k, (phi, net)) in pictures.iter().enumerate() {
+        put(
+            &format!("fig8-cracks-{}.svg", k + 1),
+            &format!("Paper figure 8: the foam at theta = {theta0:.1} deg, phi = {phi:.2}"),
+            svg::foam_svg(net, &style),
+            &mut body,
+        );
     }
     Section {
         name: "wet-disordered",
         title: "Wet sweeps of disordered foams".into(),
-        verdict: Verdict::Fail,
-        headline: "paper range 0.03-0.25 not reached: sweeps stop at phi ~ 0.02-0.05 (see table)"
-            .into(),
+        verdict: if all_ok { Verdict::Pass } else { Verdict::Fail },
+        headline: if all_ok {
+            format!("{} sweeps of {n} bubbles reach phi = {to}", gammas.len())
+        } else {
+            "some sweeps stop early (see table)".into()
+        },
         tolerance: "–".into(),
+        body,
+        seconds: t0.elapsed().as_secs_f64(),
+    }
+}
+
+/// The foams of the wet (1+p) collapse: name, scene, overrides (mean bubble area 1 each).
+fn collapse_foams(n: usize, quick: bool) -> Vec<(String, &'static str, Vec<String>)> {
+    let v = |name: &str, extra: &[&str]| {
+        let mut sets = vec![format!("foam.n_bubbles={n}"), "foam.seed=1".to_string()];
+        sets.extend(extra.iter().map(|s| s.to_string()));
+        (name.to_string(), "voronoi-wet.toml", sets)
+    };
+    let cells = if quick { 4 } else { 10 };
+    let mut foams = vec![(
+        "hexagons".to_string(),
+        "hex-lattice.toml",
+        vec![format!("foam.cells=[{cells},{cells}]"), "perturb.amplitude=0.0".to_string()],
+    )];
+    foams.push(v("Poisson cells", &[]));
+    foams.push(v("lognormal 0.7", &["foam.area_distribution=\"lognormal\"", "foam.sigma=0.7"]));
+    if !quick {
+        foams.push(v("lognormal 0.4", &["foam.area_distribution=\"lognormal\"", "foam.sigma=0.4"]));
+        foams.push(v("lognormal 1.0", &["foam.area_distribution=\"lognormal\"", "foam.sigma=1.0"]));
+    }
+    foams
+}
+
+/// Relative spread `(max - min) / mean`.
+pub fn spread(v: &[Real]) -> Real {
+    let (lo, hi) =
+        v.iter().fold((Real::INFINITY, Real::NEG_INFINITY), |a, &x| (a.0.min(x), a.1.max(x)));
+    (hi - lo) / (v.iter().sum::<Real>() / v.len() as Real)
+}
+
+/// Issue 3's untested assumption of the paper (its figure 10): does `E (1 + p)` collapse at
+/// phi > 0 as it does dry? Foams of different polydispersity at theta = 6.26 deg, swept
+/// with their topological changes, compared at phi = 0.03, 0.06 and 0.09.
+pub fn polydisperse(opts: &ReportOptions) -> Section {
+    use rayon::prelude::*;
+    let t0 = Instant::now();
+    let n = if opts.quick { 40 } else { 100 };
+    let phis = [0.03, 0.06, 0.09];
+    let foams = collapse_foams(n, opts.quick);
+    let results: Vec<Result<(Real, Vec<Real>), String>> = foams
+        .par_iter()
+        .map(|(_, scene, sets)| {
+            let mut sets = sets.clone();
+            sets.push("physics.theta_deg=6.26".into());
+            let (o, states) =
+                sweep_scene_with_states(scene, &sets, &span(0.001, 0.09, 0.001), &phis)?;
+            if o.stop != SweepStop::Completed {
+                return Err(stop_text(&o.stop));
+            }
+            let p = crate::observe::foam_polydispersity(&o.net);
+            let e = phis
+                .iter()
+                .map(|&f| {
+                    states.iter().find(|s| s.0 == f).map_or(Real::NAN, |(_, net)| {
+                        let t = Tensions::from_theta(6.26_f64.to_radians());
+                        crate::observe::energy(net, &t) / net.n_bubbles() as Real
+                    })
+                })
+                .collect();
+            Ok((p, e))
+        })
+        .collect();
+    let mut body = format!(
+        "Foams of {n} bubbles (seed 1; hexagons: a {c} x {c} lattice) of different polydispersity p \
+at theta = 6.26 deg, each swept from phi = 0.001 with its topological changes (as in \
+wet-disordered); E/N at phi = 0.03, 0.06, 0.09 with and without the factor (1 + p). Dry, the \
+factor cuts the spread of E sqrt<R^2> 2.8-fold (section dry / issue 3's gate).\n\n| foam | p | \
+E/N 0.03 | E/N 0.06 | E/N 0.09 | (1+p) E/N 0.03 | (1+p) E/N 0.06 | (1+p) E/N 0.09 |\n|---|---|---|---|---|---|---|---|\n",
+        c = if opts.quick { 4 } else { 10 }
+    );
+    let mut ok = true;
+    let mut good: Vec<(Real, Vec<Real>)> = Vec::new();
+    for ((name, _, _), r) in foams.iter().zip(results) {
+        match r {
+            Ok((p, e)) => {
+                let _ = writeln!(
+                    body,
+                    "| {name} | {p:.4} | {:.5} | {:.5} | {:.5} | {:.5} | {:.5} | {:.5} |",
+                    e[0],
+                    e[1],
+                    e[2],
+                    (1.0 + p) * e[0],
+                    (1.0 + p) * e[1],
+                    (1.0 + p) * e[2]
+                );
+                good.push((p, e));
+            }
+            Err(e) => {
+                ok = false;
+                let _ = writeln!(body, "| {name} | failed: {e} | | | | | | |");
+            }
+        }
+    }
+    let _ = writeln!(
+        body,
+        "\n| phi | spread of E/N | spread of (1+p) E/N | reduction |\n|---|---|---|---|"
+    );
+    let mut worst: Real = 0.0;
+    for (k, phi) in phis.iter().enumerate() {
+        let raw: Vec<Real> = good.iter().map(|g| g.1[k]).collect();
+        let scaled: Vec<Real> = good.iter().map(|g| (1.0 + g.0) * g.1[k]).collect();
+        let (a, b) = (spread(&raw), spread(&scaled));
+        worst = worst.max(b);
+        let _ = writeln!(body, "| {phi} | {a:.4} | {b:.4} | {:.2} |", a / b);
+    }
+    Section {
+        name: "wet-polydisperse",
+        title: "The (1+p) scaling at phi > 0 (issue 3)".into(),
+        verdict: if ok { Verdict::Pass } else { Verdict::Fail },
+        headline: format!(
+            "spread of (1+p) E/N at most {worst:.4} over phi = 0.03-0.09 ({} foams)",
+            good.len()
+        ),
+        tolerance: "measured".into(),
         body,
         seconds: t0.elapsed().as_secs_f64(),
     }

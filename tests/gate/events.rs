@@ -340,18 +340,17 @@ fn perturbed_lattice_cracks_above_phi0() {
 /// digits: the sweep's solves stop below 1e-10 E/N, so energies and areas are exact to
 /// ~1e-10 relative and platform round-off stays far below the rounding, while a solver or
 /// event change that moves a state or an event by more than 1e-6 trips the snapshot.
-/// (Measured: in this range the vanishing films of these foams all become held point
-/// contacts; no border merges.)
+/// (Measured: theta = 6.26 deg to 0.05 makes its first merges at 0.028; theta = 15.9 deg to
+/// 0.15 merges and splits throughout.)
 #[test]
 fn disordered_sweep_snapshot() {
     faer::set_global_parallelism(faer::Par::Seq);
     let sig = |x: f64| format!("{x:.5e}");
     let mut out = String::new();
-    for (theta, seed) in [(6.26, 1u64), (15.9, 2)] {
+    for (theta, seed, to, step) in [(6.26, 1u64, 0.05, 0.001), (15.9, 2, 0.15, 0.002)] {
         let mut net = decorated(100, seed, theta, 0.001);
         let t = Tensions::from_theta(f64::to_radians(theta));
-        let params =
-            SweepParams { phi_start: 0.001, phi_end: 0.012, step: 0.001, ..SweepParams::default() };
+        let params = SweepParams { phi_start: 0.001, phi_end: to, step, ..SweepParams::default() };
         let t0 = targets(&net);
         let mut lines = Vec::new();
         let stop = sweep::sweep(&mut net, &t, &params, |r, n| {
@@ -483,4 +482,107 @@ fn films_of(net: &Network, bubble: wetfoam::network::FaceId) -> Vec<EdgeId> {
                 && (net.face(e.half(0)) == bubble || net.face(e.half(1)) == bubble)
         })
         .collect()
+}
+
+/// The totals of a sweep's event columns: merges, splits, detachments, holds.
+fn event_totals(rows: &[sweep::SweepRow]) -> [usize; 4] {
+    rows.iter().fold([0; 4], |a, r| {
+        [a[0] + r.merges, a[1] + r.splits, a[2] + r.detachments, a[3] + r.holds]
+    })
+}
+
+/// Sweep a decorated foam from 0.001 with the sweep defaults, checking every row and state
+/// (converged, valid, areas on target, exact through events, invariants, targets, liquid).
+fn checked_sweep(n: usize, seed: u64, theta: f64, to: f64, step: f64) -> Vec<sweep::SweepRow> {
+    let mut net = decorated(n, seed, theta, 0.001);
+    let t = Tensions::from_theta(theta.to_radians());
+    let params = SweepParams { phi_start: 0.001, phi_end: to, step, ..SweepParams::default() };
+    let t0 = targets(&net);
+    let mut rows = Vec::new();
+    let stop = sweep::sweep(&mut net, &t, &params, |r, n| {
+        check_event(n, &t0, &format!("sweep at phi {}", r.phi));
+        assert!(r.converged && r.valid, "row not converged or invalid: {r:?}");
+        assert!(r.max_area_error <= AREA_RTOL, "areas after the re-solve: {r:?}");
+        assert!(r.max_event_area_error <= EVENT_AREA_RTOL, "areas right after an event: {r:?}");
+        rows.push(r.clone());
+    });
+    assert_eq!(stop, SweepStop::Completed, "n {n} seed {seed} theta {theta}");
+    rows
+}
+
+proptest! {
+    // A fixed seed: the gate is deterministic (the cases are drawn once, the same every run).
+    #![proptest_config(ProptestConfig {
+        cases: 3,
+        failure_persistence: None,
+        max_shrink_iters: 0,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(2026),
+        ..ProptestConfig::default()
+    })]
+    /// Area conservation through the events a sweep meets (not forced ones): decorated foams
+    /// of 30-45 bubbles swept 0.001 -> 0.12 (no shrinking: a failing case is reported as
+    /// drawn; a 51-bubble sweep to 0.15 takes 29 s at theta = 6.26 deg, hence the sizes). Every row is converged, valid, with every area on
+    /// target to `AREA_RTOL` after the re-solve and to `EVENT_AREA_RTOL` right after each
+    /// event; every state keeps its invariants, targets, bubble count and liquid = box -
+    /// bubbles. Every case must merge and split (a case without both fails).
+    #[test]
+    fn sweeps_conserve_areas_through_their_events(
+        seed in 1u64..1000,
+        n in 30usize..45,
+        theta in prop::sample::select(vec![6.26f64, 10.0, 15.9]),
+    ) {
+        faer::set_global_parallelism(faer::Par::Seq);
+        let rows = checked_sweep(n, seed, theta, 0.12, 0.002);
+        let [m, s, _, _] = event_totals(&rows);
+        prop_assert!(m > 0 && s > 0, "n {} seed {} theta {}: {} merges, {} splits", n, seed, theta, m, s);
+    }
+}
+
+/// Least-squares slope of `y` on `x`.
+fn slope(pts: &[(f64, f64)]) -> f64 {
+    let n = pts.len() as f64;
+    let (mx, my) =
+        (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / sxx
+}
+
+/// The paper's disordered trends (section 5) on one 40-bubble foam swept 0.001 -> 0.25 at
+/// theta = 2.56 and 15.9 deg (gamma = 0.5005 and 0.52). Measured (this foam, step 0.002):
+/// * `<A_pb>/<A_pb>_pred` at 0.25 is 1.70 at 2.56 deg and 1.31 at 15.9 deg (it rises faster
+///   at the smaller angle, as in the paper); asserted: larger by at least `MEAN_GAP` = 0.2.
+/// * `A_pb^max/<A_pb>_pred` grows roughly exponentially over 0.03-0.25: the fitted rate of
+///   `ln` is 9.2 (r^2 0.77) and 4.8 (r^2 0.57); asserted: at least `MIN_RATE` = 3. (On so
+///   small a foam the largest border soon spans the box and the fit is rough; at 60 bubbles
+///   the rate at 2.56 deg was 1.6, r^2 0.10: this is the foam-size limit of the trend.)
+/// * `E/N` falls and flattens: slope -0.49 and -0.51 over 0.03-0.08, -0.023 and +0.093 over
+///   0.20-0.25; asserted: below `-FALL` = -0.3 first, and at most a quarter of that in size
+///   over the last 0.05.
+#[test]
+fn disordered_trends() {
+    const MEAN_GAP: f64 = 0.2;
+    const MIN_RATE: f64 = 3.0;
+    const FALL: f64 = 0.3;
+    faer::set_global_parallelism(faer::Par::Seq);
+    let mut ends = Vec::new();
+    for gamma in [0.5005f64, 0.52] {
+        let theta = (0.5 / gamma).acos().to_degrees();
+        let rows = checked_sweep(40, 1, theta, 0.25, 0.002);
+        let after = |lo: f64| rows.iter().filter(move |r| r.phi >= lo - 1e-9);
+        let growth: Vec<(f64, f64)> =
+            after(0.03).map(|r| (r.phi, (r.max_border_area / r.pred_border_area).ln())).collect();
+        let rate = slope(&growth);
+        let e = |lo: f64, hi: f64| -> Vec<(f64, f64)> {
+            after(lo).filter(|r| r.phi <= hi + 1e-9).map(|r| (r.phi, r.energy_per_bubble)).collect()
+        };
+        let (first, last) = (slope(&e(0.03, 0.08)), slope(&e(0.20, 0.25)));
+        let end = rows.last().expect("rows");
+        let mean = end.mean_border_area / end.pred_border_area;
+        println!("theta {theta:.2}: rate {rate:.2}, <A>/pred {mean:.3}, dE/dphi {first:.4} then {last:.4}");
+        assert!(rate >= MIN_RATE, "theta {theta}: growth rate {rate}");
+        assert!(first <= -FALL, "theta {theta}: E/N slope {first} over 0.03-0.08");
+        assert!(last.abs() <= 0.25 * first.abs(), "theta {theta}: E/N slope {last} at the end");
+        ends.push(mean);
+    }
+    assert!(ends[0] >= ends[1] + MEAN_GAP, "<A_pb>/pred at 0.25: {ends:?}");
 }
