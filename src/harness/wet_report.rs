@@ -35,13 +35,16 @@ fn sweep_scene(name: &str, sets: &[String], params: &SweepParams) -> Result<Outc
     sweep_scene_with_states(name, sets, params, &[]).map(|(o, _)| o)
 }
 
+/// A sweep's outcome and the states kept along it (phi, state).
+type WithStates = (Outcome, Vec<(Real, Network)>);
+
 /// [`sweep_scene`], also keeping the states of the rows nearest to each of `at` (phi).
 fn sweep_scene_with_states(
     name: &str,
     sets: &[String],
     params: &SweepParams,
     at: &[Real],
-) -> Result<(Outcome, Vec<(Real, Network)>), String> {
+) -> Result<WithStates, String> {
     let mut sets = sets.to_vec();
     sets.push(format!("physics.phi={}", params.phi_start));
     let sc = scene_with(name, &sets)?;
@@ -320,7 +323,7 @@ are **not run here**: see the speed line below.\n\n| theta (deg) | gamma | rows 
 merges | splits | detachments | holds | borders at the end | E/N at 0.03 | E/N at the end | \
 s | stop |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
-    let cases: Vec<(Real, Result<(Outcome, Vec<(Real, Network)>), String>)> = gammas
+    let cases: Vec<(Real, Result<WithStates, String>)> = gammas
         .par_iter()
         .map(|&g| {
             let theta = (0.5 / g).acos().to_degrees();
