@@ -489,66 +489,82 @@ pub fn spread(v: &[Real]) -> Real {
     (hi - lo) / (v.iter().sum::<Real>() / v.len() as Real)
 }
 
+/// The liquid fractions of the collapse study (0.001: nearly dry).
+pub const COLLAPSE_PHIS: [Real; 4] = [0.001, 0.03, 0.06, 0.09];
+
+/// The collapse study's sweeps (in parallel): for each foam its name and either its
+/// polydispersity and `E/N` at [`COLLAPSE_PHIS`], or why its sweep stopped. `quick`: three
+/// foams (hexagons 4 x 4, Poisson cells, lognormal 0.7), else five (hexagons 10 x 10).
+pub fn wet_collapse(n: usize, quick: bool) -> Vec<(String, Result<(Real, Vec<Real>), String>)> {
+    use rayon::prelude::*;
+    let theta = 6.26_f64;
+    collapse_foams(n, quick)
+        .par_iter()
+        .map(|(name, scene, sets)| {
+            let mut sets = sets.clone();
+            sets.push(format!("physics.theta_deg={theta}"));
+            let run = || -> Result<(Real, Vec<Real>), String> {
+                let (o, states) = sweep_scene_with_states(
+                    scene,
+                    &sets,
+                    &span(0.001, 0.09, 0.001),
+                    &COLLAPSE_PHIS,
+                )?;
+                if o.stop != SweepStop::Completed {
+                    return Err(stop_text(&o.stop));
+                }
+                let t = Tensions::from_theta(theta.to_radians());
+                let e = COLLAPSE_PHIS
+                    .iter()
+                    .map(|&f| {
+                        states.iter().find(|s| s.0 == f).map_or(Real::NAN, |(_, net)| {
+                            crate::observe::energy(net, &t) / net.n_bubbles() as Real
+                        })
+                    })
+                    .collect();
+                Ok((crate::observe::foam_polydispersity(&o.net), e))
+            };
+            (name.clone(), run())
+        })
+        .collect()
+}
+
 /// Issue 3's untested assumption of the paper (its figure 10): does `E (1 + p)` collapse at
 /// phi > 0 as it does dry? Foams of different polydispersity at theta = 6.26 deg, swept
 /// with their topological changes, compared at phi = 0.03, 0.06 and 0.09.
 pub fn polydisperse(opts: &ReportOptions) -> Section {
-    use rayon::prelude::*;
     let t0 = Instant::now();
     let n = if opts.quick { 40 } else { 100 };
-    let phis = [0.03, 0.06, 0.09];
-    let foams = collapse_foams(n, opts.quick);
-    let results: Vec<Result<(Real, Vec<Real>), String>> = foams
-        .par_iter()
-        .map(|(_, scene, sets)| {
-            let mut sets = sets.clone();
-            sets.push("physics.theta_deg=6.26".into());
-            let (o, states) =
-                sweep_scene_with_states(scene, &sets, &span(0.001, 0.09, 0.001), &phis)?;
-            if o.stop != SweepStop::Completed {
-                return Err(stop_text(&o.stop));
-            }
-            let p = crate::observe::foam_polydispersity(&o.net);
-            let e = phis
-                .iter()
-                .map(|&f| {
-                    states.iter().find(|s| s.0 == f).map_or(Real::NAN, |(_, net)| {
-                        let t = Tensions::from_theta(6.26_f64.to_radians());
-                        crate::observe::energy(net, &t) / net.n_bubbles() as Real
-                    })
-                })
-                .collect();
-            Ok((p, e))
-        })
-        .collect();
+    let phis = COLLAPSE_PHIS;
+    let (foams, results): (Vec<String>, Vec<_>) = wet_collapse(n, opts.quick).into_iter().unzip();
     let mut body = format!(
         "Foams of {n} bubbles (seed 1; hexagons: a {c} x {c} lattice) of different polydispersity p \
 at theta = 6.26 deg, each swept from phi = 0.001 with its topological changes (as in \
-wet-disordered); E/N at phi = 0.03, 0.06, 0.09 with and without the factor (1 + p). Dry, the \
-factor cuts the spread of E sqrt<R^2> 2.8-fold (section dry / issue 3's gate).\n\n| foam | p | \
-E/N 0.03 | E/N 0.06 | E/N 0.09 | (1+p) E/N 0.03 | (1+p) E/N 0.06 | (1+p) E/N 0.09 |\n|---|---|---|---|---|---|---|---|\n",
+wet-disordered); E/N at phi = 0.001 (nearly dry), 0.03, 0.06, 0.09 with and without the \
+factor (1 + p). Dry, at 400 bubbles, the factor cuts the spread of E sqrt<R^2> 2.8-fold (issue \
+3's gate, `tests/gate/disordered.rs`).\n\n| foam | p | E/N 0.001 | E/N 0.03 | E/N 0.06 | E/N 0.09 | \
+(1+p) E/N 0.001 | (1+p) E/N 0.03 | (1+p) E/N 0.06 | (1+p) E/N 0.09 |\n|---|---|---|---|---|---|---|---|---|---|\n",
         c = if opts.quick { 4 } else { 10 }
     );
     let mut ok = true;
     let mut good: Vec<(Real, Vec<Real>)> = Vec::new();
-    for ((name, _, _), r) in foams.iter().zip(results) {
+    for (name, r) in foams.iter().zip(results) {
         match r {
             Ok((p, e)) => {
+                let raw: Vec<String> = e.iter().map(|x| format!("{x:.5}")).collect();
+                let scaled: Vec<String> =
+                    e.iter().map(|x| format!("{:.5}", (1.0 + p) * x)).collect();
                 let _ = writeln!(
                     body,
-                    "| {name} | {p:.4} | {:.5} | {:.5} | {:.5} | {:.5} | {:.5} | {:.5} |",
-                    e[0],
-                    e[1],
-                    e[2],
-                    (1.0 + p) * e[0],
-                    (1.0 + p) * e[1],
-                    (1.0 + p) * e[2]
+                    "| {name} | {p:.4} | {} | {} |",
+                    raw.join(" | "),
+                    scaled.join(" | ")
                 );
                 good.push((p, e));
             }
             Err(e) => {
                 ok = false;
-                let _ = writeln!(body, "| {name} | failed: {e} | | | | | | |");
+                let _ = writeln!(body, "| {name} | failed: {e} | | | | | | | | |");
             }
         }
     }
@@ -561,7 +577,9 @@ E/N 0.03 | E/N 0.06 | E/N 0.09 | (1+p) E/N 0.03 | (1+p) E/N 0.06 | (1+p) E/N 0.0
         let raw: Vec<Real> = good.iter().map(|g| g.1[k]).collect();
         let scaled: Vec<Real> = good.iter().map(|g| (1.0 + g.0) * g.1[k]).collect();
         let (a, b) = (spread(&raw), spread(&scaled));
-        worst = worst.max(b);
+        if *phi >= 0.03 {
+            worst = worst.max(b);
+        }
         let _ = writeln!(body, "| {phi} | {a:.4} | {b:.4} | {:.2} |", a / b);
     }
     Section {

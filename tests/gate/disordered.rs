@@ -360,12 +360,8 @@ const WET_HEX_RTOL: f64 = 1e-11;
 /// foam (p = 0.03) and a lognormal one (p = 0.14): within `WET_ITERATIONS` a film is below
 /// `L_c` and no certified valid state is reached. The hexagonal foam (p = 0) keeps its
 /// topology up to phim(theta) = 0.128 and matches Princen. So the collapse of `E (1 + p)` at
-/// `phi > 0` cannot be measured at fixed topology. The wet events exist now
-/// (`sweep::solve_with_events`), but sweeps of decorated disordered foams do not yet reach
-/// phi = 0.03 (measured on 100-bubble foams: they stop at 0.02-0.05, every vanishing film
-/// held as a point contact; REPORT.md, wet-disordered), so the collapse is still not
-/// measured. When a fixed-topology solve starts to succeed, this test fails and is to be
-/// turned into the collapse measurement.
+/// `phi > 0` cannot be measured at fixed topology: it is measured through sweeps with their
+/// events in `wet_scaling_collapse_is_measured`.
 #[test]
 fn wet_scaling_needs_wet_topological_changes() {
     use wetfoam::network::decorate::wet_from_dry;
@@ -475,4 +471,44 @@ fn hundredfold_areas_relax_to_a_certified_minimum() {
     let (lo, hi) = t.iter().fold((f64::INFINITY, 0.0_f64), |(a, b), &x| (a.min(x), b.max(x)));
     assert!((hi / lo - 100.0).abs() < 1e-9, "area ratio {}", hi / lo);
     out.network.check_invariants().expect("invariants");
+}
+
+/// Measured spreads `(max - min) / mean` of `(1 + p) E/N` in
+/// `wet_scaling_collapse_is_measured`, at phi = 0.03, 0.06, 0.09.
+const WET_SCALED_SPREAD: [f64; 3] = [0.0277, 0.0265, 0.0205];
+/// ... and of `E/N` without the factor.
+const WET_RAW_SPREAD: [f64; 3] = [0.0207, 0.0228, 0.0350];
+
+/// The (1 + p) scaling at phi > 0, which the paper assumes without test (issue 3), measured
+/// with sweeps through the wet topological changes: three 40-bubble foams (hexagons 4 x 4,
+/// p = 0; Poisson cells, p = 0.032; lognormal 0.7, p = 0.048) at theta = 6.26 deg swept from
+/// 0.001 to 0.09 (`harness::wet_report::wet_collapse`, which the report runs at 100 bubbles
+/// with five foams). Measured: the factor does **not** narrow the spread at 0.03 and 0.06
+/// (0.0207 -> 0.0277, 0.0228 -> 0.0265) and does at 0.09 (0.0350 -> 0.0205): on these
+/// foams the collapse at phi > 0 is no better than the dry one (spread 0.046 at 400
+/// bubbles). Pinned: each spread within `SPREAD_TOL` (the dry gate's band) of its measured
+/// value, so a change in the wet physics or events that moves the collapse trips it.
+#[test]
+fn wet_scaling_collapse_is_measured() {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let runs = wetfoam::harness::wet_report::wet_collapse(40, true);
+    let mut foams = Vec::new();
+    for (name, r) in runs {
+        let (p, e) = r.unwrap_or_else(|e| panic!("{name}: the sweep stopped: {e}"));
+        eprintln!("{name}: p {p:.4}, E/N {e:?}");
+        assert!(e.iter().all(|x| x.is_finite()), "{name}: {e:?}");
+        foams.push((p, e));
+    }
+    assert!(foams[0].0.abs() < 1e-12, "hexagons first, p = 0");
+    for k in 0..3 {
+        let raw: Vec<f64> = foams.iter().map(|f| f.1[k + 1]).collect();
+        let scaled: Vec<f64> = foams.iter().map(|f| (1.0 + f.0) * f.1[k + 1]).collect();
+        let (a, b) = (
+            wetfoam::harness::wet_report::spread(&raw),
+            wetfoam::harness::wet_report::spread(&scaled),
+        );
+        eprintln!("phi {}: spread {a:.4} -> {b:.4}", [0.03, 0.06, 0.09][k]);
+        assert!((a - WET_RAW_SPREAD[k]).abs() <= SPREAD_TOL, "raw spread {a} at {k}");
+        assert!((b - WET_SCALED_SPREAD[k]).abs() <= SPREAD_TOL, "scaled spread {b} at {k}");
+    }
 }
