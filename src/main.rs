@@ -48,6 +48,10 @@ enum Command {
         /// the same scene and options; the CSV comes out as an uninterrupted run's.
         #[arg(long)]
         resume: bool,
+        /// Write the state and a picture at these liquid fractions (comma-separated):
+        /// DIR/state-phiX.json, DIR/foam-phiX.svg.
+        #[arg(long, value_delimiter = ',', value_name = "PHI,...")]
+        save_at: Vec<f64>,
     },
     /// Rerun the baselines of reference-data/baselines.json and compare (exit 1 on a regression).
     Regress {
@@ -209,7 +213,7 @@ fn main() -> ExitCode {
                 },
             }
         }
-        Command::Sweep { scene, sets, out, from, to, step, resume } => {
+        Command::Sweep { scene, sets, out, from, to, step, resume, save_at } => {
             let user_sets = sets.clone();
             let mut sets = sets;
             // The scene's own phi is replaced by the sweep's start.
@@ -236,6 +240,7 @@ fn main() -> ExitCode {
                     ..Default::default()
                 },
                 out_dir: out.clone(),
+                save_at,
             };
             let csv = out.join(sweep_cmd::CSV_NAME);
             match sweep_cmd::run_sweep(&job, resume) {

@@ -45,6 +45,17 @@ use crate::solver::{self, validity, SolverParams};
 use serde::Serialize;
 use std::time::Instant;
 
+thread_local! {
+    /// The solver's workspace, kept across a sweep's many solves of the same pattern (the
+    /// symbolic analysis is reused; same results as a fresh one: [`solver::minimise_with`]).
+    static WORKSPACE: std::cell::RefCell<solver::Workspace> = Default::default();
+}
+
+/// [`solver::minimise`] with this thread's kept workspace.
+fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -> solver::SolveReport {
+    WORKSPACE.with(|ws| solver::minimise_with(net, tensions, params, &mut ws.borrow_mut()))
+}
+
 /// Force tolerance of a sweep's solves (relative to `E / N`, see [`SweepParams::default`]).
 pub const SWEEP_TOLERANCE: Real = 1e-10;
 
@@ -349,12 +360,11 @@ pub fn solve_with_events(
     let done = |rep, events, error| EventSolve { report: rep, events, error };
     loop {
         if ev.deadline.is_some_and(|d| Instant::now() > d) {
-            let report =
-                solver::minimise(net, tensions, &SolverParams { max_iterations: 0, ..p.clone() });
+            let report = minimise(net, tensions, &SolverParams { max_iterations: 0, ..p.clone() });
             return EventSolve { report, events, error: Some(TopologyError::TimeLimit) };
         }
         let sp = with_holds(net, &p, lc, &candidates);
-        let rep = solver::minimise(net, tensions, &sp);
+        let rep = minimise(net, tensions, &sp);
         for &e in &rep.new_holds {
             let key = pair_of(net, EdgeId(e));
             if !candidates.contains(&key) {
@@ -563,7 +573,7 @@ fn solve_clean(
 ) -> (bool, solver::SolveReport) {
     let p = SolverParams { film_stop: lc, ..params.clone() };
     let p = with_holds(net, &p, lc, &[]);
-    let rep = solver::minimise(net, tensions, &p);
+    let rep = minimise(net, tensions, &p);
     release_grown(net, lc);
     let clean = rep.converged()
         && merge::short_wet_films(net, lc).is_empty()
@@ -609,7 +619,7 @@ fn advance(
     let mut phi_lo = liquid_fraction(net);
     for _ in 0..ev.max_events {
         if deadline.is_some_and(|d| Instant::now() > d) {
-            let report = solver::minimise(
+            let report = minimise(
                 net,
                 tensions,
                 &SolverParams { max_iterations: 0, ..params.solver.clone() },
@@ -644,7 +654,7 @@ fn advance(
         }
         phi_lo = hi;
     }
-    let report = solver::minimise(net, tensions, &params.solver);
+    let report = minimise(net, tensions, &params.solver);
     EventSolve { report, events: total, error: Some(TopologyError::TooMany { max: ev.max_events }) }
 }
 
@@ -665,7 +675,7 @@ pub fn sweep(
         let phi = params.phi_start + k as Real * params.step;
         let out = if !params.topology {
             set_liquid_fraction(net, phi);
-            let report = solver::minimise(net, tensions, &params.solver);
+            let report = minimise(net, tensions, &params.solver);
             EventSolve { report, events: EventCounts::default(), error: None }
         } else if k == params.start_index {
             set_liquid_fraction(net, phi);

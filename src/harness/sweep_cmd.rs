@@ -48,6 +48,9 @@ pub struct SweepJob {
     pub sets: Vec<String>,
     pub params: SweepParams,
     pub out_dir: PathBuf,
+    /// Liquid fractions at which the state and a picture are written
+    /// (`DIR/state-phi0.0400.json`, `DIR/foam-phi0.0400.svg`; the row nearest to each).
+    pub save_at: Vec<Real>,
 }
 
 /// How `run_sweep` ended.
@@ -207,6 +210,12 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
             });
             write_err = r.err();
         }
+        if write_err.is_none() {
+            if let Some(&p) = job.save_at.iter().find(|&&p| (row.phi - p).abs() < 0.5 * params.step)
+            {
+                write_err = save_snapshot(out_dir, p, net, &physics, &provenance).err();
+            }
+        }
         bar.set_message(format!(
             "phi {:.4} E/N {:.6} borders {} events {}",
             row.phi,
@@ -225,6 +234,28 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
         s => save_point(Status::Stopped, Some(format!("{s:?}")), &prev)?,
     }
     Ok(SweepEnd::Ran(stop))
+}
+
+/// Write the state at `phi` and its picture (see [`SweepJob::save_at`]).
+fn save_snapshot(
+    dir: &Path,
+    phi: Real,
+    net: &Network,
+    physics: &state::Physics,
+    provenance: &state::Provenance,
+) -> Result<(), SweepError> {
+    let st = state::State {
+        network: net.clone(),
+        physics: physics.clone(),
+        provenance: provenance.clone(),
+        solve: None,
+    };
+    let json = dir.join(format!("state-phi{phi:.4}.json"));
+    state::save(&json, &st).map_err(|e| SweepError::Failed(e.to_string()))?;
+    let svg_path = dir.join(format!("foam-phi{phi:.4}.svg"));
+    let picture = super::svg::foam_svg(net, &super::svg::FoamStyle::default());
+    write_atomic(&svg_path, picture.as_bytes())
+        .map_err(|e| SweepError::Failed(format!("{}: {e}", svg_path.display())))
 }
 
 /// Remove the temporary files (`.sweep.csv.tmp.PID`, `.resume.json.tmp.PID`, see

@@ -311,7 +311,7 @@ pub fn disordered(opts: &ReportOptions) -> Section {
     let n = 100;
     let gammas: Vec<Real> =
         if opts.quick { vec![0.503] } else { std::iter::once(0.5).chain(PAPER_GAMMAS).collect() };
-    let to = if opts.quick { 0.06 } else { 0.25 };
+    let to = if opts.quick { 0.04 } else { 0.25 };
     let snaps: Vec<Real> = (1..=6).map(|k| 0.04 * k as Real).filter(|&p| p <= to).collect();
     let _ = writeln!(
         body,

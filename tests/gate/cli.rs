@@ -270,6 +270,41 @@ fn save_state_then_export_writes_a_datafile() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `sweep --save-at`: a state file and a picture at each asked liquid fraction; the state
+/// loads back (`export` reads it) and is the row's foam.
+#[test]
+fn sweep_saves_states_and_pictures_at_chosen_phi() {
+    let dir = scratch("save-at");
+    let out = dir.display().to_string();
+    let o = wetfoam(&[
+        "sweep",
+        &scene("hex-lattice.toml"),
+        "--set",
+        "foam.cells=[4,4]",
+        "--from",
+        "0.03",
+        "--to",
+        "0.05",
+        "--step",
+        "0.005",
+        "--save-at",
+        "0.04,0.05",
+        "--out",
+        &out,
+    ]);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    for phi in ["0.0400", "0.0500"] {
+        let json = dir.join(format!("state-phi{phi}.json"));
+        let svg = std::fs::read_to_string(dir.join(format!("foam-phi{phi}.svg"))).expect("svg");
+        assert!(svg.starts_with("<svg") && svg.contains("<path"), "foam picture at {phi}");
+        let st = wetfoam::io::state::load(&json).unwrap_or_else(|e| panic!("{e}"));
+        let got = wetfoam::sweep::liquid_fraction(&st.network);
+        assert!((got - phi.parse::<f64>().unwrap()).abs() < 1e-12, "state at {phi}: phi {got}");
+    }
+    assert!(!dir.join("state-phi0.0300.json").exists(), "only the asked fractions");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// The JSON summary without its wall time.
 fn without_wall_time(stdout: &[u8]) -> serde_json::Value {
     let mut v: serde_json::Value = serde_json::from_slice(stdout).expect("JSON");
