@@ -246,7 +246,7 @@ fn save_snapshot(
 ) -> Result<(), SweepError> {
     let st = state::State {
         network: net.clone(),
-        physics: physics.clone(),
+        physics: *physics,
         provenance: provenance.clone(),
         solve: None,
     };

@@ -489,13 +489,16 @@ pub fn spread(v: &[Real]) -> Real {
     (hi - lo) / (v.iter().sum::<Real>() / v.len() as Real)
 }
 
+/// One foam of the collapse study: its polydispersity and `E/N` at [`COLLAPSE_PHIS`].
+pub type Collapse = (Real, Vec<Real>);
+
 /// The liquid fractions of the collapse study (0.001: nearly dry).
 pub const COLLAPSE_PHIS: [Real; 4] = [0.001, 0.03, 0.06, 0.09];
 
 /// The collapse study's sweeps (in parallel): for each foam its name and either its
 /// polydispersity and `E/N` at [`COLLAPSE_PHIS`], or why its sweep stopped. `quick`: three
 /// foams (hexagons 4 x 4, Poisson cells, lognormal 0.7), else five (hexagons 10 x 10).
-pub fn wet_collapse(n: usize, quick: bool) -> Vec<(String, Result<(Real, Vec<Real>), String>)> {
+pub fn wet_collapse(n: usize, quick: bool) -> Vec<(String, Result<Collapse, String>)> {
     use rayon::prelude::*;
     let theta = 6.26_f64;
     collapse_foams(n, quick)
@@ -503,7 +506,7 @@ pub fn wet_collapse(n: usize, quick: bool) -> Vec<(String, Result<(Real, Vec<Rea
         .map(|(name, scene, sets)| {
             let mut sets = sets.clone();
             sets.push(format!("physics.theta_deg={theta}"));
-            let run = || -> Result<(Real, Vec<Real>), String> {
+            let run = || -> Result<Collapse, String> {
                 let (o, states) = sweep_scene_with_states(
                     scene,
                     &sets,
