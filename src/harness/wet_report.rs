@@ -1,7 +1,8 @@
-//! The report's wet-sweep sections (issues 4 and 5): sweeps with topological changes on the
-//! hexagonal lattice (through phim; displaced just above phi0: the paper's figure 7) and on
-//! small decorated disordered foams (how far they get, Plateau-border growth, a picture of
-//! the wet foam: the paper's figures 1a and 9 over the range we reach).
+//! The report's wet-sweep sections (issues 3, 4 and 5): sweeps with topological changes on
+//! the hexagonal lattice (through phim; displaced just above phi0: the paper's figure 7), on
+//! 100-bubble decorated disordered foams at the paper's contact angles (figures 8, 9, 10 and
+//! the trends of its section 5; sweeps in parallel with rayon), the (1+p) collapse at
+//! phi > 0, and stiff disordered cases.
 
 use super::report::{put_figure, ReportOptions, Section, Verdict};
 use super::{run, scene, svg, theory};
@@ -357,6 +358,7 @@ s | stop |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 0.03-0.08 | dE/dphi over the last 0.05 |\n|---|---|---|---|---|---|\n",
     );
     let mut pictures = Vec::new();
+    let mut fig1a: Option<Network> = None;
     for (g, res) in cases {
         let theta = (0.5 / g).acos().to_degrees();
         match res {
@@ -410,6 +412,9 @@ s | stop |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
                 if !states.is_empty() {
                     pictures = states;
                 }
+                if g == 0.503 {
+                    fig1a = Some(o.net);
+                }
             }
             Err(e) => {
                 all_ok = false;
@@ -437,6 +442,15 @@ s | stop |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     put("fig10-energy.svg", "Energy per bubble times (1+p) against phi (paper figure 10; one foam, so p is the same for every curve)", energy.to_svg(760.0, 480.0), &mut body);
     let style = svg::FoamStyle { width_px: 420.0, ..svg::FoamStyle::default() };
     let theta0 = (0.5 / if opts.quick { 0.503 } else { PAPER_GAMMAS[0] }).acos().to_degrees();
+    if let Some(net) = &fig1a {
+        let phi = sweep::liquid_fraction(net);
+        put(
+            "fig1a-wet-disordered.svg",
+            &format!("A wet disordered foam from our sweep (100 bubbles, theta = 6.26 deg, phi = {phi:.3}; paper figure 1a)"),
+            svg::foam_svg(net, &svg::FoamStyle { width_px: 600.0, ..svg::FoamStyle::default() }),
+            &mut body,
+        );
+    }
     for (k, (phi, net)) in pictures.iter().enumerate() {
         put(
             &format!("fig8-cracks-{}.svg", k + 1),
