@@ -441,7 +441,42 @@ pub fn work_precision(cells: u32, theta: Real, phi: Real, quick: bool) -> Vec<Wo
     let base = perturbed_start(cells, theta, phi);
     let t = Tensions::from_theta(theta.to_radians());
     let exact = theory::energy_per_bubble(phi, theta.to_radians(), 1.0);
-    let nb = (cells * cells) as Real;
+    ladders(&base, &t, exact, quick)
+}
+
+/// The first step of a disordered sweep: a relaxed 100-bubble Poisson-Voronoi foam (seed 1)
+/// decorated at phi = 0.001 and solved there (theta = 6.26 deg), at fixed topology (no film
+/// vanishes in this solve). The error is against a Newton solve to 1e-13. Returns the points
+/// and the reference `E/N`, or why the reference did not converge.
+pub fn work_precision_disordered(quick: bool) -> Result<(Vec<WorkPoint>, Real), String> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("validation/scenes/voronoi-wet.toml");
+    let sets: Vec<String> =
+        ["foam.n_bubbles=100", "foam.seed=1", "physics.theta_deg=6.26", "physics.phi=0.001"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+    let sc = super::scene::load(&path, &sets).map_err(|e| e.to_string())?;
+    let base = super::run::build(&sc)?;
+    let t = Tensions::from_theta(sc.theta());
+    let mut reference = base.clone();
+    let tight = SolverParams { tolerance: 1e-13, certify: false, ..SolverParams::default() };
+    let r = solver::minimise(&mut reference, &t, &tight);
+    if !r.converged() {
+        return Err(format!("the reference solve: {:?}", r.termination));
+    }
+    let exact = r.energy / base.n_bubbles() as Real;
+    Ok((ladders(&base, &t, exact, quick), exact))
+}
+
+/// Newton over a ladder of tolerances and gradient descent over a ladder of iteration caps
+/// from `base`, errors `|E/N / exact - 1|`.
+fn ladders(
+    base: &crate::network::Network,
+    t: &Tensions,
+    exact: Real,
+    quick: bool,
+) -> Vec<WorkPoint> {
+    let nb = base.n_bubbles() as Real;
     let mut out = Vec::new();
     for tol in [1e-2, 1e-4, 1e-6, 1e-8, 1e-10, 1e-12] {
         let params = SolverParams {
@@ -455,7 +490,7 @@ pub fn work_precision(cells: u32, theta: Real, phi: Real, quick: bool) -> Vec<Wo
         for _ in 0..if quick { 1 } else { 5 } {
             let mut n = base.clone();
             let t0 = Instant::now();
-            let r = solver::minimise(&mut n, &t, &params);
+            let r = solver::minimise(&mut n, t, &params);
             times.push(t0.elapsed().as_secs_f64());
             last = Some(r);
         }
@@ -478,7 +513,7 @@ pub fn work_precision(cells: u32, theta: Real, phi: Real, quick: bool) -> Vec<Wo
             ..SolverParams::default()
         };
         let mut n = base.clone();
-        let r = descent::minimise_gradient(&mut n, &t, &params);
+        let r = descent::minimise_gradient(&mut n, t, &params);
         out.push(WorkPoint {
             method: "gradient descent (SE-style g)".into(),
             setting: format!("{cap} iterations"),
@@ -569,7 +604,34 @@ their perturbation: border corners moved by up to 5 % of the dry film length).\n
             }
         }
     }
+    if !quick {
+        match work_precision_disordered(quick) {
+            Ok((pts, exact)) => {
+                let _ = writeln!(body, "\n**One disordered sweep step** (100 bubbles: a relaxed Poisson-Voronoi foam, seed 1, decorated at phi = 0.001 and solved there, theta = 6.26 deg; error against a Newton solve to 1e-13, E/N = {exact:.15}; no Surface Evolver points)\n\n| method | setting | iterations | time (s) | error |\n|---|---|---|---|---|");
+                for p in &pts {
+                    let _ = writeln!(
+                        body,
+                        "| {} | {} | {} | {:.2e} | {} |",
+                        p.method,
+                        p.setting,
+                        p.iterations,
+                        p.seconds,
+                        e(p.error)
+                    );
+                }
+                wp_plots.push((100, pts, Vec::new()));
+            }
+            Err(why) => {
+                let _ = writeln!(body, "\n**One disordered sweep step**: not measured: {why}\n");
+            }
+        }
+    }
     for (nb, pts, se) in &wp_plots {
+        let what = if se.is_empty() && *nb == 100 {
+            "a 100-bubble disordered foam, theta = 6.26 deg, phi = 0.001".to_string()
+        } else {
+            format!("{nb} bubbles, theta = {theta} deg, phi = {phi}")
+        };
         let series = |m: &str| -> Vec<(Real, Real)> {
             pts.iter()
                 .filter(|p| p.method.starts_with(m))
@@ -579,26 +641,24 @@ their perturbation: border corners moved by up to 5 % of the dry film length).\n
         let se_series = |m: &str| -> Vec<(Real, Real)> {
             se.iter().filter(|p| p.0 == m && p.2 > 0.0).map(|p| (p.2, p.3.max(1e-17))).collect()
         };
-        let plot = svg::Plot::new(format!(
-            "Error against run time, {nb} bubbles, theta = {theta} deg, phi = {phi}"
-        ))
-        .x_label("wall / CPU time (s)")
-        .y_label("|E / E_Princen - 1|")
-        .x_log(true)
-        .y_log(true)
-        .series(svg::Series::line_markers(
-            "wetfoam Newton (tolerance ladder)",
-            series("wetfoam"),
-            svg::Marker::Circle,
-        ))
-        .series(svg::Series::line_markers(
-            "gradient descent, SE-style g",
-            series("gradient"),
-            svg::Marker::Square,
-        ))
-        .series(svg::Series::line("Surface Evolver g", se_series("g")))
-        .series(svg::Series::line("Surface Evolver g + hessian_seek", se_series("g+seek")))
-        .legend(svg::Legend::TopRight);
+        let plot = svg::Plot::new(format!("Error against run time, {what}"))
+            .x_label("wall / CPU time (s)")
+            .y_label(if se.is_empty() { "|E / E_ref - 1|" } else { "|E / E_Princen - 1|" })
+            .x_log(true)
+            .y_log(true)
+            .series(svg::Series::line_markers(
+                "wetfoam Newton (tolerance ladder)",
+                series("wetfoam"),
+                svg::Marker::Circle,
+            ))
+            .series(svg::Series::line_markers(
+                "gradient descent, SE-style g",
+                series("gradient"),
+                svg::Marker::Square,
+            ))
+            .series(svg::Series::line("Surface Evolver g", se_series("g")))
+            .series(svg::Series::line("Surface Evolver g + hessian_seek", se_series("g+seek")))
+            .legend(svg::Legend::TopRight);
         let name = format!("work-precision-{nb}.svg");
         if write_figure(&opts.out_dir, &name, &plot.to_svg(720.0, 480.0)).is_ok() {
             let _ = writeln!(body, "\n![work-precision {nb}](validation/figures/{name})\n");

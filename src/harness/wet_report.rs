@@ -285,8 +285,9 @@ pub fn exp_fit(points: &[(Real, Real)]) -> (Real, Real) {
 }
 
 /// The row nearest to `phi`.
+/// The row at `phi` (within 1e-6), if the sweep got there.
 fn row_at(rows: &[SweepRow], phi: Real) -> Option<&SweepRow> {
-    rows.iter().min_by(|a, b| (a.phi - phi).abs().total_cmp(&(b.phi - phi).abs()))
+    rows.iter().find(|r| (r.phi - phi).abs() < 1e-6)
 }
 
 /// Slope of `E/N` against phi over rows in `[lo, hi]` (least squares).
@@ -369,10 +370,11 @@ s | stop |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
                 let done = o.stop == SweepStop::Completed;
                 all_ok &= done;
                 let last = good.last();
-                let at03 = row_at(&good, 0.03).map_or(Real::NAN, |r| r.energy_per_bubble);
+                let at03 = row_at(&good, 0.03)
+                    .map_or("not reached".to_string(), |r| format!("{:.6}", r.energy_per_bubble));
                 let _ = writeln!(
                     body,
-                    "| {theta:.2} | {g} | {} | {:.3} | {m} | {s} | {d} | {h} | {} | {at03:.6} | {:.6} | \
+                    "| {theta:.2} | {g} | {} | {:.3} | {m} | {s} | {d} | {h} | {} | {at03} | {:.6} | \
 {:.1} | {} |",
                     o.rows.len(),
                     last.map_or(Real::NAN, |r| r.phi),
@@ -391,12 +393,19 @@ s | stop |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
                 let (b, r2) = exp_fit(&fit);
                 let end = last.map_or(Real::NAN, |r| r.mean_border_area / r.pred_border_area);
                 let hi = last.map_or(Real::NAN, |r| r.phi);
-                let _ = writeln!(
-                    trends,
-                    "| {theta:.2} | {b:.2} | {r2:.3} | {end:.3} | {:.4} | {:.4} |",
-                    energy_slope(&good, 0.03, 0.08),
-                    energy_slope(&good, hi - 0.05, hi)
-                );
+                if hi >= 0.13 {
+                    let _ = writeln!(
+                        trends,
+                        "| {theta:.2} | {b:.2} | {r2:.3} | {end:.3} | {:.4} | {:.4} |",
+                        energy_slope(&good, 0.03, 0.08),
+                        energy_slope(&good, hi - 0.05, hi)
+                    );
+                } else {
+                    let _ = writeln!(
+                        trends,
+                        "| {theta:.2} | – | – | {end:.3} | – | – | (stopped at {hi:.3}) |"
+                    );
+                }
                 growth = growth.series(svg::Series::line(
                     label.clone(),
                     good.iter().map(|r| (r.phi, r.max_border_area / r.pred_border_area)).collect(),
@@ -488,11 +497,11 @@ fn collapse_foams(n: usize, quick: bool) -> Vec<(String, &'static str, Vec<Strin
         vec![format!("foam.cells=[{cells},{cells}]"), "perturb.amplitude=0.0".to_string()],
     )];
     foams.push(v("Poisson cells", &[]));
-    foams.push(v("lognormal 0.7", &["foam.area_distribution=\"lognormal\"", "foam.sigma=0.7"]));
     if !quick {
         foams.push(v("lognormal 0.4", &["foam.area_distribution=\"lognormal\"", "foam.sigma=0.4"]));
-        foams.push(v("lognormal 1.0", &["foam.area_distribution=\"lognormal\"", "foam.sigma=1.0"]));
+        foams.push(v("lognormal 0.7", &["foam.area_distribution=\"lognormal\"", "foam.sigma=0.7"]));
     }
+    foams.push(v("lognormal 1.0", &["foam.area_distribution=\"lognormal\"", "foam.sigma=1.0"]));
     foams
 }
 
@@ -511,7 +520,7 @@ pub const COLLAPSE_PHIS: [Real; 4] = [0.001, 0.03, 0.06, 0.09];
 
 /// The collapse study's sweeps (in parallel): for each foam its name and either its
 /// polydispersity and `E/N` at [`COLLAPSE_PHIS`], or why its sweep stopped. `quick`: three
-/// foams (hexagons 4 x 4, Poisson cells, lognormal 0.7), else five (hexagons 10 x 10).
+/// foams (hexagons 4 x 4, Poisson cells, lognormal 1.0), else five (hexagons 10 x 10).
 pub fn wet_collapse(n: usize, quick: bool) -> Vec<(String, Result<Collapse, String>)> {
     use rayon::prelude::*;
     let theta = 6.26_f64;

@@ -475,19 +475,23 @@ fn hundredfold_areas_relax_to_a_certified_minimum() {
 
 /// Measured spreads `(max - min) / mean` of `(1 + p) E/N` in
 /// `wet_scaling_collapse_is_measured`, at phi = 0.03, 0.06, 0.09.
-const WET_SCALED_SPREAD: [f64; 3] = [0.0277, 0.0265, 0.0205];
+const WET_SCALED_SPREAD: [f64; 3] = [0.0278, 0.0266, 0.0206];
 /// ... and of `E/N` without the factor.
-const WET_RAW_SPREAD: [f64; 3] = [0.0207, 0.0228, 0.0350];
+const WET_RAW_SPREAD: [f64; 3] = [0.0700, 0.0781, 0.0825];
+/// The factor narrows the spread at least this much at each phi (measured 2.5, 2.9, 4.0;
+/// dry at 400 bubbles: 2.8).
+const WET_MIN_REDUCTION: f64 = 2.0;
 
 /// The (1 + p) scaling at phi > 0, which the paper assumes without test (issue 3), measured
 /// with sweeps through the wet topological changes: three 40-bubble foams (hexagons 4 x 4,
-/// p = 0; Poisson cells, p = 0.032; lognormal 0.7, p = 0.048) at theta = 6.26 deg swept from
+/// p = 0; Poisson cells, p = 0.032; lognormal 1.0, p = 0.094) at theta = 6.26 deg swept from
 /// 0.001 to 0.09 (`harness::wet_report::wet_collapse`, which the report runs at 100 bubbles
-/// with five foams). Measured: the factor does **not** narrow the spread at 0.03 and 0.06
-/// (0.0207 -> 0.0277, 0.0228 -> 0.0265) and does at 0.09 (0.0350 -> 0.0205): on these
-/// foams the collapse at phi > 0 is no better than the dry one (spread 0.046 at 400
-/// bubbles). Pinned: each spread within `SPREAD_TOL` (the dry gate's band) of its measured
-/// value, so a change in the wet physics or events that moves the collapse trips it.
+/// with five foams, p up to 0.14: reductions 3.5, 4.9, 7.0). Measured here: spreads of E/N
+/// 0.0700, 0.0781, 0.0825 at 0.03, 0.06, 0.09 become 0.0278, 0.0266, 0.0206 with the factor:
+/// it works at phi > 0 at least as well as dry, and better as phi grows; what is left is
+/// mostly the hexagons sitting ~3 % below the disordered foams (as dry). Pinned: each spread
+/// within `SPREAD_TOL` (the dry gate's band) of its measured value, and the reduction at
+/// least `WET_MIN_REDUCTION`.
 #[test]
 fn wet_scaling_collapse_is_measured() {
     faer::set_global_parallelism(faer::Par::Seq);
@@ -510,5 +514,6 @@ fn wet_scaling_collapse_is_measured() {
         eprintln!("phi {}: spread {a:.4} -> {b:.4}", [0.03, 0.06, 0.09][k]);
         assert!((a - WET_RAW_SPREAD[k]).abs() <= SPREAD_TOL, "raw spread {a} at {k}");
         assert!((b - WET_SCALED_SPREAD[k]).abs() <= SPREAD_TOL, "scaled spread {b} at {k}");
+        assert!(a / b >= WET_MIN_REDUCTION, "reduction {} at {k}", a / b);
     }
 }
