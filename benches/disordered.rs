@@ -66,14 +66,17 @@ fn dry_relaxation(c: &mut Criterion) {
 /// decorated at phi = 0.001 (theta = 6.26 deg) and solved there with events, then moved to
 /// phi = 0.002 by [`wetfoam::sweep::sweep`] (one step: box growth, solve, events located by
 /// bisection). Setup (relaxation, decoration, first solve) is outside the timed region.
-/// Measured (one run, loaded machine): N = 100: 46 ms; N = 400: 5.3 s (the step meets
-/// vanishing films: bisection, merges undone, holds); N = 1500: the start does not solve.
+/// Measured medians (one run each): N = 100: 0.85 s, N = 400: 10.4 s with the one-at-a-time
+/// merges (December 2026; before them 46 ms and 5.3 s): this step's vanishing films are all
+/// held in the end, and each hold now costs a merge tried with a converged solve (the old
+/// merges failed fast mid-solve but then stopped the sweeps at 0.014-0.033). N = 1500 is opt-in (`WETFOAM_BENCH_LARGE=1`): its start at 0.001, with its
+/// events, did not finish within 200 s (measured with `wetfoam sweep`, December 2026).
 fn sweep_step(c: &mut Criterion) {
     use wetfoam::sweep::{self, SweepParams};
     faer::set_global_parallelism(faer::Par::Seq);
-    let mut sizes = vec![100usize, 400, 1500];
+    let mut sizes = vec![100usize, 400];
     if std::env::var_os("WETFOAM_BENCH_LARGE").is_some() {
-        sizes.extend([4000, 10_000]);
+        sizes.push(1500);
     }
     let theta = 6.26_f64.to_radians();
     let t = Tensions::from_theta(theta);

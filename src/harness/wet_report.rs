@@ -622,6 +622,47 @@ factor (1 + p). Dry, at 400 bubbles, the factor cuts the spread of E sqrt<R^2> 2
     }
 }
 
+/// One row per merge of `almost_detached`: films left, converged, iterations, certified,
+/// valid, max area error, widest half-angle.
+type DetachRow = (usize, bool, usize, bool, bool, Real, Real);
+
+/// The gate's almost-detached bubble (`tests/gate/events.rs`), as report rows.
+fn almost_detached() -> Result<Vec<DetachRow>, String> {
+    use crate::network::{merge, EdgeId, EdgeKind, FaceId};
+    use crate::solver::{self, validity, SolverParams};
+    let th = 10.0_f64.to_radians();
+    let phi = 0.5 * (theory::phi0(th) + theory::phim(th));
+    let mut net =
+        super::princen::solve(10.0, phi, 4, None).ok_or("the 4 x 4 lattice did not solve")?.network;
+    net.bubbles_first();
+    let t = Tensions::from_theta(th);
+    let bubble = FaceId(0);
+    let mut rows = Vec::new();
+    for k in 0..5 {
+        let film = (0..net.n_edges() as u32)
+            .map(EdgeId)
+            .find(|&e| {
+                net.edge_kind(e) == EdgeKind::Film
+                    && (net.face(e.half(0)) == bubble || net.face(e.half(1)) == bubble)
+            })
+            .ok_or("no film left")?;
+        merge::wet_merge(&mut net, film, 0.0).map_err(|e| e.to_string())?;
+        let mut w = net.clone();
+        let rep = solver::minimise(&mut w, &t, &SolverParams::default());
+        let widest = w.edges.iter().map(|e| e.alpha.abs()).fold(0.0, Real::max);
+        rows.push((
+            5 - k,
+            rep.converged(),
+            rep.iterations,
+            rep.certified(),
+            validity::check(&w).is_valid(),
+            rep.max_area_error,
+            widest,
+        ));
+    }
+    Ok(rows)
+}
+
 /// Stiff disordered cases of issue 5: bubble areas differing 100-fold (dry, and wet at a tiny
 /// liquid fraction) and, in the full report, the 10^4-bubble dry relaxation.
 pub fn stiff(opts: &ReportOptions) -> Section {
@@ -696,11 +737,52 @@ fixed-topology solve).\n\n| case | converged | certified | valid | iterations | 
             }
         }
     }
+    // Arcs of more than a semicircle: one bubble of the 4 x 4 lattice (theta = 10 deg, halfway
+    // between phi0 and phim) loses five of its six films by merges, with a solve after each.
+    let _ = writeln!(
+        body,
+        "\n**Arcs beyond a semicircle (a bubble almost detached).** One bubble of the 4 x 4 \
+lattice at theta = 10 deg, halfway between phi0 and phim, loses its films one by one (merges \
+with exact areas), each followed by a solve from there.\n\n| films left | converged | \
+iterations | certified | valid | max area error | widest side half-angle (rad) |\n|---|---|---|---|---|---|---|"
+    );
+    match almost_detached() {
+        Ok(rows) => {
+            for r in &rows {
+                let _ = writeln!(
+                    body,
+                    "| {} | {} | {} | {} | {} | {} | {:.3} |",
+                    r.0,
+                    r.1,
+                    r.2,
+                    r.3,
+                    r.4,
+                    super::report::e(r.5),
+                    r.6
+                );
+                ok &= r.1 && r.4;
+            }
+            if let Some(last) = rows.last() {
+                let _ = writeln!(
+                    body,
+                    "\nWith one film left the side is an arc of half-angle {:.3} rad ({:.0} deg of \
+turning: beyond a semicircle); that state is converged and valid but not certified (its margin \
+fails: a soft mode of the nearly free bubble).",
+                    last.6,
+                    2.0 * last.6.to_degrees()
+                );
+            }
+        }
+        Err(e) => {
+            ok = false;
+            let _ = writeln!(body, "| failed: {e} | | | | | | |");
+        }
+    }
     Section {
         name: "stiff-disordered",
         title: "Stiff disordered cases".into(),
         verdict: if ok { Verdict::Pass } else { Verdict::Fail },
-        headline: "100-fold areas and large N, dry: certified minima; wet 100-fold at fixed topology: films vanish".into(),
+        headline: "100-fold areas and large N, dry: certified minima; wet 100-fold at fixed topology: films vanish; arcs beyond a semicircle converge".into(),
         tolerance: "certified".into(),
         body,
         seconds: t0.elapsed().as_secs_f64(),
