@@ -66,10 +66,10 @@ fn dry_relaxation(c: &mut Criterion) {
 /// decorated at phi = 0.001 (theta = 6.26 deg) and solved there with events, then moved to
 /// phi = 0.002 by [`wetfoam::sweep::sweep`] (one step: box growth, solve, events located by
 /// bisection). Setup (relaxation, decoration, first solve) is outside the timed region.
-/// Measured medians (one run each): N = 100: 0.85 s, N = 400: 10.4 s with the one-at-a-time
-/// merges (December 2026; before them 46 ms and 5.3 s): this step's vanishing films are all
-/// held in the end, and each hold now costs a merge tried with a converged solve (the old
-/// merges failed fast mid-solve but then stopped the sweeps at 0.014-0.033). N = 1500 is opt-in (`WETFOAM_BENCH_LARGE=1`): its start at 0.001, with its
+/// Measured medians (one run): N = 100: 0.31 s, N = 400: 11.8 s with the one-at-a-time merges
+/// (December 2026; before them 46 ms and 5.3 s): this step's vanishing films are all held in
+/// the end, and each hold now costs a merge tried with a converged solve (the old merges
+/// failed fast mid-solve but then stopped the sweeps at 0.014-0.033). N = 1500 is opt-in (`WETFOAM_BENCH_LARGE=1`): its start at 0.001, with its
 /// events, did not finish within 200 s (measured with `wetfoam sweep`, December 2026).
 fn sweep_step(c: &mut Criterion) {
     use wetfoam::sweep::{self, SweepParams};

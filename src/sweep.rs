@@ -677,7 +677,10 @@ pub fn sweep(
             set_liquid_fraction(net, phi);
             let report = minimise(net, tensions, &params.solver);
             EventSolve { report, events: EventCounts::default(), error: None }
-        } else if k == params.start_index {
+        } else if k == 0 {
+            // The first step solves the start where it is; every later one (also the first of
+            // a resumed sweep, whose state is step `start_index - 1`'s) moves there by
+            // `advance`, so a resumed sweep takes the same path as an uninterrupted one.
             set_liquid_fraction(net, phi);
             solve_with_events(net, tensions, &params.solver, &ev)
         } else {

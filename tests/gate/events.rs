@@ -586,3 +586,41 @@ fn disordered_trends() {
     }
     assert!(ends[0] >= ends[1] + MEAN_GAP, "<A_pb>/pred at 0.25: {ends:?}");
 }
+
+/// A sweep resumed from a saved step (`SweepParams::start_index`, as `wetfoam sweep --resume`
+/// does) takes the same path as the uninterrupted one through steps with events: every row
+/// after the resume point is identical bit for bit (but its wall time). The resume point is
+/// chosen just before a step with merges. (Measured: before this test, the first resumed step
+/// was solved in place instead of advanced with bisection, and diverged at such steps.)
+#[test]
+fn resumed_sweep_with_events_matches_the_uninterrupted_one() {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let theta = 15.9;
+    let t = Tensions::from_theta(f64::to_radians(theta));
+    let params =
+        SweepParams { phi_start: 0.001, phi_end: 0.07, step: 0.002, ..SweepParams::default() };
+    let mut net = decorated(40, 1, theta, 0.001);
+    let mut rows = Vec::new();
+    let mut states = Vec::new();
+    let stop = sweep::sweep(&mut net, &t, &params, |r, n| {
+        rows.push(r.clone());
+        states.push(n.clone());
+    });
+    assert_eq!(stop, SweepStop::Completed);
+    let k = rows.iter().position(|r| r.step > 0 && r.merges > 0).expect("a step with merges") - 1;
+    let mut resumed = states[k].clone();
+    let mut again = Vec::new();
+    let p = SweepParams { start_index: k + 1, ..params.clone() };
+    let stop = sweep::sweep(&mut resumed, &t, &p, |r, _| again.push(r.clone()));
+    assert_eq!(stop, SweepStop::Completed);
+    let key = |r: &sweep::SweepRow| {
+        let mut v = serde_json::to_value(r).expect("row");
+        v.as_object_mut().expect("object").remove("wall_time_s");
+        v
+    };
+    assert_eq!(again.len(), rows.len() - k - 1);
+    for (a, b) in rows[k + 1..].iter().zip(&again) {
+        assert_eq!(key(a), key(b), "step {}", a.step);
+    }
+    assert!(again[0].merges > 0, "the first resumed step has merges");
+}
