@@ -257,7 +257,9 @@ impl Default for EventParams {
 /// A film held because its bubbles cycled stays at least this many `L_c` long.
 pub const HOLD_FACTOR: Real = 2.0;
 
-/// A pair of bubbles split apart more often than this within one solve is a cycle.
+/// A pair of bubbles split apart more often than this within one solve has its film held
+/// (measured: theta = 2.56 deg, 100 bubbles, stopped at phi = 0.173 with a cycle before; with
+/// the hold it ran on to 0.25); a held pair that still cycles is a [`TopologyError::Cycle`].
 pub const MAX_CYCLES: usize = 3;
 
 /// Largest number of events within one solve before giving up.
@@ -442,8 +444,17 @@ pub fn solve_with_events(
                     let n = split_pairs.entry(key).or_insert(0);
                     *n += 1;
                     if *n > MAX_CYCLES {
-                        let error = TopologyError::Cycle { a: key[0], b: key[1], times: *n };
-                        return done(rep, events, Some(error));
+                        if net.held_films.contains(&key) {
+                            let error = TopologyError::Cycle { a: key[0], b: key[1], times: *n };
+                            return done(rep, events, Some(error));
+                        }
+                        // The pair goes on splitting apart and merging again: hold the film
+                        // the split just made (two borders touching at a point).
+                        if trace {
+                            eprintln!("bubbles {key:?}: split {n} times in one solve; held");
+                        }
+                        net.held_films.push(key);
+                        events.holds += 1;
                     }
                 }
                 Err(e) => {
