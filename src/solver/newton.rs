@@ -173,23 +173,24 @@ fn collapsing_films(
 /// Largest step fraction in `(0, 1]` that keeps every chord from collapsing or turning too
 /// far ([`chord_limit`]) and every half-angle inside `(-pi, pi)`.
 ///
-/// Films held at a floor (`held`) are exempt from the chord limit: the floor keeps them from
-/// collapsing, and a held film of length ~ `L_c` turning under a foam-scale step would
-/// otherwise hold every step to ~ `L_c` (measured on disordered sweeps: steps of 1e-3).
+/// Films held at a floor (`floored`, by edge) are exempt from the chord limit: the floor
+/// keeps them from collapsing, and a held film of length ~ `L_c` turning under a foam-scale
+/// step would otherwise hold every step to ~ `L_c` (measured on disordered sweeps: steps of
+/// 1e-3).
 fn step_guard(
     net: &Network,
     dofs: &Dofs,
     z: &[Real],
     dz: &[Real],
     params: &SolverParams,
-    held: &[u32],
+    floored: &[bool],
 ) -> Real {
     let mut t: Real = 1.0;
     let d = |v: Option<usize>| {
         v.map_or(nalgebra::Vector2::zeros(), |i| nalgebra::Vector2::new(dz[i], dz[i + 1]))
     };
     for (e, ed) in net.edges.iter().enumerate() {
-        if !held.contains(&(e as u32)) {
+        if !floored[e] {
             let c = net.edge_chord(crate::network::EdgeId(e as u32));
             let dc = d(dofs.vertex[ed.head.idx()]) - d(dofs.vertex[ed.tail.idx()]);
             t = t.min(chord_limit(&c, &dc, params.max_chord_change));
@@ -498,6 +499,13 @@ pub fn minimise_with(
     let mut last_release = 0usize;
     let mut reheld: std::collections::BTreeMap<u32, usize> = Default::default();
     let mut holds = params.hold_films.clone();
+    // `is_held[e]`: film `e` is in `holds` (exempt from the film stop).
+    let mut is_held = vec![false; net.n_edges()];
+    for &(e, _) in &holds {
+        if let Some(h) = is_held.get_mut(e as usize) {
+            *h = true;
+        }
+    }
     let mut asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
     loop {
         // Hold arcs that are about to touch at a vertex (a border corner closing into a cusp
@@ -668,14 +676,14 @@ pub fn minimise_with(
         let merit0 = asm.energy + mu * l1(&cons.viol);
         let slope: Real =
             asm.grad.iter().zip(&dz).map(|(g, d)| g * d).sum::<Real>() - mu * l1(&cons.viol);
-        let held: Vec<u32> = contacts
-            .iter()
-            .filter_map(|c| match c {
-                Contact::FilmFloor { edge, .. } => Some(edge.0),
-                _ => None,
-            })
-            .collect();
-        let t_guard = step_guard(net, &dofs, &z, &dz, params, &held);
+        // `floored[e]`: film `e`'s floor is an active contact.
+        let mut floored = vec![false; net.n_edges()];
+        for c in &contacts {
+            if let Contact::FilmFloor { edge, .. } = c {
+                floored[edge.idx()] = true;
+            }
+        }
+        let t_guard = step_guard(net, &dofs, &z, &dz, params, &floored);
         if params.collapse_stop > 0.0 && t_guard < super::COLLAPSE_STEP {
             let edges = collapsing_films(net, &dofs, &films, &dz, params);
             if !edges.is_empty() {
@@ -775,17 +783,18 @@ pub fn minimise_with(
             // is held again (below), not stopped at.
             if params.hold_new_films > 0.0 {
                 for &e in &films {
-                    if !holds.iter().any(|&(h, _)| h == e)
+                    if !is_held[e as usize]
                         && net.edge_chord(crate::network::EdgeId(e)).norm() < params.film_stop
                     {
                         holds.push((e, params.hold_new_films));
+                        is_held[e as usize] = true;
                         report.new_holds.push(e);
                     }
                 }
             }
             let shortest = films
                 .iter()
-                .filter(|&&e| !holds.iter().any(|&(h, _)| h == e))
+                .filter(|&&e| !is_held[e as usize])
                 .map(|&e| (e, net.edge_chord(crate::network::EdgeId(e)).norm()))
                 .min_by(|a, b| a.1.total_cmp(&b.1));
             if let Some((edge, length)) = shortest {
@@ -798,17 +807,16 @@ pub fn minimise_with(
         }
         // Released floors whose film shrank back below its length: hold again (and for good
         // after REHOLD_LIMIT times: the multiplier test at a stall is then not to be trusted).
+        // (Each film is in `holds` once, and the line search adds no floors: `floored`, of the
+        // contacts before the step, says which are active.)
         for &(edge, length) in &holds {
             let e = crate::network::EdgeId(edge);
-            let c = Contact::FilmFloor { edge: e, length };
             if (edge as usize) < net.n_edges()
+                && !floored[edge as usize]
                 && net.edge_chord(e).norm() < length
-                && !contacts.contains(&c)
-                && !new_contacts.contains(&c)
             {
-                let n = reheld.entry(edge).or_insert(0);
-                *n += 1;
-                new_contacts.push(c);
+                *reheld.entry(edge).or_insert(0) += 1;
+                new_contacts.push(Contact::FilmFloor { edge: e, length });
             }
         }
         for c in new_contacts.drain(..) {
