@@ -83,10 +83,6 @@ pub struct SweepParams {
     /// At a converged state, split where two sides come closer than this, in units of `L_c`
     /// (default 0: only where they cross).
     pub split_gap_factor: Real,
-    /// Every this many steps the held films are let go (those that can merge by now do, the
-    /// others are held again); 0: never (the default: measured on 100-bubble foams at
-    /// phi < 0.05, no held film could merge and the retries cost 10x the sweep).
-    pub release_interval: usize,
     /// Stop with [`SweepStop::TimeLimit`] after the first step that ends past this many
     /// seconds of wall time (0: no limit, the default).
     pub time_limit_s: Real,
@@ -110,7 +106,6 @@ impl Default for SweepParams {
             split_film_factor: 3.0,
             merge_neck_factor: 0.0,
             split_gap_factor: 0.0,
-            release_interval: 0,
             time_limit_s: 0.0,
             // Films held at or merged near L_c put the round-off floor of the forces at
             // eps X / L_c ~ 1e-11 (box X ~ 10) to 4e-11 (1500 bubbles): a sweep asks for
@@ -321,15 +316,27 @@ fn with_holds(
     p
 }
 
-/// Drop the holds of films that have grown past their floor (released by the solver).
-fn release_grown(net: &mut Network, lc: Real) {
+/// Keep only the bubble pairs of `keys` whose films are still at their floor: drop those
+/// with no film left or with a film grown past it (released by the solver).
+fn keep_at_floor(net: &Network, lc: Real, keys: &mut Vec<[u32; 2]>) {
     let floor = HOLD_FACTOR * lc * (1.0 + 1e-6);
-    let grown: Vec<[u32; 2]> = (0..net.n_edges() as u32)
-        .map(EdgeId)
-        .filter(|&e| net.edge_kind(e) == EdgeKind::Film && net.edge_chord(e).norm() > floor)
-        .map(|e| pair_of(net, e))
-        .collect();
-    net.held_films.retain(|k| !grown.contains(k));
+    let (mut present, mut grown) = (Vec::new(), Vec::new());
+    for e in (0..net.n_edges() as u32).map(EdgeId) {
+        if net.edge_kind(e) == EdgeKind::Film {
+            present.push(pair_of(net, e));
+            if net.edge_chord(e).norm() > floor {
+                grown.push(pair_of(net, e));
+            }
+        }
+    }
+    keys.retain(|k| present.contains(k) && !grown.contains(k));
+}
+
+/// Drop the holds of films that have grown past their floor (see [`keep_at_floor`]).
+fn release_grown(net: &mut Network, lc: Real) {
+    let mut held = std::mem::take(&mut net.held_films);
+    keep_at_floor(net, lc, &mut held);
+    net.held_films = held;
 }
 
 /// Solve at the current box, making every event the solve meets, until a clean state (see
@@ -354,16 +361,14 @@ pub fn solve_with_events(
     let trace = std::env::var_os("WETFOAM_TRACE_EVENTS").is_some();
     let mut events = EventCounts::default();
     let mut split_pairs: std::collections::BTreeMap<[u32; 2], usize> = Default::default();
-    let mut restops: std::collections::BTreeMap<[u32; 2], usize> = Default::default();
     // Films that fell below L_c in this solve, held at their floors until they are merged.
     let mut candidates: Vec<[u32; 2]> = Vec::new();
     // The merge being tried: its pair and the state, counts and candidates before it.
     let mut trying: Option<Tried> = None;
     let done = |rep, events, error| EventSolve { report: rep, events, error };
     loop {
-        if ev.deadline.is_some_and(|d| Instant::now() > d) {
-            let report = minimise(net, tensions, &SolverParams { max_iterations: 0, ..p.clone() });
-            return EventSolve { report, events, error: Some(TopologyError::TimeLimit) };
+        if let Some(out) = time_up(ev.deadline, net, tensions, &p, events) {
+            return out;
         }
         let sp = with_holds(net, &p, lc, &candidates);
         let rep = minimise(net, tensions, &sp);
@@ -374,7 +379,7 @@ pub fn solve_with_events(
             }
         }
         release_grown(net, lc);
-        drop_grown(net, lc, &mut candidates);
+        keep_at_floor(net, lc, &mut candidates);
         if trace {
             eprintln!(
                 "solve: {:?} ({} it), {} held, {} candidates",
@@ -387,33 +392,15 @@ pub fn solve_with_events(
         if events.total() >= ev.max_events {
             return done(rep, events, Some(TopologyError::TooMany { max: ev.max_events }));
         }
-        let failed = !matches!(
-            rep.termination,
-            solver::Termination::Converged | solver::Termination::FilmBelowCritical { .. }
-        );
-        if failed {
+        // (With `hold_new_films` the solver holds a vanishing film instead of stopping: a solve
+        // either converges or fails.)
+        if !rep.converged() {
             // The merge being tried has no equilibrium to reach: undo it, hold its film.
             if let Some(t) = trying.take() {
                 undo_merge(net, &mut events, &mut candidates, t, trace, "the solve failed");
                 continue;
             }
             return done(rep, events, None);
-        }
-        if let solver::Termination::FilmBelowCritical { edge, .. } = rep.termination {
-            let key = pair_of(net, EdgeId(edge));
-            if candidates.contains(&key) || net.held_films.contains(&key) {
-                // A held film whose floor the solver released (its multiplier said it
-                // would lengthen) and which then shrank again: hold it again, a few times.
-                let n = restops.entry(key).or_insert(0);
-                *n += 1;
-                if *n > MAX_CYCLES {
-                    let error = TopologyError::Cycle { a: key[0], b: key[1], times: *n };
-                    return done(rep, events, Some(error));
-                }
-            } else {
-                candidates.push(key);
-            }
-            continue;
         }
         // Converged. Crossing sides first: split them.
         let contacts = split::side_contacts(net, ev.split_gap_factor * lc + Real::MIN_POSITIVE);
@@ -520,6 +507,21 @@ pub fn solve_with_events(
     }
 }
 
+/// Past `deadline`: the [`TopologyError::TimeLimit`] outcome, with a report of the state as it
+/// is (no iteration).
+fn time_up(
+    deadline: Option<Instant>,
+    net: &mut Network,
+    tensions: &Tensions,
+    params: &SolverParams,
+    events: EventCounts,
+) -> Option<EventSolve> {
+    deadline.filter(|&d| Instant::now() > d).map(|_| {
+        let report = minimise(net, tensions, &SolverParams { max_iterations: 0, ..params.clone() });
+        EventSolve { report, events, error: Some(TopologyError::TimeLimit) }
+    })
+}
+
 /// A merge being tried: its bubble pair and what came before it.
 struct Tried {
     key: [u32; 2],
@@ -565,12 +567,6 @@ fn film_of(net: &Network, key: [u32; 2]) -> Option<EdgeId> {
     (0..net.n_edges() as u32)
         .map(EdgeId)
         .find(|&e| net.edge_kind(e) == EdgeKind::Film && pair_of(net, e) == key)
-}
-
-/// Drop the candidates whose film has gone or grown past its floor.
-fn drop_grown(net: &Network, lc: Real, candidates: &mut Vec<[u32; 2]>) {
-    let floor = HOLD_FACTOR * lc * (1.0 + 1e-6);
-    candidates.retain(|&k| film_of(net, k).is_some_and(|e| net.edge_chord(e).norm() <= floor));
 }
 
 /// A fixed-topology solve with event detection: clean iff converged with no film or side
@@ -629,13 +625,8 @@ fn advance(
     let mut total = EventCounts::default();
     let mut phi_lo = liquid_fraction(net);
     for _ in 0..ev.max_events {
-        if deadline.is_some_and(|d| Instant::now() > d) {
-            let report = minimise(
-                net,
-                tensions,
-                &SolverParams { max_iterations: 0, ..params.solver.clone() },
-            );
-            return EventSolve { report, events: total, error: Some(TopologyError::TimeLimit) };
+        if let Some(out) = time_up(deadline, net, tensions, &params.solver, total) {
+            return out;
         }
         let mut trial = net.clone();
         set_liquid_fraction(&mut trial, phi_to);
@@ -695,26 +686,7 @@ pub fn sweep(
             set_liquid_fraction(net, phi);
             solve_with_events(net, tensions, &params.solver, &ev)
         } else {
-            let mut out = advance(net, tensions, params, phi, deadline);
-            if out.clean()
-                && params.release_interval > 0
-                && k % params.release_interval == 0
-                && !net.held_films.is_empty()
-            {
-                // Let the held films go: those whose merge has become possible merge, the
-                // others come back held.
-                let mut trial = net.clone();
-                trial.held_films.clear();
-                let tried = solve_with_events(&mut trial, tensions, &params.solver, &ev);
-                if tried.clean() && validity::check(&trial).is_valid() {
-                    *net = trial;
-                    let mut events = out.events;
-                    events.add(&tried.events);
-                    events.holds = tried.events.holds;
-                    out = EventSolve { events, ..tried };
-                }
-            }
-            out
+            advance(net, tensions, params, phi, deadline)
         };
         let rep = &out.report;
         let val = validity::check(net);
