@@ -552,7 +552,7 @@ pub fn surface_evolver_points(theta: Real, phi: Real, n_bubbles: usize) -> Vec<S
 fn work_precision_section(opts: &ReportOptions) -> Section {
     let quick = opts.quick;
     let t0 = Instant::now();
-    let mut wp_plots: Vec<(usize, Vec<WorkPoint>, Vec<SePoint>)> = Vec::new();
+    let mut wp_plots: Vec<WorkDiagram> = Vec::new();
     let (theta, phi) = (6.26, 0.03);
     let mut body = format!(
         "Error `|E/E_P - 1|` against wall time at theta = {theta} deg, phi = {phi}, from a 5 % \
@@ -567,19 +567,15 @@ their perturbation: border corners moved by up to 5 % of the dry film length).\n
         }
         let pts = work_precision(cells, theta, phi, quick);
         let _ = writeln!(body, "\n**{nb} bubbles** ({cells} x {cells})\n\n| method | setting | iterations | time (s) | error |\n|---|---|---|---|---|");
-        for p in &pts {
-            let _ = writeln!(
-                body,
-                "| {} | {} | {} | {:.2e} | {} |",
-                p.method,
-                p.setting,
-                p.iterations,
-                p.seconds,
-                e(p.error)
-            );
-        }
+        work_rows(&mut body, &pts);
         let se = surface_evolver_points(theta, phi, nb);
-        wp_plots.push((nb, pts.clone(), se.clone()));
+        wp_plots.push(WorkDiagram {
+            name: format!("work-precision-{nb}"),
+            what: format!("{nb} bubbles, theta = {theta} deg, phi = {phi}"),
+            y_label: "|E / E_Princen - 1|",
+            pts,
+            se: se.clone(),
+        });
         // Summarise SE: for each method, the last point and the first reaching 1e-9.
         for method in ["g", "g+seek"] {
             let pts: Vec<_> = se.iter().filter(|p| p.0 == method).collect();
@@ -608,30 +604,21 @@ their perturbation: border corners moved by up to 5 % of the dry film length).\n
         match work_precision_disordered(quick) {
             Ok((pts, exact)) => {
                 let _ = writeln!(body, "\n**One disordered sweep step** (100 bubbles: a relaxed Poisson-Voronoi foam, seed 1, decorated at phi = 0.001 and solved there, theta = 6.26 deg; error against a Newton solve to 1e-13, E/N = {exact:.15}; no Surface Evolver points)\n\n| method | setting | iterations | time (s) | error |\n|---|---|---|---|---|");
-                for p in &pts {
-                    let _ = writeln!(
-                        body,
-                        "| {} | {} | {} | {:.2e} | {} |",
-                        p.method,
-                        p.setting,
-                        p.iterations,
-                        p.seconds,
-                        e(p.error)
-                    );
-                }
-                wp_plots.push((100, pts, Vec::new()));
+                work_rows(&mut body, &pts);
+                wp_plots.push(WorkDiagram {
+                    name: "work-precision-100".into(),
+                    what: "a 100-bubble disordered foam, theta = 6.26 deg, phi = 0.001".into(),
+                    y_label: "|E / E_ref - 1|",
+                    pts,
+                    se: Vec::new(),
+                });
             }
             Err(why) => {
                 let _ = writeln!(body, "\n**One disordered sweep step**: not measured: {why}\n");
             }
         }
     }
-    for (nb, pts, se) in &wp_plots {
-        let what = if se.is_empty() && *nb == 100 {
-            "a 100-bubble disordered foam, theta = 6.26 deg, phi = 0.001".to_string()
-        } else {
-            format!("{nb} bubbles, theta = {theta} deg, phi = {phi}")
-        };
+    for WorkDiagram { name, what, y_label, pts, se } in &wp_plots {
         let series = |m: &str| -> Vec<(Real, Real)> {
             pts.iter()
                 .filter(|p| p.method.starts_with(m))
@@ -643,7 +630,7 @@ their perturbation: border corners moved by up to 5 % of the dry film length).\n
         };
         let plot = svg::Plot::new(format!("Error against run time, {what}"))
             .x_label("wall / CPU time (s)")
-            .y_label(if se.is_empty() { "|E / E_ref - 1|" } else { "|E / E_Princen - 1|" })
+            .y_label(*y_label)
             .x_log(true)
             .y_log(true)
             .series(svg::Series::line_markers(
@@ -659,9 +646,10 @@ their perturbation: border corners moved by up to 5 % of the dry film length).\n
             .series(svg::Series::line("Surface Evolver g", se_series("g")))
             .series(svg::Series::line("Surface Evolver g + hessian_seek", se_series("g+seek")))
             .legend(svg::Legend::TopRight);
-        let name = format!("work-precision-{nb}.svg");
-        if write_figure(&opts.out_dir, &name, &plot.to_svg(720.0, 480.0)).is_ok() {
-            let _ = writeln!(body, "\n![work-precision {nb}](validation/figures/{name})\n");
+        let file = format!("{name}.svg");
+        if write_figure(&opts.out_dir, &file, &plot.to_svg(720.0, 480.0)).is_ok() {
+            let alt = name.replacen("precision-", "precision ", 1);
+            let _ = writeln!(body, "\n![{alt}](validation/figures/{file})\n");
         }
     }
     Section {
@@ -672,6 +660,31 @@ their perturbation: border corners moved by up to 5 % of the dry film length).\n
         tolerance: "–".into(),
         body,
         seconds: t0.elapsed().as_secs_f64(),
+    }
+}
+
+/// One work-precision diagram: figure name, what it shows, its error axis, our points and
+/// Surface Evolver's.
+struct WorkDiagram {
+    name: String,
+    what: String,
+    y_label: &'static str,
+    pts: Vec<WorkPoint>,
+    se: Vec<SePoint>,
+}
+
+/// The rows of a work-precision table: method, setting, iterations, time, error.
+fn work_rows(body: &mut String, pts: &[WorkPoint]) {
+    for p in pts {
+        let _ = writeln!(
+            body,
+            "| {} | {} | {} | {:.2e} | {} |",
+            p.method,
+            p.setting,
+            p.iterations,
+            p.seconds,
+            e(p.error)
+        );
     }
 }
 

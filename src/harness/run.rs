@@ -181,6 +181,14 @@ pub fn perturb_start(scene: &Scene, net: &mut Network) {
     }
 }
 
+/// The start of a sweep: the scene built at its `phi` and perturbed as it says (the
+/// ordered-instability protocol: a lattice displaced just above phi0), not solved.
+pub fn sweep_start(scene: &Scene) -> Result<Network, String> {
+    let mut net = build(scene)?;
+    perturb_start(scene, &mut net);
+    Ok(net)
+}
+
 /// Build, perturb and solve a scene.
 pub fn run(scene: &Scene) -> Result<RunOutcome, String> {
     let t0 = Instant::now();

@@ -162,12 +162,8 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
         None => {
             let mut sc = job.scene.clone();
             sc.phi = Some(job.params.phi_start);
-            let mut net = run::build(&sc)
-                .map_err(|e| SweepError::Failed(format!("{}: {e}", job.scene.file)))?;
-            // The scene's perturbation applies at the start (the ordered-instability
-            // protocol: a lattice displaced just above phi0).
-            run::perturb_start(&sc, &mut net);
-            net
+            run::sweep_start(&sc)
+                .map_err(|e| SweepError::Failed(format!("{}: {e}", job.scene.file)))?
         }
     };
     let params = SweepParams { start_index, ..job.params.clone() };

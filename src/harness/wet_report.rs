@@ -49,8 +49,7 @@ fn sweep_scene_with_states(
     let mut sets = sets.to_vec();
     sets.push(format!("physics.phi={}", params.phi_start));
     let sc = scene_with(name, &sets)?;
-    let mut net = run::build(&sc)?;
-    run::perturb_start(&sc, &mut net);
+    let mut net = run::sweep_start(&sc)?;
     let t = Tensions::from_theta(sc.theta());
     let t0 = Instant::now();
     let mut rows = Vec::new();
@@ -267,14 +266,9 @@ the end | E/N at 0.14 | homogeneous E/N | E(phi0)/N | stop | time (s) |\n|---|--
 /// The paper's five PB tensions (2 gamma_f = 1): theta = 2.6 to 15.9 deg.
 pub const PAPER_GAMMAS: [Real; 5] = [0.5005, 0.501, 0.503, 0.507, 0.52];
 
-/// Least-squares fit `ln y = a + b x`: `(b, r^2)`.
-pub fn exp_fit(points: &[(Real, Real)]) -> (Real, Real) {
-    let pts: Vec<(Real, Real)> =
-        points.iter().filter(|p| p.1 > 0.0).map(|&(x, y)| (x, y.ln())).collect();
+/// Least-squares line `y = a + b x` through `pts`: `(b, r^2)`.
+pub fn linear_fit(pts: &[(Real, Real)]) -> (Real, Real) {
     let n = pts.len() as Real;
-    if n < 3.0 {
-        return (Real::NAN, Real::NAN);
-    }
     let (mx, my) =
         (pts.iter().map(|p| p.0).sum::<Real>() / n, pts.iter().map(|p| p.1).sum::<Real>() / n);
     let sxx: Real = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
@@ -284,7 +278,17 @@ pub fn exp_fit(points: &[(Real, Real)]) -> (Real, Real) {
     (b, if syy > 0.0 { b * sxy / syy } else { 1.0 })
 }
 
-/// The row nearest to `phi`.
+/// Least-squares fit `ln y = a + b x` over the points with `y > 0`: `(b, r^2)` (NaN with
+/// fewer than 3).
+pub fn exp_fit(points: &[(Real, Real)]) -> (Real, Real) {
+    let pts: Vec<(Real, Real)> =
+        points.iter().filter(|p| p.1 > 0.0).map(|&(x, y)| (x, y.ln())).collect();
+    if pts.len() < 3 {
+        return (Real::NAN, Real::NAN);
+    }
+    linear_fit(&pts)
+}
+
 /// The row at `phi` (within 1e-6), if the sweep got there.
 fn row_at(rows: &[SweepRow], phi: Real) -> Option<&SweepRow> {
     rows.iter().find(|r| (r.phi - phi).abs() < 1e-6)
@@ -297,11 +301,7 @@ fn energy_slope(rows: &[SweepRow], lo: Real, hi: Real) -> Real {
         .filter(|r| r.phi >= lo - 1e-9 && r.phi <= hi + 1e-9)
         .map(|r| (r.phi, r.energy_per_bubble))
         .collect();
-    let n = pts.len() as Real;
-    let mx = pts.iter().map(|p| p.0).sum::<Real>() / n;
-    let my = pts.iter().map(|p| p.1).sum::<Real>() / n;
-    let sxx: Real = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-    pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<Real>() / sxx
+    linear_fit(&pts).0
 }
 
 /// Sweeps of decorated disordered foams at the paper's contact angles (and theta = 0):

@@ -160,13 +160,19 @@ pub fn normal_solve(
         out_ptr.push(out_rows.len());
     }
     let symbolic = SymbolicSparseColMat::new_checked(m, m, out_ptr, None, out_rows);
-    let a = SparseColMat::new(symbolic, out_vals);
+    cholesky_solve(&SparseColMat::new(symbolic, out_vals), b)
+}
+
+/// Solve `A x = b` by sparse Cholesky of the lower triangle of `A` (`b`: its first
+/// `a.nrows()` entries).
+fn cholesky_solve(a: &SparseColMat<usize, Real>, b: &[Real]) -> Result<Vec<Real>, LinalgError> {
+    let n = a.nrows();
     let llt = a
         .sp_cholesky(Side::Lower)
         .map_err(|e| LinalgError::Assembly(format!("Cholesky: {e:?}")))?;
-    let rhs = Mat::<Real>::from_fn(m, 1, |i, _| b[i]);
+    let rhs = Mat::<Real>::from_fn(n, 1, |i, _| b[i]);
     let x = llt.solve(&rhs);
-    Ok((0..m).map(|i| x[(i, 0)]).collect())
+    Ok((0..n).map(|i| x[(i, 0)]).collect())
 }
 
 /// `J^T y` with `J` given by columns.
@@ -454,13 +460,7 @@ pub fn spd_solve(
     lower: &[(usize, usize, Real)],
     b: &[Real],
 ) -> Result<Vec<Real>, LinalgError> {
-    let a = to_faer(n, lower)?;
-    let llt = a
-        .sp_cholesky(Side::Lower)
-        .map_err(|e| LinalgError::Assembly(format!("Cholesky: {e:?}")))?;
-    let rhs = Mat::<Real>::from_fn(n, 1, |i, _| b[i]);
-    let x = llt.solve(&rhs);
-    Ok((0..n).map(|i| x[(i, 0)]).collect())
+    cholesky_solve(&to_faer(n, lower)?, b)
 }
 
 /// Solve `K x = b` (symmetric, lower triplets) by sparse LU with iterative refinement.

@@ -259,8 +259,7 @@ fn lattice_sweep(
             &format!("perturb.seed={seed}"),
         ],
     );
-    let mut net = run::build(&sc).unwrap_or_else(|e| panic!("{e}"));
-    run::perturb_start(&sc, &mut net);
+    let mut net = run::sweep_start(&sc).unwrap_or_else(|e| panic!("{e}"));
     let t = Tensions::from_theta(sc.theta());
     let params = SweepParams { phi_start: from, phi_end: to, step, ..SweepParams::default() };
     let mut rows = Vec::new();
@@ -540,11 +539,7 @@ proptest! {
 
 /// Least-squares slope of `y` on `x`.
 fn slope(pts: &[(f64, f64)]) -> f64 {
-    let n = pts.len() as f64;
-    let (mx, my) =
-        (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
-    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-    pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / sxx
+    wetfoam::harness::wet_report::linear_fit(pts).0
 }
 
 /// The paper's disordered trends (section 5) on one 40-bubble foam swept 0.001 -> 0.25 at
