@@ -43,8 +43,8 @@ impl Tensions {
 pub struct Dofs {
     /// Index of the x coordinate of each vertex (y is next), `None` for the pinned vertex.
     pub vertex: Vec<Option<usize>>,
-    /// Index of the half-angle of each edge.
-    pub edge: Vec<usize>,
+    /// Index of the half-angle of each edge, `None` for an edge held fixed (a local solve).
+    pub edge: Vec<Option<usize>>,
     /// Number of unknowns.
     pub n: usize,
     /// Constraint row of each face (`None` for borders).
@@ -70,7 +70,7 @@ impl Dofs {
                 n += 2;
             }
         }
-        let edge: Vec<usize> = (0..net.n_edges()).map(|e| n + e).collect();
+        let edge: Vec<Option<usize>> = (0..net.n_edges()).map(|e| Some(n + e)).collect();
         n += net.n_edges();
         let mut row = vec![None; net.faces.len()];
         let mut bubbles = Vec::new();
@@ -95,6 +95,54 @@ impl Dofs {
         Dofs { vertex, edge, n, row, bubbles, targets, tension }
     }
 
+    /// Number the unknowns of a local solve: only the vertices with `free[v]` move, and only
+    /// the edges with a free end bend; every other vertex and edge is held where it is. A
+    /// bubble has a constraint row when one of its edges is free (the others keep their
+    /// areas with their frozen boundaries). No vertex is pinned: the frozen ones fix the
+    /// translations.
+    pub fn new_local(net: &Network, tensions: &Tensions, free: &[bool]) -> Dofs {
+        let mut n = 0;
+        let vertex: Vec<Option<usize>> = (0..net.n_vertices())
+            .map(|v| {
+                free[v].then(|| {
+                    n += 2;
+                    n - 2
+                })
+            })
+            .collect();
+        let edge: Vec<Option<usize>> = net
+            .edges
+            .iter()
+            .map(|ed| {
+                (free[ed.tail.idx()] || free[ed.head.idx()]).then(|| {
+                    n += 1;
+                    n - 1
+                })
+            })
+            .collect();
+        let mut moves = vec![false; net.faces.len()];
+        for (e, d) in edge.iter().enumerate() {
+            if d.is_some() {
+                let id = EdgeId(e as u32);
+                moves[net.face(id.half(0)).idx()] = true;
+                moves[net.face(id.half(1)).idx()] = true;
+            }
+        }
+        let mut row = vec![None; net.faces.len()];
+        let mut bubbles = Vec::new();
+        let mut targets = Vec::new();
+        for (f, face) in net.faces.iter().enumerate() {
+            if let (Some(t), true) = (face.target(), moves[f]) {
+                row[f] = Some(bubbles.len());
+                bubbles.push(FaceId(f as u32));
+                targets.push(t);
+            }
+        }
+        let tension =
+            (0..net.n_edges()).map(|e| tensions.of(net.edge_kind(EdgeId(e as u32)))).collect();
+        Dofs { vertex, edge, n, row, bubbles, targets, tension }
+    }
+
     pub fn m(&self) -> usize {
         self.bubbles.len()
     }
@@ -104,7 +152,7 @@ impl Dofs {
         let ed = &net.edges[e];
         let a = self.vertex[ed.tail.idx()];
         let b = self.vertex[ed.head.idx()];
-        [a, a.map(|i| i + 1), b, b.map(|i| i + 1), Some(self.edge[e])]
+        [a, a.map(|i| i + 1), b, b.map(|i| i + 1), self.edge[e]]
     }
 
     /// Read the unknowns from the network.
@@ -116,8 +164,10 @@ impl Dofs {
                 z[i + 1] = net.positions[v].y;
             }
         }
-        for (e, &i) in self.edge.iter().enumerate() {
-            z[i] = net.edges[e].alpha;
+        for (e, d) in self.edge.iter().enumerate() {
+            if let Some(i) = *d {
+                z[i] = net.edges[e].alpha;
+            }
         }
         z
     }
@@ -130,8 +180,10 @@ impl Dofs {
                 net.positions[v].y = z[i + 1];
             }
         }
-        for (e, &i) in self.edge.iter().enumerate() {
-            net.edges[e].alpha = z[i];
+        for (e, d) in self.edge.iter().enumerate() {
+            if let Some(i) = *d {
+                net.edges[e].alpha = z[i];
+            }
         }
     }
 }
@@ -196,9 +248,14 @@ pub fn assemble(net: &Network, dofs: &Dofs, level: Level, p: Option<&[Real]>) ->
             out.energy += gamma * c.norm() * crate::geometry::arc::shape(ed.alpha).f;
             continue;
         }
+        let loc = dofs.local(net, e);
+        if loc.iter().all(Option::is_none) {
+            // Held fixed (a local solve): no derivatives.
+            out.energy += gamma * c.norm() * crate::geometry::arc::shape(ed.alpha).f;
+            continue;
+        }
         let arc = arc_local(&c, ed.alpha);
         out.energy += gamma * arc.length;
-        let loc = dofs.local(net, e);
         let gl = expand_grad(&arc.grad_length);
         let ga = expand_grad(&arc.grad_area);
         for k in 0..5 {

@@ -39,9 +39,9 @@
 
 use crate::energy::Tensions;
 use crate::math::Real;
-use crate::network::{merge, split, EdgeId, EdgeKind, Network};
+use crate::network::{merge, split, EdgeId, EdgeKind, FaceId, Network};
 use crate::observe::observe;
-use crate::solver::{self, validity, SolverParams};
+use crate::solver::{self, validity, SolverParams, Termination};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -71,7 +71,8 @@ pub struct SweepParams {
     /// Make topological changes (false: the first one due ends the sweep).
     pub topology: bool,
     /// How many times a step with an event is halved back to locate it (default 8: events
-    /// within `step / 256` of the quasi-static path).
+    /// within `step / 256` of the quasi-static path); a later event of the same step is
+    /// located to the same width from its narrower bracket, with fewer halvings.
     pub event_bisections: usize,
     /// Length of a film inserted by a split, in units of `L_c` (default 3).
     pub split_film_factor: Real,
@@ -83,6 +84,18 @@ pub struct SweepParams {
     /// At a converged state, split where two sides come closer than this, in units of `L_c`
     /// (default 0: only where they cross).
     pub split_gap_factor: Real,
+    /// After an event, first solve only the faces within this many rings of it, the rest
+    /// of the foam held fixed, then the whole foam (0: the whole foam at once). Default 2:
+    /// measured on 400-bubble foams (theta = 15.9 deg, 0.001 to 0.02) the event solves took
+    /// 23.0 s whole and 6.5 s with 2 rings, the same events; on 100 bubbles (theta = 6.26
+    /// deg, 0.001 to 0.08) 3 rings, a third of that foam, were slower than 2 (19.5 s of
+    /// local solves against 7.9 s).
+    pub local_rings: usize,
+    /// A merge whose local solve fails is undone at once (default true; false: the whole
+    /// foam is solved from the state before the local solve, as without local solves).
+    /// Measured on those 400 bubbles: 42 of 44 local solves failed, every one a merge that
+    /// the whole-foam solve also rejected.
+    pub trust_local_failure: bool,
     /// Stop with [`SweepStop::TimeLimit`] after the first step that ends past this many
     /// seconds of wall time (0: no limit, the default).
     pub time_limit_s: Real,
@@ -106,6 +119,8 @@ impl Default for SweepParams {
             split_film_factor: 3.0,
             merge_neck_factor: 0.0,
             split_gap_factor: 0.0,
+            local_rings: 2,
+            trust_local_failure: true,
             time_limit_s: 0.0,
             // Films held at or merged near L_c put the round-off floor of the forces at
             // eps X / L_c ~ 1e-11 (box X ~ 10) to 4e-11 (1500 bubbles): a sweep asks for
@@ -228,6 +243,11 @@ pub struct EventParams {
     /// (0: only where they cross).
     pub split_gap_factor: Real,
     pub max_events: usize,
+    /// After an event, first solve only the faces within this many rings of it (the rest
+    /// of the foam held fixed), then the whole foam (0: the whole foam at once).
+    pub local_rings: usize,
+    /// A merge whose local solve fails has no valid outcome (no whole-foam solve is tried).
+    pub trust_local_failure: bool,
 }
 
 impl EventParams {
@@ -239,6 +259,8 @@ impl EventParams {
             deadline: None,
             split_gap_factor: p.split_gap_factor,
             max_events: MAX_EVENTS_PER_SOLVE,
+            local_rings: p.local_rings,
+            trust_local_failure: p.trust_local_failure,
         }
     }
 }
@@ -356,7 +378,13 @@ pub fn solve_with_events(
     ev: &EventParams,
 ) -> EventSolve {
     let lc = ev.critical_length;
-    let p = SolverParams { film_stop: lc, hold_new_films: HOLD_FACTOR * lc, ..params.clone() };
+    let p = SolverParams {
+        film_stop: lc,
+        hold_new_films: HOLD_FACTOR * lc,
+        side_collapse_stop: lc,
+        border_inversion_stop: true,
+        ..params.clone()
+    };
     net.bubbles_first();
     let trace = std::env::var_os("WETFOAM_TRACE_EVENTS").is_some();
     let mut events = EventCounts::default();
@@ -366,9 +394,47 @@ pub fn solve_with_events(
     // The merge being tried: its pair and the state, counts and candidates before it.
     let mut trying: Option<Tried> = None;
     let done = |rep, events, error| EventSolve { report: rep, events, error };
+    // The faces of the last event, whose neighbourhood is solved first.
+    let mut around: Option<Vec<FaceId>> = None;
     loop {
         if let Some(out) = time_up(ev.deadline, net, tensions, &p, events) {
             return out;
+        }
+        let sp = with_holds(net, &p, lc, &candidates);
+        if let Some(seeds) = around.take().filter(|_| ev.local_rings > 0) {
+            let lp = SolverParams {
+                free_vertices: Some(local_region(net, &seeds, ev.local_rings)),
+                certify: false,
+                ..sp.clone()
+            };
+            let before = net.clone();
+            let local = minimise(net, tensions, &lp);
+            if trace {
+                eprintln!(
+                    "local solve: {:?} ({} it, {:.3} s)",
+                    local.termination, local.iterations, local.wall_time_s
+                );
+            }
+            if local.converged() {
+                for &e in &local.new_holds {
+                    let key = pair_of(net, EdgeId(e));
+                    if !candidates.contains(&key) {
+                        candidates.push(key);
+                    }
+                }
+            } else if ev.trust_local_failure
+                && trying.is_some()
+                && matches!(
+                    local.termination,
+                    Termination::BorderInverted { .. } | Termination::SidesCollapsing { .. }
+                )
+            {
+                let t = trying.take().expect("checked");
+                undo_merge(net, &mut events, &mut candidates, t, trace, "the local solve failed");
+                continue;
+            } else {
+                *net = before;
+            }
         }
         let sp = with_holds(net, &p, lc, &candidates);
         let rep = minimise(net, tensions, &sp);
@@ -382,9 +448,10 @@ pub fn solve_with_events(
         keep_at_floor(net, lc, &mut candidates);
         if trace {
             eprintln!(
-                "solve: {:?} ({} it), {} held, {} candidates",
+                "solve: {:?} ({} it, {:.3} s), {} held, {} candidates",
                 rep.termination,
                 rep.iterations,
+                rep.wall_time_s,
                 net.held_films.len(),
                 candidates.len()
             );
@@ -417,6 +484,7 @@ pub fn solve_with_events(
             let bubble_before = net.bubble_areas();
             match split::wet_split(net, c, ev.split_film_factor * lc) {
                 Ok(sp) => {
+                    around = Some(vec![sp.bubbles[0], sp.bubbles[1], sp.borders[0], sp.borders[1]]);
                     let [a, b] = sp.bubbles;
                     let key = [a.0.min(b.0), a.0.max(b.0)];
                     if trying.as_ref().is_some_and(|t| t.key == key) {
@@ -487,6 +555,7 @@ pub fn solve_with_events(
         let bubble_before = net.bubble_areas();
         match merge::wet_merge(net, edge, ev.merge_neck_factor * lc) {
             Ok(m) => {
+                around = Some(vec![m.bubbles[0], m.bubbles[1], m.borders[0]]);
                 if m.detached.is_some() {
                     events.detachments += 1;
                 } else {
@@ -505,6 +574,38 @@ pub fn solve_with_events(
             return done(rep, events, Some(e));
         }
     }
+}
+
+/// The vertices of the faces within `rings` rings of `seeds` (ring 0: the seeds' own
+/// vertices; each ring adds every face that shares a vertex with the region).
+fn local_region(net: &Network, seeds: &[FaceId], rings: usize) -> Vec<bool> {
+    let n_half = 2 * net.n_edges();
+    let half = |k: usize| EdgeId((k / 2) as u32).half(k % 2);
+    let mut in_face = vec![false; net.faces.len()];
+    for f in seeds {
+        if let Some(x) = in_face.get_mut(f.idx()) {
+            *x = true;
+        }
+    }
+    let mut free = vec![false; net.n_vertices()];
+    for ring in 0..=rings {
+        for k in 0..n_half {
+            let h = half(k);
+            if in_face[net.face(h).idx()] {
+                free[net.origin(h).idx()] = true;
+            }
+        }
+        if ring == rings {
+            break;
+        }
+        for k in 0..n_half {
+            let h = half(k);
+            if free[net.origin(h).idx()] {
+                in_face[net.face(h).idx()] = true;
+            }
+        }
+    }
+    free
 }
 
 /// Past `deadline`: the [`TopologyError::TimeLimit`] outcome, with a report of the state as it
@@ -578,13 +679,27 @@ fn solve_clean(
     lc: Real,
     split_gap: Real,
 ) -> (bool, solver::SolveReport) {
-    let p = SolverParams { film_stop: lc, ..params.clone() };
+    let p = SolverParams {
+        film_stop: lc,
+        side_collapse_stop: lc,
+        border_inversion_stop: true,
+        ..params.clone()
+    };
     let p = with_holds(net, &p, lc, &[]);
     let rep = minimise(net, tensions, &p);
     release_grown(net, lc);
     let clean = rep.converged()
         && merge::short_wet_films(net, lc).is_empty()
         && split::side_contacts(net, split_gap + Real::MIN_POSITIVE).is_empty();
+    if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() {
+        eprintln!(
+            "step solve at phi {:.6}: {:?} ({} it, {:.3} s), clean {clean}",
+            liquid_fraction(net),
+            rep.termination,
+            rep.iterations,
+            rep.wall_time_s
+        );
+    }
     (clean, rep)
 }
 
@@ -637,7 +752,10 @@ fn advance(
             return EventSolve { report, events: total, error: None };
         }
         let mut hi = phi_to;
-        for _ in 0..params.event_bisections {
+        // Halve down to `step / 2^event_bisections` (not a count of halvings: a step's later
+        // events start from a narrower bracket, the rest of the step).
+        let width = params.step / Real::from(1u32 << params.event_bisections.min(30));
+        while hi - phi_lo > width * (1.0 + 1e-9) {
             let mid = 0.5 * (phi_lo + hi);
             let mut t = net.clone();
             set_liquid_fraction(&mut t, mid);

@@ -35,6 +35,9 @@ pub use newton::{minimise, minimise_with};
 #[derive(Default)]
 pub struct Workspace {
     kkt: linalg::SymmetricSolver,
+    /// For local solves ([`SolverParams::free_vertices`]), so that the whole foam's analysis
+    /// stays cached between them.
+    local_kkt: linalg::SymmetricSolver,
 }
 
 /// Tuning of the minimiser (physics lives elsewhere).
@@ -73,6 +76,25 @@ pub struct SolverParams {
     /// the whole foam. Ends the solve with [`Termination::FilmsCollapsing`]; used by the dry
     /// relaxation, which flips those films. Needs `film_stop > 0`.
     pub collapse_stop: Real,
+    /// Stop before a Newton step that shrinks a border side shorter than this and whose
+    /// chord holds the step guard below [`COLLAPSE_STEP`] (0: never). No topological change
+    /// removes a side: a side on its way to zero length halves at every iteration for as
+    /// long as the solve lasts (measured on 100- and 200-bubble disordered sweeps: every such
+    /// solve, 77-200 iterations, ended unconverged, and no converged solve ever had a side
+    /// below `L_c` limiting its step). Ends the solve with [`Termination::SidesCollapsing`].
+    pub side_collapse_stop: Real,
+    /// A local solve: only the vertices `v` with `free_vertices[v]` move, and the edges with
+    /// a free end (every other vertex and edge is held fixed; the bubbles with a free edge
+    /// keep their areas). Not certified. `None` (the default), a mask of the wrong length or
+    /// one that frees every vertex: the whole foam. Not read from scene files.
+    #[serde(skip)]
+    pub free_vertices: Option<Vec<bool>>,
+    /// Stop after a Newton step that leaves a Plateau border with a non-positive area (its
+    /// sides have crossed: turned inside out). No valid state lies that way: measured on
+    /// 100-bubble disordered sweeps, 21 of 24 merge solves that ran to the iteration cap
+    /// ended with a border of negative area. Ends the solve with
+    /// [`Termination::BorderInverted`] (default false).
+    pub border_inversion_stop: bool,
 }
 
 /// See [`SolverParams::collapse_stop`].
@@ -91,6 +113,9 @@ impl Default for SolverParams {
             hold_films: Vec::new(),
             hold_new_films: 0.0,
             collapse_stop: 0.0,
+            side_collapse_stop: 0.0,
+            free_vertices: None,
+            border_inversion_stop: false,
         }
     }
 }
@@ -118,6 +143,15 @@ pub enum Termination {
     /// `collapse_stop`) below `film_stop`, and they held the step guard below
     /// [`COLLAPSE_STEP`]: topological changes are due. The state is the one before that step.
     FilmsCollapsing { edges: Vec<u32> },
+    /// The Newton step would shrink these border sides (each shorter than
+    /// `side_collapse_stop`), and they held the step guard below [`COLLAPSE_STEP`]: the
+    /// topology has no equilibrium nearby. Not converged; the state is the one before that
+    /// step.
+    SidesCollapsing { edges: Vec<u32> },
+    /// A step left this Plateau border with a non-positive area (see
+    /// [`SolverParams::border_inversion_stop`]). Not converged; the state is the one after
+    /// that step.
+    BorderInverted { face: u32, area: Real },
 }
 
 /// Outcome of a certification.

@@ -170,6 +170,30 @@ fn collapsing_films(
     out.into_iter().map(|(e, _)| e).collect()
 }
 
+/// Border sides shorter than `side_collapse_stop` that the step `dz` shrinks and whose chord
+/// limits the step below [`super::COLLAPSE_STEP`], shortest first.
+fn collapsing_sides(net: &Network, dofs: &Dofs, dz: &[Real], params: &SolverParams) -> Vec<u32> {
+    let d = |v: Option<usize>| {
+        v.map_or(nalgebra::Vector2::zeros(), |i| nalgebra::Vector2::new(dz[i], dz[i + 1]))
+    };
+    let mut out: Vec<(u32, Real)> = Vec::new();
+    for (e, ed) in net.edges.iter().enumerate() {
+        let id = crate::network::EdgeId(e as u32);
+        let c = net.edge_chord(id);
+        let l = c.norm();
+        if l >= params.side_collapse_stop || net.edge_kind(id) != crate::network::EdgeKind::Side {
+            continue;
+        }
+        let dc = d(dofs.vertex[ed.head.idx()]) - d(dofs.vertex[ed.tail.idx()]);
+        if c.dot(&dc) < 0.0 && chord_limit(&c, &dc, params.max_chord_change) < super::COLLAPSE_STEP
+        {
+            out.push((e as u32, l));
+        }
+    }
+    out.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+    out.into_iter().map(|(e, _)| e).collect()
+}
+
 /// Largest step fraction in `(0, 1]` that keeps every chord from collapsing or turning too
 /// far ([`chord_limit`]) and every half-angle inside `(-pi, pi)`.
 ///
@@ -195,7 +219,7 @@ fn step_guard(
             let dc = d(dofs.vertex[ed.head.idx()]) - d(dofs.vertex[ed.tail.idx()]);
             t = t.min(chord_limit(&c, &dc, params.max_chord_change));
         }
-        let i = dofs.edge[e];
+        let Some(i) = dofs.edge[e] else { continue };
         let da = dz[i].abs();
         if da > params.max_alpha_step {
             t = t.min(params.max_alpha_step / da);
@@ -250,7 +274,9 @@ fn tangent_gradient(
         out.push((i + 1, sign * g.y));
     }
     let da = if o.dir() == 0 { 1.0 } else { -1.0 };
-    out.push((dofs.edge[o.edge().idx()], sign * da));
+    if let Some(i) = dofs.edge[o.edge().idx()] {
+        out.push((i, sign * da));
+    }
 }
 
 /// Add `scale * H` on the chord `c = x_b - x_a` of half-edge `o`'s two vertices, where `H`
@@ -458,11 +484,20 @@ pub fn minimise_with(
     workspace: &mut Workspace,
 ) -> SolveReport {
     let start = Instant::now();
-    let dofs = Dofs::new(net, tensions, VertexId(0));
+    // (A mask that frees every vertex is the whole foam, with its translation gauge.)
+    let local = params
+        .free_vertices
+        .as_deref()
+        .filter(|f| f.len() == net.n_vertices() && !f.iter().all(|&x| x));
+    let dofs = match local {
+        Some(free) => Dofs::new_local(net, tensions, free),
+        None => Dofs::new(net, tensions, VertexId(0)),
+    };
     let targets = dofs.targets.clone();
     let n = dofs.n;
     let m = dofs.m();
-    let nb = m.max(1) as Real;
+    // The force scale E / N counts every bubble, also in a local solve.
+    let nb = if local.is_some() { net.n_bubbles() } else { m }.max(1) as Real;
     let mut z = dofs.gather(net);
     let mut report = SolveReport::start();
     let asm0 = assemble(net, &dofs, Level::Gradient, None);
@@ -474,7 +509,7 @@ pub fn minimise_with(
             return report;
         }
     };
-    let solver = &mut workspace.kkt;
+    let solver = if local.is_some() { &mut workspace.local_kkt } else { &mut workspace.kkt };
     let mut mu: Real = 0.0;
     let mut delta_prev: Real = 0.0;
     let mut delta_floor: Real = 0.0;
@@ -486,13 +521,31 @@ pub fn minimise_with(
     let count_inverted =
         |net: &Network| rotations.iter().filter(|r| !net.vertex_order_ok(r)).count();
     let mut inverted = count_inverted(net);
+    // The borders that can move (all of them but in a local solve).
+    let borders: Vec<crate::network::FaceId> = {
+        let mut moves = vec![false; net.faces.len()];
+        for (e, d) in dofs.edge.iter().enumerate() {
+            if d.is_some() {
+                let id = crate::network::EdgeId(e as u32);
+                moves[net.face(id.half(0)).idx()] = true;
+                moves[net.face(id.half(1)).idx()] = true;
+            }
+        }
+        (0..net.faces.len())
+            .filter(|&f| moves[f] && !net.faces[f].is_bubble())
+            .map(|f| crate::network::FaceId(f as u32))
+            .collect()
+    };
+    // The films that can move (all of them but in a local solve).
     let films: Vec<u32> = (0..net.n_edges() as u32)
         .filter(|&e| net.edge_kind(crate::network::EdgeId(e)) == crate::network::EdgeKind::Film)
+        .filter(|&e| dofs.edge[e as usize].is_some())
         .collect();
     let mut contacts: Vec<Contact> = Vec::new();
     for &(edge, length) in &params.hold_films {
-        if (edge as usize) < net.n_edges() {
-            contacts.push(Contact::FilmFloor { edge: crate::network::EdgeId(edge), length });
+        let c = Contact::FilmFloor { edge: crate::network::EdgeId(edge), length };
+        if (edge as usize) < net.n_edges() && !c.gradient(net, &dofs).is_empty() {
+            contacts.push(c);
             p.push(0.0);
         }
     }
@@ -511,8 +564,15 @@ pub fn minimise_with(
         // Hold arcs that are about to touch at a vertex (a border corner closing into a cusp
         // at theta = 0): their opening mode is degenerate there.
         for rot in &rotations {
+            if dofs.vertex[net.origin(rot[0]).idx()].is_none() && local.is_some() {
+                // A held vertex of a local solve: its arcs' tangents barely move (only
+                // through the half-angles of edges with a free far end), and a contact
+                // there is nearly dependent on its neighbours' (measured: a singular KKT
+                // matrix and a failed line search on the perturbed 8 x 8 lattice).
+                continue;
+            }
             if let Some(c) = closing_pair(net, rot) {
-                if !contacts.contains(&c) {
+                if !contacts.contains(&c) && !c.gradient(net, &dofs).is_empty() {
                     contacts.push(c);
                     p.push(0.0);
                 }
@@ -691,6 +751,13 @@ pub fn minimise_with(
                 break;
             }
         }
+        if params.side_collapse_stop > 0.0 && t_guard < super::COLLAPSE_STEP {
+            let edges = collapsing_sides(net, &dofs, &dz, params);
+            if !edges.is_empty() {
+                report.termination = Termination::SidesCollapsing { edges };
+                break;
+            }
+        }
         let mut t = t_guard;
         let z0 = z.clone();
         let mut new_contacts: Vec<Contact> = Vec::new();
@@ -768,6 +835,17 @@ pub fn minimise_with(
         for (pi, pn) in p.iter_mut().zip(&p_new) {
             *pi += t * (pn - *pi);
         }
+        if params.border_inversion_stop {
+            if let Some((face, area)) = borders
+                .iter()
+                .map(|&f| (f.0, net.face_area(f)))
+                .find(|&(_, a)| a <= 0.0 || a.is_nan())
+            {
+                report.termination = Termination::BorderInverted { face, area };
+                report.energy = assemble(net, &dofs, Level::Value, None).energy;
+                break;
+            }
+        }
         if std::env::var_os("WETFOAM_TRACE").is_some() {
             eprintln!(
                 "iter {} t {t:.3e} guard {t_guard:.3e} delta {delta:.1e} refine {refinements} contacts {} new {} res {:.3e} viol {:.3e}",
@@ -825,7 +903,7 @@ pub fn minimise_with(
         }
         asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
     }
-    if params.certify && report.converged() {
+    if params.certify && local.is_none() && report.converged() {
         let cons = constraints(net, &dofs, &asm, &targets, &contacts);
         report.certification = Some(certify::certify(&dofs, &asm.hess, &cons.jac, cons.viol.len()));
     }
