@@ -96,6 +96,11 @@ pub struct SweepParams {
     /// Measured on those 400 bubbles: 42 of 44 local solves failed, every one a merge that
     /// the whole-foam solve also rejected.
     pub trust_local_failure: bool,
+    /// A step whose only events are holds (merges with no valid outcome, undone) makes them
+    /// at the end of the step, without locating them: a hold changes no topology, and the
+    /// film it keeps is at `HOLD_FACTOR * L_c` either way. A step with a merge that stands or
+    /// a split is bisected as before (default true; false: every event is located).
+    pub holds_at_step_end: bool,
     /// Stop with [`SweepStop::TimeLimit`] after the first step that ends past this many
     /// seconds of wall time (0: no limit, the default).
     pub time_limit_s: Real,
@@ -121,6 +126,7 @@ impl Default for SweepParams {
             split_gap_factor: 0.0,
             local_rings: 2,
             trust_local_failure: true,
+            holds_at_step_end: true,
             time_limit_s: 0.0,
             // Films held at or merged near L_c put the round-off floor of the forces at
             // eps X / L_c ~ 1e-11 (box X ~ 10) to 4e-11 (1500 bubbles): a sweep asks for
@@ -288,6 +294,9 @@ pub struct EventSolve {
     pub report: solver::SolveReport,
     pub events: EventCounts,
     pub error: Option<TopologyError>,
+    /// Only holds were to be made, and a merge stood or a split was due (the state is not
+    /// to be used).
+    pub event_due: bool,
 }
 
 impl EventSolve {
@@ -377,6 +386,19 @@ pub fn solve_with_events(
     params: &SolverParams,
     ev: &EventParams,
 ) -> EventSolve {
+    event_loop(net, tensions, params, ev, false)
+}
+
+/// [`solve_with_events`]; with `holds_only`, it gives up (with [`EventSolve::event_due`])
+/// as soon as a merge stands or a split is due, and `net` is then to be discarded: it makes
+/// only the holds of merges with no valid outcome.
+fn event_loop(
+    net: &mut Network,
+    tensions: &Tensions,
+    params: &SolverParams,
+    ev: &EventParams,
+    holds_only: bool,
+) -> EventSolve {
     let lc = ev.critical_length;
     let p = SolverParams {
         film_stop: lc,
@@ -393,7 +415,8 @@ pub fn solve_with_events(
     let mut candidates: Vec<[u32; 2]> = Vec::new();
     // The merge being tried: its pair and the state, counts and candidates before it.
     let mut trying: Option<Tried> = None;
-    let done = |rep, events, error| EventSolve { report: rep, events, error };
+    let done = |rep, events, error| EventSolve { report: rep, events, error, event_due: false };
+    let due = |rep, events| EventSolve { report: rep, events, error: None, event_due: true };
     // The faces of the last event, whose neighbourhood is solved first.
     let mut around: Option<Vec<FaceId>> = None;
     loop {
@@ -471,6 +494,9 @@ pub fn solve_with_events(
         }
         // Converged. Crossing sides first: split them.
         let contacts = split::side_contacts(net, ev.split_gap_factor * lc + Real::MIN_POSITIVE);
+        if holds_only && trying.is_none() && !contacts.is_empty() {
+            return due(rep, events);
+        }
         if let Some(c) = contacts.first() {
             if trace {
                 eprintln!(
@@ -494,6 +520,9 @@ pub fn solve_with_events(
                         let t = trying.take().expect("checked");
                         undo_merge(net, &mut events, &mut candidates, t, trace, "split back");
                         continue;
+                    }
+                    if holds_only {
+                        return due(rep, events);
                     }
                     events.splits += 1;
                     let n = split_pairs.entry(key).or_insert(0);
@@ -534,6 +563,9 @@ pub fn solve_with_events(
             let t = trying.take().expect("checked");
             undo_merge(net, &mut events, &mut candidates, t, trace, "invalid state");
             continue;
+        }
+        if holds_only && trying.is_some() {
+            return due(rep, events);
         }
         trying = None;
         // Converged films below L_c that are not held (the stop only sees them shrink).
@@ -619,7 +651,7 @@ fn time_up(
 ) -> Option<EventSolve> {
     deadline.filter(|&d| Instant::now() > d).map(|_| {
         let report = minimise(net, tensions, &SolverParams { max_iterations: 0, ..params.clone() });
-        EventSolve { report, events, error: Some(TopologyError::TimeLimit) }
+        EventSolve { report, events, error: Some(TopologyError::TimeLimit), event_due: false }
     })
 }
 
@@ -745,11 +777,21 @@ fn advance(
         }
         let mut trial = net.clone();
         set_liquid_fraction(&mut trial, phi_to);
-        let (clean, report) =
-            solve_clean(&mut trial, tensions, &params.solver, lc, ev.split_gap_factor * lc);
-        if clean {
-            *net = trial;
-            return EventSolve { report, events: total, error: None };
+        if params.holds_at_step_end {
+            // Merges with no valid outcome only (holds): made at the end of the step.
+            let out = event_loop(&mut trial, tensions, &params.solver, &ev, true);
+            if out.clean() && !out.event_due {
+                *net = trial;
+                total.add(&out.events);
+                return EventSolve { events: total, ..out };
+            }
+        } else {
+            let (clean, report) =
+                solve_clean(&mut trial, tensions, &params.solver, lc, ev.split_gap_factor * lc);
+            if clean {
+                *net = trial;
+                return EventSolve { report, events: total, error: None, event_due: false };
+            }
         }
         let mut hi = phi_to;
         // Halve down to `step / 2^event_bisections` (not a count of halvings: a step's later
@@ -775,7 +817,8 @@ fn advance(
         phi_lo = hi;
     }
     let report = minimise(net, tensions, &params.solver);
-    EventSolve { report, events: total, error: Some(TopologyError::TooMany { max: ev.max_events }) }
+    let error = Some(TopologyError::TooMany { max: ev.max_events });
+    EventSolve { report, events: total, error, event_due: false }
 }
 
 /// Run a sweep on `net` (already solved at or below `phi_start`), calling `on_row` after
@@ -796,7 +839,7 @@ pub fn sweep(
         let out = if !params.topology {
             set_liquid_fraction(net, phi);
             let report = minimise(net, tensions, &params.solver);
-            EventSolve { report, events: EventCounts::default(), error: None }
+            EventSolve { report, events: EventCounts::default(), error: None, event_due: false }
         } else if k == 0 {
             // The first step solves the start where it is; every later one (also the first of
             // a resumed sweep, whose state is step `start_index - 1`'s) moves there by
