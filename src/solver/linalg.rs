@@ -3,7 +3,9 @@
 //! * [`SymmetricSolver::solve_kkt`]: supernodal `LDL^T` with AMD ordering and signed dynamic
 //!   regularisation (+ on primal pivots, - on multiplier pivots), followed by iterative
 //!   refinement against the assembled matrix; the symbolic analysis and the factor's storage
-//!   are kept while the sparsity pattern is unchanged.
+//!   are kept while the sparsity pattern is unchanged ([`SymmetricSolver::relaxation`]: the
+//!   fill-reducing ordering is also kept across patterns of one dimension, and the steps are
+//!   solved to [`RELAXATION_REFINE_RTOL`]).
 //! * [`is_positive_definite`]: sparse Cholesky `LL^T`; failure (`NonPositivePivot`) is the test
 //!   of definiteness used to certify minima ([`DefinitenessTest`] for several matrices of one
 //!   pattern).
@@ -13,9 +15,10 @@
 
 use crate::energy::{Assembly, Dofs};
 use crate::math::Real;
-use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::perm::PermRef;
 use faer::prelude::*;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, LdltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
@@ -25,6 +28,16 @@ use faer::{Conj, Side};
 
 /// Refinement stops once the relative residual is below this (a few ulps of the entries).
 const REFINE_RTOL: Real = 1e-15;
+/// `REFINE_RTOL` of [`SymmetricSolver::relaxation`]: an inexact Newton step. A step of
+/// relative error `eta` (of a right-hand side that is the residual itself) cuts the residual
+/// by the factor `eta` besides Newton's quadratic rate, so `1e-10` costs no iteration (the
+/// argument of `LU_FALLBACK_RTOL`, with two orders to spare). Measured on the dry
+/// relaxation of 10^4 Poisson-Voronoi bubbles (seed 1, kept orderings): the first solve of a
+/// factorisation leaves 1e-13 to 1e-9 (80 % of them at most 1e-10), refinement to the floor
+/// (1e-13 to 1e-15, `REFINE_STAGNATION`) took 2 to 4 solves; with this stop most
+/// factorisations need one solve, and the solves and residuals went from 10.3 s to 3.4 s,
+/// with 177 Newton iterations against 173 (a round-off-level change of the T1 path).
+pub const RELAXATION_REFINE_RTOL: Real = 1e-10;
 /// Above this relative residual after refinement the LDL^T solve is retried by LU: a Newton
 /// step accurate to 1e-8 relative (of a right-hand side that shrinks with the residual) still
 /// reaches the 1e-12 force tolerance in one more step at most.
@@ -214,7 +227,8 @@ fn to_faer(
 
 /// Iterative refinement of `K x = b` (`K` symmetric, lower triplets) with an approximate
 /// solver `solve` that overwrites its argument `r` by `K^-1 r`: at most [`MAX_REFINE`] steps,
-/// until the relative residual is below [`REFINE_RTOL`] or stops falling (by the factor
+/// until the relative residual is below `rtol` ([`REFINE_RTOL`], or [`RELAXATION_REFINE_RTOL`]
+/// for an inexact Newton step) or stops falling (by the factor
 /// [`REFINE_STAGNATION`]: it has reached the round-off of the residual itself, measured
 /// 1e-14 to 1e-12 on 1500-bubble dry foams with films of 1e-4 next to films of 1); returns
 /// the iterate with the smallest residual.
@@ -222,6 +236,7 @@ fn refine(
     n: usize,
     lower: &[(usize, usize, Real)],
     b: &[Real],
+    rtol: Real,
     mut solve: impl FnMut(&mut Mat<Real>),
 ) -> (Vec<Real>, SolveInfo) {
     let bnorm = b.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(Real::MIN_POSITIVE);
@@ -246,7 +261,7 @@ fn refine(
         if best.as_ref().is_none_or(|(_, b)| info.residual < b.residual) {
             best = Some((x.clone(), info));
         }
-        if !(info.residual > REFINE_RTOL && info.residual <= REFINE_STAGNATION * previous) {
+        if !(info.residual > rtol && info.residual <= REFINE_STAGNATION * previous) {
             break;
         }
         previous = info.residual;
@@ -274,6 +289,15 @@ struct Pattern {
 
 impl Pattern {
     fn new(n: usize, lower: &[(usize, usize, Real)]) -> Result<Pattern, LinalgError> {
+        Pattern::with_ordering(n, lower, SymmetricOrdering::Amd)
+    }
+
+    /// The analysis with a given fill-reducing ordering (AMD, or a kept permutation).
+    fn with_ordering(
+        n: usize,
+        lower: &[(usize, usize, Real)],
+        ordering: SymmetricOrdering<'_, usize>,
+    ) -> Result<Pattern, LinalgError> {
         let pairs: Vec<Pair<usize, usize>> =
             lower.iter().map(|&(i, j, _)| Pair { row: i, col: j }).collect();
         let (matrix, order) = SymbolicSparseColMat::try_new_from_indices(n, n, &pairs)
@@ -281,13 +305,8 @@ impl Pattern {
         // faer picks simplicial or supernodal by the flop ratio; measured equal within noise
         // on the 16 x 16 lattice (47-54 ms per solve either way).
         let params = faer::sparse::linalg::cholesky::CholeskySymbolicParams::default();
-        let cholesky = factorize_symbolic_cholesky(
-            matrix.as_ref(),
-            Side::Lower,
-            SymmetricOrdering::Amd,
-            params,
-        )
-        .map_err(|e| LinalgError::Symbolic(format!("{e:?}")))?;
+        let cholesky = factorize_symbolic_cholesky(matrix.as_ref(), Side::Lower, ordering, params)
+            .map_err(|e| LinalgError::Symbolic(format!("{e:?}")))?;
         Ok(Pattern { key: pattern_hash(n, lower), n, len: lower.len(), matrix, order, cholesky })
     }
 
@@ -306,16 +325,105 @@ impl Pattern {
 /// zeroed pages cost their page faults each time). The analysis is redone whenever the
 /// sparsity pattern changes (a topological change, a contact), so one solver may serve
 /// any sequence of solves, as [`super::Workspace`] does across the rounds of a relaxation.
-#[derive(Default)]
+///
+/// [`SymmetricSolver::relaxation`] makes a solver for a sequence of topological changes that
+/// keep the dimension (T1s): a new pattern is analysed with the fill-reducing permutation of
+/// the last AMD analysis instead of a fresh AMD ([`ORDERING_FILL_SLACK`]), and refinement stops
+/// at [`RELAXATION_REFINE_RTOL`]. Its results then depend on its history (at round-off
+/// level), so only a caller that owns the solver for one computation (the dry relaxation)
+/// uses it; [`SymmetricSolver::new`] gives the same result for a pattern whatever came before.
 pub struct SymmetricSolver {
     cached: Option<Pattern>,
     l_vals: Vec<Real>,
-    mem: Option<MemBuffer>,
+    /// The scratch memory and the requirement it was made for.
+    mem: Option<(StackReq, MemBuffer)>,
+    /// `Some` when the ordering is reused (`None` inside until the first AMD analysis).
+    kept: Option<Option<KeptOrdering>>,
+    /// Refinement stops below this relative residual ([`REFINE_RTOL`] or
+    /// [`RELAXATION_REFINE_RTOL`]).
+    refine_rtol: Real,
+}
+
+impl Default for SymmetricSolver {
+    fn default() -> Self {
+        SymmetricSolver {
+            cached: None,
+            l_vals: Vec::new(),
+            mem: None,
+            kept: None,
+            refine_rtol: REFINE_RTOL,
+        }
+    }
+}
+
+/// A kept ordering ([`SymmetricSolver::relaxation`]) serves a new pattern while its factor is
+/// at most this fraction larger than the one of its AMD analysis; beyond, AMD is redone. A T1
+/// changes the pattern only locally, and a kept AMD permutation stays nearly as good, but not
+/// steadily: measured on the dry relaxation of 10^4 Poisson-Voronoi bubbles (seed 1; factors
+/// of 3.9 to 4.2 million entries, a fresh AMD itself varies by 8 %), the kept factors grew in
+/// jumps of up to 10 % at single rounds, 0 to 20 % over 5 to 20 rounds. An analysis with a kept
+/// ordering took ~15 ms at 4000 bubbles against ~45 ms with AMD (the pattern itself ~5 ms of
+/// each), a factorisation ~25 ms; slacks of 0.1, 0.2 and 0.35 redid AMD 7, 6 and 4 times in
+/// 85 to 90 rounds and cost the same within the noise (32 to 36 s at 10^4, whose T1 paths
+/// differ at round-off level). 0.2: the 11 s of AMD every round down to ~4 s of analysis.
+pub const ORDERING_FILL_SLACK: Real = 0.2;
+
+/// The fill-reducing permutation of the last AMD analysis, kept for patterns of the same
+/// dimension, and the size of the factor that analysis gave.
+struct KeptOrdering {
+    n: usize,
+    fwd: Vec<usize>,
+    inv: Vec<usize>,
+    amd_len_val: usize,
 }
 
 impl SymmetricSolver {
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// A solver for a sequence of T1s (see the type's doc): it analyses a new pattern of the
+    /// dimension of the last AMD analysis with that analysis' permutation, redoing AMD once
+    /// the factor would be more than [`ORDERING_FILL_SLACK`] larger than AMD's was, and stops
+    /// refinement at [`RELAXATION_REFINE_RTOL`]. Measured on the dry relaxation of 10^4
+    /// bubbles (one core): the analyses went from 12 s (AMD every round) to 4 s.
+    pub fn relaxation() -> Self {
+        SymmetricSolver { kept: Some(None), refine_rtol: RELAXATION_REFINE_RTOL, ..Self::default() }
+    }
+
+    /// The analysis of a new pattern: AMD, or the kept ordering when it is kept and its fill
+    /// is within [`ORDERING_FILL_SLACK`] of its AMD analysis'.
+    fn analyse(
+        &mut self,
+        n: usize,
+        lower: &[(usize, usize, Real)],
+    ) -> Result<Pattern, LinalgError> {
+        let Some(kept) = &mut self.kept else {
+            return Pattern::new(n, lower);
+        };
+        if let Some(k) = kept.as_ref().filter(|k| k.n == n) {
+            let perm = PermRef::new_checked(&k.fwd, &k.inv, n);
+            let pattern = Pattern::with_ordering(n, lower, SymmetricOrdering::Custom(perm))?;
+            let len = pattern.cholesky.len_val();
+            if len as Real <= (1.0 + ORDERING_FILL_SLACK) * k.amd_len_val as Real {
+                if std::env::var_os("WETFOAM_TRACE").is_some() {
+                    eprintln!("  kept ordering: factor {len} (its AMD's {})", k.amd_len_val);
+                }
+                return Ok(pattern);
+            }
+        }
+        let pattern = Pattern::new(n, lower)?;
+        let (fwd, inv) = pattern.cholesky.perm().expect("AMD gives a permutation").arrays();
+        if std::env::var_os("WETFOAM_TRACE").is_some() {
+            eprintln!("  AMD ordering: factor {}", pattern.cholesky.len_val());
+        }
+        *kept = Some(KeptOrdering {
+            n,
+            fwd: fwd.to_vec(),
+            inv: inv.to_vec(),
+            amd_len_val: pattern.cholesky.len_val(),
+        });
+        Ok(pattern)
     }
 
     /// Solve `K x = b` for the KKT matrix `K` (lower triplets), whose first `n_primal`
@@ -331,14 +439,19 @@ impl SymmetricSolver {
         let key = pattern_hash(n, lower);
         if self.cached.as_ref().map(|c| (c.key, c.n, c.len)) != Some((key, n, lower.len())) {
             self.cached = None;
-            let pattern = Pattern::new(n, lower)?;
+            let pattern = self.analyse(n, lower)?;
             let par = faer::get_global_parallelism();
             let sym = &pattern.cholesky;
-            self.l_vals = vec![0.0; sym.len_val()];
-            self.mem = Some(MemBuffer::new(
-                sym.factorize_numeric_ldlt_scratch::<Real>(par, Default::default())
-                    .or(sym.solve_in_place_scratch::<Real>(1, par)),
-            ));
+            // The storage of the last pattern is reused when large enough (after a T1 the
+            // factor has about the same size; fresh pages cost their faults): the supernodal
+            // factorisation clears its storage itself, the simplicial one is cleared below.
+            self.l_vals.resize(sym.len_val(), 0.0);
+            let req = sym
+                .factorize_numeric_ldlt_scratch::<Real>(par, Default::default())
+                .or(sym.solve_in_place_scratch::<Real>(1, par));
+            if self.mem.as_ref().is_none_or(|(have, _)| have.or(req) != *have) {
+                self.mem = Some((req, MemBuffer::new(req)));
+            }
             self.cached = Some(pattern);
         }
         let pattern = self.cached.as_ref().expect("cached above");
@@ -347,7 +460,7 @@ impl SymmetricSolver {
         let sym = &pattern.cholesky;
         let par = faer::get_global_parallelism();
         let l_vals = &mut self.l_vals;
-        let mem = self.mem.as_mut().expect("allocated with the pattern");
+        let mem = &mut self.mem.as_mut().expect("allocated with the pattern").1;
         if !matches!(sym.raw(), SymbolicCholeskyRaw::Supernodal(_)) {
             // The supernodal factorisation clears its storage itself.
             l_vals.fill(0.0);
@@ -377,7 +490,7 @@ impl SymmetricSolver {
             return lu_solve(n, lower, b).map_err(|_| LinalgError::ZeroPivot { pivot: index });
         }
         let ldlt = LdltRef::new(sym, l_vals);
-        let (x, info) = refine(n, lower, b, |dx| {
+        let (x, info) = refine(n, lower, b, self.refine_rtol, |dx| {
             ldlt.solve_in_place_with_conj(Conj::No, dx.as_mut(), par, MemStack::new(mem))
         });
         if allow_lu && (info.residual.is_nan() || info.residual > LU_FALLBACK_RTOL) {
@@ -479,5 +592,5 @@ fn lu_solve(
     let a = SparseColMat::<usize, Real>::try_new_from_triplets(n, n, &full)
         .map_err(|e| LinalgError::Assembly(format!("{e:?}")))?;
     let lu = a.sp_lu().map_err(|e| LinalgError::Assembly(format!("LU: {e:?}")))?;
-    Ok(refine(n, lower, b, |dx| *dx = lu.solve(&*dx)))
+    Ok(refine(n, lower, b, REFINE_RTOL, |dx| *dx = lu.solve(&*dx)))
 }

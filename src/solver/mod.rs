@@ -30,14 +30,28 @@ pub use newton::{minimise, minimise_with};
 /// State that [`minimise_with`] keeps from one solve to the next: the KKT solver with its
 /// symbolic analysis (reused while the sparsity pattern is unchanged: a round that made no
 /// topological change, the final certifying solve of a relaxation) and the storage of its
-/// factor. It holds no numbers of a solution: a solve with a used workspace gives bit for
-/// bit the result of one with a fresh workspace.
+/// factor. It holds no numbers of a solution: a solve with a used (default) workspace gives
+/// bit for bit the result of one with a fresh workspace (not so with
+/// [`Workspace::relaxation`]).
 #[derive(Default)]
 pub struct Workspace {
     kkt: linalg::SymmetricSolver,
     /// For local solves ([`SolverParams::free_vertices`]), so that the whole foam's analysis
     /// stays cached between them.
     local_kkt: linalg::SymmetricSolver,
+}
+
+impl Workspace {
+    /// A workspace for a sequence of solves with T1s in between
+    /// ([`linalg::SymmetricSolver::relaxation`]): after a topological change that keeps the
+    /// numbers of vertices and edges the analysis reuses the fill-reducing ordering (no AMD),
+    /// and the Newton steps are solved to 1e-10 relative instead of the round-off floor.
+    /// Results then depend on the workspace's history at round-off level (a fresh workspace
+    /// gives them bit for bit only for its first pattern), so this is for a caller that owns
+    /// the workspace for one computation, as [`crate::topology::relax_dry`] does.
+    pub fn relaxation() -> Self {
+        Workspace { kkt: linalg::SymmetricSolver::relaxation(), local_kkt: Default::default() }
+    }
 }
 
 /// Tuning of the minimiser (physics lives elsewhere).

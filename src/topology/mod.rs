@@ -48,7 +48,14 @@
 //! [`solver::Workspace`] (the final solve reuses the last round's analysis, the factor's
 //! storage is kept) and the start pressures are built without faer's triplet sort (same
 //! numbers bit for bit): measured on a loaded 2-core machine, two runs each, 10^4 went from
-//! 60 and 53 s to 50 and 49 s, N <= 4000 by ~5 %.
+//! 60 and 53 s to 50 and 49 s, N <= 4000 by ~5 %. From [`RELAXATION_WORKSPACE_MIN_BUBBLES`]
+//! on, the workspace keeps the fill-reducing ordering across T1s (AMD is redone only when the
+//! factor has grown by 20 %) and solves the Newton steps to 1e-10 relative instead of the
+//! round-off floor ([`solver::Workspace::relaxation`]); medians of three, alternated, on the
+//! shared machine: 1500 from 1.58 to 1.36 s (same 28 rounds, 77 iterations, 38 T1s), 4000
+//! from 8.1 to 5.9 s (46 rounds and 106 iterations instead of 49 and 131, 83 T1s), 10^4 from
+//! 47.6 to 30.5 s (89 rounds, 177 iterations, 268 T1s instead of 95, 209, 269: the T1 path
+//! changes at round-off level).
 //!
 //! Entry points: [`relax_dry`], [`TopologyParams`], [`RelaxReport`], [`short_films`],
 //! [`t1::t1`], [`TopologyError`].
@@ -209,6 +216,19 @@ pub const STALL_ROUNDS: usize = 5;
 /// Stalls count only once the force residual is within this factor of the tolerance (far from
 /// it a slow stretch while a new film grows is normal).
 pub const STALL_NEAR: Real = 1e3;
+
+/// From this many bubbles on, [`relax_dry`] solves with [`solver::Workspace::relaxation`]
+/// (kept fill-reducing orderings across T1s, Newton steps solved to 1e-10 relative); smaller
+/// foams keep the default workspace, whose results do not depend on the solver's history.
+/// Below it the gain is within the noise (measured, one core: N = 100 0.02 s either way,
+/// 400 0.25 -> 0.22 s, 1500 1.58 -> 1.36 s, 10^4 47.6 -> 30.5 s), and the wet sweeps of the
+/// gate start from relaxed foams of 40 and 100 bubbles and are sensitive to their start at
+/// round-off level: measured, either half of the relaxation workspace alone moves the first
+/// merges of the 100-bubble `disordered_sweep_snapshot` (theta = 6.26 deg) at phi = 0.028,
+/// and the inexact steps leave the 40-bubble theta = 2.56 deg `disordered_trends` sweep
+/// unconverged at phi = 0.2145. At 400 the gate's dry relaxations (`gate::disordered`)
+/// exercise it.
+pub const RELAXATION_WORKSPACE_MIN_BUBBLES: usize = 400;
 
 /// What a dry relaxation did.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -389,7 +409,11 @@ pub fn relax_dry(
     // collapsing films could not be flipped (it would stop at once again).
     let mut collapse_ok = true;
     let mut last: Option<SolveReport> = None;
-    let mut workspace = solver::Workspace::default();
+    let mut workspace = if net.n_bubbles() >= RELAXATION_WORKSPACE_MIN_BUBBLES {
+        solver::Workspace::relaxation()
+    } else {
+        solver::Workspace::default()
+    };
     let (mut best_residual, mut quiet_rounds): (Real, usize);
     'stages: for k in 1..=stages {
         (best_residual, quiet_rounds) = (Real::INFINITY, 0);

@@ -519,20 +519,28 @@ proptest! {
         ..ProptestConfig::default()
     })]
     /// Area conservation through the events a sweep meets (not forced ones): decorated foams
-    /// of 30-45 bubbles swept 0.001 -> 0.12 (no shrinking: a failing case is reported as
-    /// drawn; a 51-bubble sweep to 0.15 takes 29 s at theta = 6.26 deg, hence the sizes). Every row is converged, valid, with every area on
+    /// of 30-300 bubbles swept 0.001 -> 0.12 (no shrinking: a failing case is reported as
+    /// drawn). The fixed seed draws n = 182, 52, 247 (theta 10, 6.26, 10): 94, 22, 133
+    /// merges, 30, 5, 57 splits, 121, 43, 158 holds, 60, 9 and 90 s on a loaded 2-core
+    /// machine (the local solves and fast stops of December 2026 made these sizes
+    /// affordable: before them the sizes stopped at 45). Every row is converged, valid, with every area on
     /// target to `AREA_RTOL` after the re-solve and to `EVENT_AREA_RTOL` right after each
     /// event; every state keeps its invariants, targets, bubble count and liquid = box -
     /// bubbles. Every case must merge and split (a case without both fails).
     #[test]
     fn sweeps_conserve_areas_through_their_events(
         seed in 1u64..1000,
-        n in 30usize..45,
+        n in 30usize..300,
         theta in prop::sample::select(vec![6.26f64, 10.0, 15.9]),
     ) {
         faer::set_global_parallelism(faer::Par::Seq);
+        let t0 = std::time::Instant::now();
         let rows = checked_sweep(n, seed, theta, 0.12, 0.002);
-        let [m, s, _, _] = event_totals(&rows);
+        let [m, s, _, h] = event_totals(&rows);
+        eprintln!(
+            "n {n} seed {seed} theta {theta}: {m} merges, {s} splits, {h} holds, {:.1} s",
+            t0.elapsed().as_secs_f64()
+        );
         prop_assert!(m > 0 && s > 0, "n {} seed {} theta {}: {} merges, {} splits", n, seed, theta, m, s);
     }
 }
