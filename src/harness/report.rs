@@ -411,6 +411,7 @@ in 0.7-1.1 s; plain `g` 2.5e-9 after 23 s.\n\n\
             e(err)
         );
     }
+    body.push_str(&hot_paths(quick));
     Section {
         name: "timing",
         title: "Run time of the Princen scenes".into(),
@@ -420,6 +421,118 @@ in 0.7-1.1 s; plain `g` 2.5e-9 after 23 s.\n\n\
         body,
         seconds: t0.elapsed().as_secs_f64(),
     }
+}
+
+/// Median of `reps` wall times of `f` (seconds).
+fn median_time(reps: usize, mut f: impl FnMut()) -> Real {
+    let mut t: Vec<Real> = (0..reps.max(1))
+        .map(|_| {
+            let t0 = Instant::now();
+            f();
+            t0.elapsed().as_secs_f64()
+        })
+        .collect();
+    t.sort_by(Real::total_cmp);
+    t[t.len() / 2]
+}
+
+/// The hot paths of the criterion benches (`benches/solver.rs`, `benches/disordered.rs`),
+/// timed in this run (one core, sequential faer): a table for the timing section.
+fn hot_paths(quick: bool) -> String {
+    use crate::energy::{assemble, Dofs, Level};
+    use crate::network::VertexId;
+    faer::set_global_parallelism(faer::Par::Seq);
+    let reps = if quick { 3 } else { 11 };
+    let mut out = format!(
+        "\nThe hot paths of the criterion benches, timed in this run (median of {reps}; the \
+sweep steps and relaxations median of 3, one core):\n\n| what | size | median |\n|---|---|---|\n"
+    );
+    let net = perturbed_start(16, 6.26, 0.05);
+    let t = Tensions::from_theta(6.26_f64.to_radians());
+    let dofs = Dofs::new(&net, &t, VertexId(0));
+    let p = vec![0.3; dofs.m()];
+    let asm = assemble(&net, &dofs, Level::Hessian, Some(&p));
+    let ta = median_time(reps, || {
+        std::hint::black_box(assemble(&net, &dofs, Level::Hessian, Some(&p)).energy);
+    });
+    let _ = writeln!(
+        out,
+        "| Hessian assembly | 16 x 16 lattice, {} unknowns | {:.3} ms |",
+        dofs.n,
+        1e3 * ta
+    );
+    let (n, m) = (dofs.n, dofs.m());
+    let mut kkt = asm.hess.clone();
+    kkt.extend(asm.jac.iter().map(|&(r, c, v)| (n + r, c, v)));
+    kkt.extend((0..m).map(|r| (n + r, n + r, 0.0)));
+    let rhs = vec![1.0; n + m];
+    let mut solver = solver::linalg::SymmetricSolver::new();
+    let tk = median_time(reps, || {
+        std::hint::black_box(solver.solve_kkt(n + m, n, &kkt, &rhs, true).is_ok());
+    });
+    let _ = writeln!(out, "| KKT factorisation + solve | 16 x 16 lattice | {:.3} ms |", 1e3 * tk);
+    let sizes: &[usize] = if quick { &[100] } else { &[100, 400, 1500] };
+    for &nb in sizes {
+        match sweep_step_time(nb) {
+            Ok((relax, step)) => {
+                let _ = writeln!(
+                    out,
+                    "| dry relaxation (Poisson-Voronoi, seed 1) | {nb} bubbles | {relax:.2} s |"
+                );
+                let _ = writeln!(
+                    out,
+                    "| one sweep step (theta = 6.26 deg, phi 0.001 -> 0.002, with its events) | {nb} bubbles | {step:.2} s |"
+                );
+            }
+            Err(e) => {
+                let _ = writeln!(out, "| one sweep step | {nb} bubbles | not measured: {e} |");
+            }
+        }
+    }
+    out
+}
+
+/// Medians of 3 of the dry relaxation of a seed-1 Poisson-Voronoi foam of `nb` bubbles and of
+/// one sweep step from its decoration solved at 0.001 (as `benches/disordered.rs`).
+fn sweep_step_time(nb: usize) -> Result<(Real, Real), String> {
+    use crate::network::disorder::{voronoi_dry, AreaDistribution, DisorderSpec, PointProcess};
+    use crate::sweep::{self, SweepParams, SweepStop};
+    let spec = DisorderSpec {
+        n_bubbles: nb,
+        seed: 1,
+        points: PointProcess::Poisson,
+        areas: AreaDistribution::Cells,
+    };
+    let foam = voronoi_dry(&spec).map_err(|e| e.to_string())?;
+    let dry_t = Tensions::from_theta(0.0);
+    let topo = crate::topology::TopologyParams::default();
+    let mut dry = foam.clone();
+    let relax = median_time(3, || {
+        dry = foam.clone();
+        let _ = crate::topology::relax_dry(&mut dry, &dry_t, &SolverParams::default(), &topo);
+    });
+    let theta = 6.26_f64.to_radians();
+    let t = Tensions::from_theta(theta);
+    let alpha = super::run::decoration_alpha(theta);
+    let mut start =
+        crate::network::decorate::wet_from_dry(&dry, 0.001, alpha).ok_or("the decoration fails")?;
+    let params =
+        SweepParams { phi_start: 0.001, phi_end: 0.002, step: 0.001, ..SweepParams::default() };
+    let first = SweepParams { phi_end: 0.001, ..params.clone() };
+    let stop = sweep::sweep(&mut start, &t, &first, |_, _| {});
+    if stop != SweepStop::Completed {
+        return Err(format!("the start at 0.001 does not solve: {stop:?}"));
+    }
+    let mut stop = SweepStop::Completed;
+    let step = median_time(3, || {
+        let mut net = start.clone();
+        let p = SweepParams { start_index: 1, ..params.clone() };
+        stop = sweep::sweep(&mut net, &t, &p, |_, _| {});
+    });
+    if stop != SweepStop::Completed {
+        return Err(format!("the step stops: {stop:?}"));
+    }
+    Ok((relax, step))
 }
 
 /// One measured Surface Evolver point: `(method, iterations, cpu_s, |rel_error|)`.
