@@ -64,20 +64,17 @@ fn dry_relaxation(c: &mut Criterion) {
 
 /// One step of a wet sweep with events (issue 4/5): a relaxed Poisson-Voronoi foam
 /// decorated at phi = 0.001 (theta = 6.26 deg) and solved there with events, then moved to
-/// phi = 0.002 by [`wetfoam::sweep::sweep`] (one step: box growth, solve, events located by
-/// bisection). Setup (relaxation, decoration, first solve) is outside the timed region.
-/// Measured medians (one run): N = 100: 0.31 s, N = 400: 11.8 s with the one-at-a-time merges
-/// (December 2026; before them 46 ms and 5.3 s): this step's vanishing films are all held in
-/// the end, and each hold now costs a merge tried with a converged solve (the old merges
-/// failed fast mid-solve but then stopped the sweeps at 0.014-0.033). N = 1500 is opt-in (`WETFOAM_BENCH_LARGE=1`): its start at 0.001, with its
-/// events, did not finish within 200 s (measured with `wetfoam sweep`, December 2026).
+/// phi = 0.002 by [`wetfoam::sweep::sweep`] (one step: box growth, solve, events). Setup
+/// (relaxation, decoration, first solve) is outside the timed region. N = 100, 400 and 1500
+/// (the paper's size). Medians of 3 measured by `REPORT.md`'s timing section (December 2026,
+/// after the local event solves, the fast stops of hopeless merges and the holds at the end
+/// of a step): 0.06 s, 0.49 s and 4.26 s; this bench in one run on the shared machine:
+/// 49.6 ms, 463 ms and 5.76 s (before them: 0.31 s, 11.8 s, and the 1500-bubble start at
+/// 0.001 did not finish in 200 s).
 fn sweep_step(c: &mut Criterion) {
     use wetfoam::sweep::{self, SweepParams};
     faer::set_global_parallelism(faer::Par::Seq);
-    let mut sizes = vec![100usize, 400];
-    if std::env::var_os("WETFOAM_BENCH_LARGE").is_some() {
-        sizes.push(1500);
-    }
+    let sizes = [100usize, 400, 1500];
     let theta = 6.26_f64.to_radians();
     let t = Tensions::from_theta(theta);
     let mut group = c.benchmark_group("sweep_step_poisson_voronoi");

@@ -302,12 +302,27 @@ fn dry() -> Section {
     }
 }
 
+/// The KKT condition estimate of a solved state, for a table cell.
+pub(crate) fn condition(
+    net: &crate::network::Network,
+    theta_deg: Real,
+    rep: &solver::SolveReport,
+) -> String {
+    let t = Tensions::from_theta(theta_deg.to_radians());
+    match solver::kkt_condition(net, &t, &rep.pressures) {
+        Ok(c) => format!("{c:.1e}"),
+        Err(err) => format!("singular to round-off ({err})"),
+    }
+}
+
 fn extreme() -> Section {
     let t0 = Instant::now();
     let mut body = String::from(
         "Stiff and extreme minimal-cell cases from the 5 % perturbed start. Each converges and \
-is checked against Princen, or the row says what failed.\n\n\
-| case | theta (deg) | phi | E / E_P - 1 | iterations | certified | valid | film length |\n|---|---|---|---|---|---|---|---|\n",
+is checked against Princen, or the row says what failed. cond_1(KKT) is Hager's estimate of \
+the 1-norm condition number of the final state's KKT matrix `[[W, J^T], [J, 0]]` (areas only, \
+contacts left out).\n\n\
+| case | theta (deg) | phi | E / E_P - 1 | iterations | cond_1(KKT) est. | certified | valid | film length |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     let mut ok = true;
     let th299 = 29.9_f64.to_radians();
@@ -320,14 +335,16 @@ is checked against Princen, or the row says what failed.\n\n\
     ];
     for (name, theta, phi) in cases {
         let c = princen::energy_case(theta, phi, 1);
-        let film =
-            princen::solve(theta, phi, 1, Some((princen::GATE_AMPLITUDE, princen::GATE_SEED)))
-                .map_or(Real::NAN, |o| o.summary.min_film_length);
+        let out =
+            princen::solve(theta, phi, 1, Some((princen::GATE_AMPLITUDE, princen::GATE_SEED)));
+        let film = out.as_ref().map_or(Real::NAN, |o| o.summary.min_film_length);
+        let cond =
+            out.as_ref().map_or("–".to_string(), |o| condition(&o.network, theta, &o.report));
         let good = c.converged && c.valid && c.rel_error.abs() <= ENERGY_RTOL;
         ok &= good;
         let _ = writeln!(
             body,
-            "| {name} | {theta} | {phi:.3e} | {} | {} | {} | {} | {} |{}",
+            "| {name} | {theta} | {phi:.3e} | {} | {} | {cond} | {} | {} | {} |{}",
             e(c.rel_error),
             c.iterations,
             c.certified,

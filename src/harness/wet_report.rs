@@ -623,8 +623,8 @@ factor (1 + p). Dry, at 400 bubbles, the factor cuts the spread of E sqrt<R^2> 2
 }
 
 /// One row per merge of `almost_detached`: films left, converged, iterations, certified,
-/// valid, max area error, widest half-angle.
-type DetachRow = (usize, bool, usize, bool, bool, Real, Real);
+/// valid, max area error, widest half-angle, condition estimate.
+type DetachRow = (usize, bool, usize, bool, bool, Real, Real, String);
 
 /// The gate's almost-detached bubble (`tests/gate/events.rs`), as report rows.
 fn almost_detached() -> Result<Vec<DetachRow>, String> {
@@ -658,6 +658,7 @@ fn almost_detached() -> Result<Vec<DetachRow>, String> {
             validity::check(&w).is_valid(),
             rep.max_area_error,
             widest,
+            super::report::condition(&w, 10.0, &rep),
         ));
     }
     Ok(rows)
@@ -673,8 +674,10 @@ pub fn stiff(opts: &ReportOptions) -> Section {
         body,
         "Bidisperse Poisson-Voronoi foams (areas 1 : 100, 30 % large) and large foams, run \
 through `wetfoam run` (dry: relaxation with T1s to a certified minimum; wet: decorated, one \
-fixed-topology solve).\n\n| case | converged | certified | valid | iterations | max area error \
-| polydispersity | time (s) | note |\n|---|---|---|---|---|---|---|---|---|"
+fixed-topology solve). cond_1(KKT): Hager's estimate of the 1-norm condition number of the \
+final state's KKT matrix (areas only).\n\n| case | converged | certified | valid | iterations | \
+cond_1(KKT) est. | max area error | polydispersity | time (s) | note |\n\
+|---|---|---|---|---|---|---|---|---|---|"
     );
     let mut cases: Vec<(&str, &str, Vec<String>)> = vec![
         (
@@ -719,9 +722,10 @@ fixed-topology solve).\n\n| case | converged | certified | valid | iterations | 
                 } else {
                     format!("fixed topology: shortest film {:.1e} (films vanish: a wet sweep with events is needed)", s.min_film_length)
                 };
+                let cond = super::report::condition(&o.network, s.theta_deg, &o.report);
                 let _ = writeln!(
                     body,
-                    "| {label} | {} | {} | {} | {} | {} | {:.3} | {:.2} | {note} |",
+                    "| {label} | {} | {} | {} | {} | {cond} | {} | {:.3} | {:.2} | {note} |",
                     s.converged,
                     s.certified_minimum,
                     s.valid,
@@ -733,7 +737,7 @@ fixed-topology solve).\n\n| case | converged | certified | valid | iterations | 
             }
             Err(e) => {
                 ok = false;
-                let _ = writeln!(body, "| {label} | failed: {e} | | | | | | | |");
+                let _ = writeln!(body, "| {label} | failed: {e} | | | | | | | | |");
             }
         }
     }
@@ -744,17 +748,19 @@ fixed-topology solve).\n\n| case | converged | certified | valid | iterations | 
         "\n**Arcs beyond a semicircle (a bubble almost detached).** One bubble of the 4 x 4 \
 lattice at theta = 10 deg, halfway between phi0 and phim, loses its films one by one (merges \
 with exact areas), each followed by a solve from there.\n\n| films left | converged | \
-iterations | certified | valid | max area error | widest side half-angle (rad) |\n|---|---|---|---|---|---|---|"
+iterations | cond_1(KKT) est. | certified | valid | max area error | widest side half-angle (rad) \
+|\n|---|---|---|---|---|---|---|---|"
     );
     match almost_detached() {
         Ok(rows) => {
             for r in &rows {
                 let _ = writeln!(
                     body,
-                    "| {} | {} | {} | {} | {} | {} | {:.3} |",
+                    "| {} | {} | {} | {} | {} | {} | {} | {:.3} |",
                     r.0,
                     r.1,
                     r.2,
+                    r.7,
                     r.3,
                     r.4,
                     super::report::e(r.5),

@@ -58,7 +58,7 @@ pub enum LinalgError {
     Symbolic(String),
     #[error("LDL^T factorisation hit a zero pivot at index {pivot}")]
     ZeroPivot { pivot: usize },
-    #[error("solve residual {residual:e} (relative) after refinement")]
+    #[error("solve residual {residual:.1e} (relative) after refinement")]
     Inaccurate { residual: Real },
 }
 
@@ -593,4 +593,82 @@ fn lu_solve(
         .map_err(|e| LinalgError::Assembly(format!("{e:?}")))?;
     let lu = a.sp_lu().map_err(|e| LinalgError::Assembly(format!("LU: {e:?}")))?;
     Ok(refine(n, lower, b, REFINE_RTOL, |dx| *dx = lu.solve(&*dx)))
+}
+
+/// Estimate of the 1-norm condition number `||K||_1 ||K^-1||_1` of the symmetric matrix `K`
+/// (lower triplets, `n` unknowns of which the first `n_primal` are primal), by Hager's
+/// estimator with Higham's extra test vector (LAPACK's `xLACON`): a lower bound on
+/// `||K^-1||_1`, exact in most cases, from at most [`HAGER_STEPS`] pairs of solves and one
+/// more, with one factorisation pattern.
+pub fn condition_estimate(
+    n: usize,
+    n_primal: usize,
+    lower: &[(usize, usize, Real)],
+) -> Result<Real, LinalgError> {
+    if n == 0 {
+        return Ok(1.0);
+    }
+    let mut col = vec![0.0; n];
+    for &(i, j, v) in lower {
+        col[j] += v.abs();
+        if i != j {
+            col[i] += v.abs();
+        }
+    }
+    let norm = col.iter().fold(0.0f64, |m, &c| m.max(c));
+    let mut solver = SymmetricSolver::new();
+    let mut x = vec![1.0 / n as Real; n];
+    let mut est: Real = 0.0;
+    for step in 0..HAGER_STEPS {
+        let (y, _) = solver.solve_kkt(n, n_primal, lower, &x, true)?;
+        let y1: Real = y.iter().map(|v| v.abs()).sum();
+        if step > 0 && y1 <= est {
+            break;
+        }
+        est = y1;
+        let sign: Vec<Real> = y.iter().map(|&v| if v >= 0.0 { 1.0 } else { -1.0 }).collect();
+        let (z, _) = solver.solve_kkt(n, n_primal, lower, &sign, true)?;
+        let (j, zj) = z.iter().enumerate().map(|(k, v)| (k, v.abs())).fold((0, 0.0), |a, b| {
+            if b.1 > a.1 {
+                b
+            } else {
+                a
+            }
+        });
+        let ztx: Real = z.iter().zip(&x).map(|(a, b)| a * b).sum();
+        if zj <= ztx {
+            break;
+        }
+        x = vec![0.0; n];
+        x[j] = 1.0;
+    }
+    // Higham's extra test vector (as in LAPACK): it catches matrices on which the uniform
+    // start is an eigenvector and the iteration stops at once.
+    let den = (n.max(2) - 1) as Real;
+    let alt: Vec<Real> =
+        (0..n).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 } * (1.0 + i as Real / den)).collect();
+    let (y, _) = solver.solve_kkt(n, n_primal, lower, &alt, true)?;
+    let y1: Real = y.iter().map(|v| v.abs()).sum();
+    Ok(norm * est.max(2.0 * y1 / (3.0 * n as Real)))
+}
+
+/// At most this many steps of [`condition_estimate`] (Higham: the estimate has usually
+/// settled after 2; LAPACK allows 5).
+pub const HAGER_STEPS: usize = 5;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Hager's estimate is exact on these: `diag(1, 10, -100)` has `cond_1 = 100`, and
+    /// `[[2, 1], [1, 2]]` (inverse `[[2, -1], [-1, 2]] / 3`) has `3 * 1 = 3`.
+    #[test]
+    fn condition_estimate_is_exact_on_small_matrices() {
+        let d = [(0, 0, 1.0), (1, 1, 10.0), (2, 2, -100.0)];
+        let c = condition_estimate(3, 2, &d).expect("solves");
+        assert!((c - 100.0).abs() <= 1e-12 * 100.0, "{c}");
+        let a = [(0, 0, 2.0), (1, 0, 1.0), (1, 1, 2.0)];
+        let c = condition_estimate(2, 2, &a).expect("solves");
+        assert!((c - 3.0).abs() <= 1e-12 * 3.0, "{c}");
+    }
 }

@@ -54,6 +54,28 @@ impl Workspace {
     }
 }
 
+/// Estimate of the 1-norm condition number of the KKT matrix `[[W, J^T], [J, 0]]` of `net`
+/// at the bubble pressures `pressures` (one per constraint row, as in
+/// [`SolveReport::pressures`]; contacts not included): a diagnostic of how stiff a state is
+/// ([`linalg::condition_estimate`]).
+pub fn kkt_condition(
+    net: &crate::network::Network,
+    tensions: &crate::energy::Tensions,
+    pressures: &[crate::math::Real],
+) -> Result<crate::math::Real, String> {
+    use crate::energy::{assemble, Dofs, Level};
+    let dofs = Dofs::new(net, tensions, crate::network::VertexId(0));
+    let (n, m) = (dofs.n, dofs.m());
+    if pressures.len() != m {
+        return Err(format!("{} pressures for {m} constraint rows", pressures.len()));
+    }
+    let asm = assemble(net, &dofs, Level::Hessian, Some(pressures));
+    let mut k = asm.hess;
+    k.extend(asm.jac.iter().map(|&(r, c, v)| (n + r, c, v)));
+    k.extend((0..m).map(|r| (n + r, n + r, 0.0)));
+    linalg::condition_estimate(n + m, n, &k).map_err(|e| e.to_string())
+}
+
 /// Tuning of the minimiser (physics lives elsewhere).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
