@@ -245,13 +245,13 @@ pub fn assemble(net: &Network, dofs: &Dofs, level: Level, p: Option<&[Real]>) ->
         let c = net.edge_chord(EdgeId(e as u32));
         let gamma = dofs.tension[e];
         if level == Level::Value {
-            out.energy += gamma * c.norm() * crate::geometry::arc::shape(ed.alpha).f;
+            out.energy += gamma * c.norm() * crate::geometry::arc::shape_f(ed.alpha);
             continue;
         }
         let loc = dofs.local(net, e);
         if loc.iter().all(Option::is_none) {
             // Held fixed (a local solve): no derivatives.
-            out.energy += gamma * c.norm() * crate::geometry::arc::shape(ed.alpha).f;
+            out.energy += gamma * c.norm() * crate::geometry::arc::shape_f(ed.alpha);
             continue;
         }
         let arc = arc_local(&c, ed.alpha);

@@ -100,6 +100,34 @@ pub fn shape(alpha: Real) -> Shape {
     }
 }
 
+/// `shape(alpha).g` alone, by the same operations (bit for bit): the face areas need only
+/// `g`, and [`shape`]'s other series cost as much again (measured, one core: `shape` was 7 %
+/// of the dry relaxation of 10^4 bubbles, half of it for the areas).
+pub fn shape_g(alpha: Real) -> Real {
+    let a = alpha;
+    if a.abs() < TAYLOR_ALPHA {
+        let a2 = a * a;
+        return a / 6.0 + a * a2 / 45.0 + a * a2 * a2 / 315.0;
+    }
+    let s = a.sin();
+    let p = if a.abs() < SERIES_ALPHA {
+        -0.5 * odd_series(2.0 * a, 1, |_| 1.0)
+    } else {
+        a - s * a.cos()
+    };
+    p / (4.0 * (s * s))
+}
+
+/// `shape(alpha).f` alone, by the same operations (bit for bit).
+pub fn shape_f(alpha: Real) -> Real {
+    let a = alpha;
+    if a.abs() < TAYLOR_ALPHA {
+        let a2 = a * a;
+        return 1.0 + a2 / 6.0 + 7.0 * a2 * a2 / 360.0;
+    }
+    a / a.sin()
+}
+
 /// Length and signed area of one arc with derivatives in the local variables
 /// `y = (c_x, c_y, alpha)`.
 #[derive(Clone, Copy, Debug)]
@@ -178,5 +206,24 @@ impl ArcLocal {
     /// Curvature `2 sin(alpha) / l` (signed: positive bulging left).
     pub fn curvature(alpha: Real, chord_len: Real) -> Real {
         2.0 * alpha.sin() / chord_len
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `shape_f` and `shape_g` are `shape`'s `f` and `g` bit for bit, on every branch.
+    #[test]
+    fn shape_f_g_match_shape() {
+        let mut alphas = vec![0.0, 1e-300, 1e-9, 0.999e-4, 1e-4, 0.3, 0.999, 1.0, 1.5, 3.1];
+        for k in 0..20_000 {
+            alphas.push(3.1 * (2.0 * k as Real / 20_000.0 - 1.0));
+        }
+        for a in alphas.iter().flat_map(|&a| [a, -a]) {
+            let sh = shape(a);
+            assert_eq!(shape_f(a).to_bits(), sh.f.to_bits(), "f at {a}");
+            assert_eq!(shape_g(a).to_bits(), sh.g.to_bits(), "g at {a}");
+        }
     }
 }

@@ -338,7 +338,7 @@ impl Network {
         let mut a = self.loop_polygon_area(start);
         for h in self.loop_iter(start) {
             let c = self.chord(h);
-            a -= c.norm_squared() * arc::shape(self.alpha(h)).g;
+            a -= c.norm_squared() * arc::shape_g(self.alpha(h));
         }
         a
     }

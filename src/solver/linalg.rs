@@ -21,7 +21,8 @@ use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::perm::PermRef;
 use faer::prelude::*;
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, LdltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
+    factorize_symbolic_cholesky, LdltRef, LltRef, SymbolicCholesky, SymbolicCholeskyRaw,
+    SymmetricOrdering,
 };
 use faer::sparse::{Argsort, Pair, SparseColMat, SymbolicSparseColMat, Triplet};
 use faer::{Conj, Side};
@@ -101,6 +102,11 @@ pub fn normal_solve(
     jac: &[(usize, usize, Real)],
     b: &[Real],
 ) -> Result<Vec<Real>, LinalgError> {
+    cholesky_solve(&normal_csc(m, n, jac), b)
+}
+
+/// The lower triangle of `J J^T` of [`normal_solve`], duplicates summed as faer sums them.
+fn normal_csc(m: usize, n: usize, jac: &[(usize, usize, Real)]) -> SparseColMat<usize, Real> {
     // J by columns, each in the order of `jac` (as `normal_matrix` has them).
     let mut col_ptr = vec![0usize; n + 1];
     for &(_, c, _) in jac {
@@ -173,7 +179,96 @@ pub fn normal_solve(
         out_ptr.push(out_rows.len());
     }
     let symbolic = SymbolicSparseColMat::new_checked(m, m, out_ptr, None, out_rows);
-    cholesky_solve(&SparseColMat::new(symbolic, out_vals), b)
+    SparseColMat::new(symbolic, out_vals)
+}
+
+/// [`normal_solve`] for a sequence of solves with T1s in between
+/// ([`NormalSolver::relaxation`], as [`SymmetricSolver::relaxation`] for the KKT matrix): the
+/// fill-reducing ordering of the last AMD analysis of `J J^T` is kept for the next patterns of
+/// its dimension while their factor stays within [`ORDERING_FILL_SLACK`] of AMD's (a T1
+/// changes which bubbles are neighbours, the pattern only locally), and the factor's storage
+/// is kept. Results then depend on the solver's history at round-off level. Measured on the
+/// dry relaxation of 10^4 Poisson-Voronoi bubbles (one core): AMD was ~0.45 s of the 2.4 s
+/// of start pressures over 89 rounds. [`NormalSolver::default`] is [`normal_solve`] bit for
+/// bit.
+#[derive(Default)]
+pub struct NormalSolver {
+    /// `Some` when the ordering is reused (`None` inside until the first AMD analysis).
+    kept: Option<Option<KeptOrdering>>,
+    l_vals: Vec<Real>,
+}
+
+impl NormalSolver {
+    /// A solver that keeps its orderings (see the type's doc).
+    pub fn relaxation() -> Self {
+        NormalSolver { kept: Some(None), l_vals: Vec::new() }
+    }
+
+    /// [`normal_solve`] (with the kept ordering of a [`NormalSolver::relaxation`]).
+    pub fn solve(
+        &mut self,
+        m: usize,
+        n: usize,
+        jac: &[(usize, usize, Real)],
+        b: &[Real],
+    ) -> Result<Vec<Real>, LinalgError> {
+        let a = normal_csc(m, n, jac);
+        let Some(kept) = &mut self.kept else {
+            return cholesky_solve(&a, b);
+        };
+        let params = faer::sparse::linalg::cholesky::CholeskySymbolicParams::default();
+        let symbolic = |ordering| {
+            factorize_symbolic_cholesky(a.symbolic(), Side::Lower, ordering, params)
+                .map_err(|e| LinalgError::Symbolic(format!("{e:?}")))
+        };
+        let mut sym = None;
+        if let Some(k) = kept.as_ref().filter(|k| k.n == m) {
+            let perm = PermRef::new_checked(&k.fwd, &k.inv, m);
+            let s = symbolic(SymmetricOrdering::Custom(perm))?;
+            if s.len_val() as Real <= (1.0 + ORDERING_FILL_SLACK) * k.amd_len_val as Real {
+                sym = Some(s);
+            }
+        }
+        let sym = match sym {
+            Some(s) => s,
+            None => {
+                let s = symbolic(SymmetricOrdering::Amd)?;
+                let (fwd, inv) = s.perm().expect("AMD gives a permutation").arrays();
+                *kept = Some(KeptOrdering {
+                    n: m,
+                    fwd: fwd.to_vec(),
+                    inv: inv.to_vec(),
+                    amd_len_val: s.len_val(),
+                });
+                s
+            }
+        };
+        let par = faer::get_global_parallelism();
+        self.l_vals.clear();
+        self.l_vals.resize(sym.len_val(), 0.0);
+        let req = sym
+            .factorize_numeric_llt_scratch::<Real>(par, Default::default())
+            .or(sym.solve_in_place_scratch::<Real>(1, par));
+        let mut mem = MemBuffer::new(req);
+        sym.factorize_numeric_llt(
+            &mut self.l_vals,
+            a.as_ref(),
+            Side::Lower,
+            LltRegularization::default(),
+            par,
+            MemStack::new(&mut mem),
+            Default::default(),
+        )
+        .map_err(|e| LinalgError::Assembly(format!("Cholesky: {e:?}")))?;
+        let mut x = Mat::<Real>::from_fn(m, 1, |i, _| b[i]);
+        LltRef::new(&sym, &self.l_vals).solve_in_place_with_conj(
+            Conj::No,
+            x.as_mut(),
+            par,
+            MemStack::new(&mut mem),
+        );
+        Ok((0..m).map(|i| x[(i, 0)]).collect())
+    }
 }
 
 /// Solve `A x = b` by sparse Cholesky of the lower triangle of `A` (`b`: its first

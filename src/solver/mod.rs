@@ -39,18 +39,26 @@ pub struct Workspace {
     /// For local solves ([`SolverParams::free_vertices`]), so that the whole foam's analysis
     /// stays cached between them.
     local_kkt: linalg::SymmetricSolver,
+    /// The start pressures' normal equations (of the whole foam).
+    normal: linalg::NormalSolver,
 }
 
 impl Workspace {
     /// A workspace for a sequence of solves with T1s in between
     /// ([`linalg::SymmetricSolver::relaxation`]): after a topological change that keeps the
     /// numbers of vertices and edges the analysis reuses the fill-reducing ordering (no AMD),
-    /// and the Newton steps are solved to 1e-10 relative instead of the round-off floor.
+    /// and the Newton steps are solved to 1e-10 relative instead of the round-off floor; the
+    /// start pressures' normal equations keep their ordering too
+    /// ([`linalg::NormalSolver::relaxation`]).
     /// Results then depend on the workspace's history at round-off level (a fresh workspace
     /// gives them bit for bit only for its first pattern), so this is for a caller that owns
     /// the workspace for one computation, as [`crate::topology::relax_dry`] does.
     pub fn relaxation() -> Self {
-        Workspace { kkt: linalg::SymmetricSolver::relaxation(), local_kkt: Default::default() }
+        Workspace {
+            kkt: linalg::SymmetricSolver::relaxation(),
+            local_kkt: Default::default(),
+            normal: linalg::NormalSolver::relaxation(),
+        }
     }
 }
 

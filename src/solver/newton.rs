@@ -80,7 +80,11 @@ fn kkt_triplets(
 
 /// Least-squares multipliers `p = argmin |grad E - J^T p|`: the normal equations
 /// `(J J^T) p = J grad E`, sparse and small (one row per bubble, coupling neighbours).
-fn initial_pressures(asm: &Assembly, dofs: &Dofs) -> Result<Vec<Real>, String> {
+fn initial_pressures(
+    asm: &Assembly,
+    dofs: &Dofs,
+    normal: &mut super::linalg::NormalSolver,
+) -> Result<Vec<Real>, String> {
     let m = dofs.m();
     if m == 0 {
         return Ok(Vec::new());
@@ -89,7 +93,7 @@ fn initial_pressures(asm: &Assembly, dofs: &Dofs) -> Result<Vec<Real>, String> {
     for &(r, c, v) in &asm.jac {
         jg[r] += v * asm.grad[c];
     }
-    super::linalg::normal_solve(m, dofs.n, &asm.jac, &jg).map_err(|e| e.to_string())
+    normal.solve(m, dofs.n, &asm.jac, &jg).map_err(|e| e.to_string())
 }
 
 /// Largest `t` in `(0, 1]` such that the chord `c + s dc`, `s` in `[0, t]`, neither shrinks
@@ -501,7 +505,10 @@ pub fn minimise_with(
     let mut z = dofs.gather(net);
     let mut report = SolveReport::start();
     let asm0 = assemble(net, &dofs, Level::Gradient, None);
-    let mut p = match initial_pressures(&asm0, &dofs) {
+    // A local solve's normal equations are those of its free bubbles: a fresh solver.
+    let mut fresh_normal = super::linalg::NormalSolver::default();
+    let normal = if local.is_some() { &mut fresh_normal } else { &mut workspace.normal };
+    let mut p = match initial_pressures(&asm0, &dofs, normal) {
         Ok(p) => p,
         Err(message) => {
             report.termination = Termination::LinearSolveFailed { message };

@@ -23,7 +23,10 @@
 //! film holds the guard below [`solver::COLLAPSE_STEP`] (the solver's `collapse_stop`,
 //! [`Termination::FilmsCollapsing`]), and those films are flipped too. Far from equilibrium a new film can be crushed whichever way it
 //! is flipped; an edge flipped again gets a new film twice as long each time (up to
-//! `2^MAX_DOUBLINGS` times), see [`flip_short_films_with_history`]. The rounds use a larger
+//! `2^MAX_DOUBLINGS` times), see [`flip_short_films_with_history`]; from
+//! [`RELAXATION_WORKSPACE_MIN_BUBBLES`] on, an edge flipped again in the round right after its
+//! last flip with no Newton step in between gets one `2^BACK_TO_BACK_DOUBLINGS` times longer
+//! ([`BACK_TO_BACK_DOUBLINGS`]). The rounds use a larger
 //! chord-change fraction ([`TopologyParams::round_chord_change`]) than the caller's.
 
 //! A start far from its targets (drawn areas on Voronoi cells, up to a factor 30 off) is
@@ -55,7 +58,16 @@
 //! shared machine: 1500 from 1.58 to 1.36 s (same 28 rounds, 77 iterations, 38 T1s), 4000
 //! from 8.1 to 5.9 s (46 rounds and 106 iterations instead of 49 and 131, 83 T1s), 10^4 from
 //! 47.6 to 30.5 s (89 rounds, 177 iterations, 268 T1s instead of 95, 209, 269: the T1 path
-//! changes at round-off level).
+//! changes at round-off level). Then the start pressures' ordering kept too
+//! ([`solver::linalg::NormalSolver`]), films re-flipped with no step in between grown faster
+//! ([`BACK_TO_BACK_DOUBLINGS`]) and the areas and energies evaluated without the unused shape
+//! functions ([`crate::geometry::arc::shape_g`], same numbers): medians of three, alternated,
+//! 1500 from 1.36 to 1.27 s (same path), 4000 from 5.98 to 5.51 s (47 rounds, 107 iterations,
+//! 85 T1s: the start pressures' round-off), 10^4 from 29.4 to 27.9 s (70 rounds, 176
+//! iterations, 214 T1s instead of 89, 177, 268; another certified minimum, energy higher by
+//! 8e-5 relative). The rounds saved were rounds of no step, so the factorisations (one per
+//! iteration, ~60 % of the time) barely moved; on 4000-bubble foams of seeds 2 to 4 the faster
+//! growth took 71, 59, 47 rounds against 82, 54, 47 (the T1 path is chaotic).
 //!
 //! Entry points: [`relax_dry`], [`TopologyParams`], [`RelaxReport`], [`short_films`],
 //! [`t1::t1`], [`TopologyError`].
@@ -227,7 +239,8 @@ pub const STALL_NEAR: Real = 1e3;
 /// merges of the 100-bubble `disordered_sweep_snapshot` (theta = 6.26 deg) at phi = 0.028,
 /// and the inexact steps leave the 40-bubble theta = 2.56 deg `disordered_trends` sweep
 /// unconverged at phi = 0.2145. At 400 the gate's dry relaxations (`gate::disordered`)
-/// exercise it.
+/// exercise it. The same size switches on the faster growth of films re-flipped with no step
+/// in between ([`BACK_TO_BACK_DOUBLINGS`]), so that below it the T1 path is as before.
 pub const RELAXATION_WORKSPACE_MIN_BUBBLES: usize = 400;
 
 /// What a dry relaxation did.
@@ -312,6 +325,26 @@ pub fn flip_films_with_history(
     flips: &mut [u32],
     extra: &[EdgeId],
 ) -> Result<Vec<T1Event>, TopologyError> {
+    flip_films_boosted(net, params, flips, extra, &[])
+}
+
+/// Doublings of the new film length for an edge flipped again with no Newton step since its
+/// last flip (instead of one), from [`RELAXATION_WORKSPACE_MIN_BUBBLES`] bubbles on (see
+/// [`relax_dry`]): its film was crushed by the very first step, and a film twice as long is
+/// crushed again. Measured on the dry relaxation of 10^4 Poisson-Voronoi bubbles (seed 1):
+/// with one doubling, film 3741 was flipped in six rounds in a row (lengths `6 L_c` to
+/// `192 L_c`) and film 1689 in four, each round a factorisation and no step (~0.2 s).
+pub const BACK_TO_BACK_DOUBLINGS: u32 = 3;
+
+/// [`flip_films_with_history`]; an edge `e` with `boosted[e]` (an empty slice: none) is
+/// counted as flipped [`BACK_TO_BACK_DOUBLINGS`] times before this flip instead of once.
+fn flip_films_boosted(
+    net: &mut Network,
+    params: &TopologyParams,
+    flips: &mut [u32],
+    extra: &[EdgeId],
+    boosted: &[bool],
+) -> Result<Vec<T1Event>, TopologyError> {
     let lc = params.critical_length;
     let mut touched: Vec<bool> = vec![false; net.n_vertices()];
     let mut events = Vec::new();
@@ -339,6 +372,9 @@ pub fn flip_films_with_history(
         // Still short (an earlier flip may have moved an end)?
         if net.edge_chord(e).norm() >= lc && !extra.contains(&e) {
             continue;
+        }
+        if boosted.get(e.idx()).is_some_and(|&b| b) {
+            flips[e.idx()] += BACK_TO_BACK_DOUBLINGS - 1;
         }
         let k = flips[e.idx()].min(MAX_DOUBLINGS);
         let ev = t1(net, e, params.new_length_factor * lc * Real::from(1u32 << k))?;
@@ -409,6 +445,11 @@ pub fn relax_dry(
     // collapsing films could not be flipped (it would stop at once again).
     let mut collapse_ok = true;
     let mut last: Option<SolveReport> = None;
+    // From RELAXATION_WORKSPACE_MIN_BUBBLES on, an edge flipped in the last round and again
+    // with no step in between grows faster (BACK_TO_BACK_DOUBLINGS): `flipped_last[e]`.
+    let boost = net.n_bubbles() >= RELAXATION_WORKSPACE_MIN_BUBBLES;
+    let mut flipped_last: Vec<bool> = vec![false; net.n_edges()];
+    let mut boosted: Vec<bool> = Vec::new();
     let mut workspace = if net.n_bubbles() >= RELAXATION_WORKSPACE_MIN_BUBBLES {
         solver::Workspace::relaxation()
     } else {
@@ -448,7 +489,19 @@ pub fn relax_dry(
                 }
                 _ => Vec::new(),
             };
-            let events = flip_films_with_history(net, topo, &mut flips, &collapsing)?;
+            // No step in this round: it stopped on collapsing films at its first iteration.
+            let no_step = rep.iterations <= 1 && !collapsing.is_empty();
+            boosted.clear();
+            if boost && no_step {
+                boosted.extend_from_slice(&flipped_last);
+            }
+            let events = flip_films_boosted(net, topo, &mut flips, &collapsing, &boosted)?;
+            if boost {
+                flipped_last.fill(false);
+                for ev in &events {
+                    flipped_last[ev.edge.idx()] = true;
+                }
+            }
             collapse_ok = !events.is_empty() || collapsing.is_empty();
             if std::env::var_os("WETFOAM_TRACE").is_some() {
                 eprintln!(
