@@ -558,10 +558,6 @@ pub fn minimise_with(
     }
     let mut last_release = 0usize;
     let mut reheld: std::collections::BTreeMap<u32, usize> = Default::default();
-    // Contacts released so far, with their counts: one released `REHOLD_LIMIT` times is kept
-    // from then on (measured at theta = 0, 100 bubbles, phi = 0.0211: the same cusps were
-    // released and closed again every 5 iterations up to the iteration cap).
-    let mut released: Vec<(Contact, usize)> = Vec::new();
     let mut holds = params.hold_films.clone();
     // `is_held[e]`: film `e` is in `holds` (exempt from the film stop).
     let mut is_held = vec![false; net.n_edges()];
@@ -629,7 +625,6 @@ pub fn minimise_with(
                     l >= -force_tol
                         || matches!(c, Contact::FilmFloor { edge, .. }
                             if reheld.get(&edge.0).is_some_and(|&n| n >= REHOLD_LIMIT))
-                        || released.iter().any(|(r, n)| r == c && *n >= REHOLD_LIMIT)
                 })
                 .collect();
             if keep.iter().all(|k| *k) {
@@ -650,10 +645,6 @@ pub fn minimise_with(
                         // flat along the opening mode (an inflection at small theta), so Newton
                         // from there is poor.
                         c.open(net, RELEASE_KICK);
-                        match released.iter_mut().find(|(r, _)| r == c) {
-                            Some((_, n)) => *n += 1,
-                            None => released.push((*c, 1)),
-                        }
                     }
                 }
                 contacts = kept;
