@@ -5,9 +5,11 @@
 //!
 //! `cargo bench --bench disordered` measures N = 100, 400 and 1500 (the paper's size; the
 //! issue's target is 2 s on one core). The cost against N is measured at five sizes; the two
-//! large ones (4000, 10^4, about 10 s and a minute per relaxation) run only with
-//! `WETFOAM_BENCH_LARGE=1`. Building the Voronoi foam is outside the timed region (a few ms).
-//! Measured costs are in the module doc of [`wetfoam::topology`]. At 10^4 the default force
+//! large ones (4000, 10^4) run only with `WETFOAM_BENCH_LARGE=1`. Building the Voronoi foam
+//! is outside the timed region (a few ms). Medians of one run (December 2026, shared 2-core
+//! machine): 12.3 ms, 207 ms, 1.57 s, 4.99 s and 25.9 s for N = 100, 400, 1500, 4000 and
+//! 10^4 (about N^1.5 from 400 on); more in the module doc of [`wetfoam::topology`]. At 10^4
+//! the default force
 //! tolerance (1e-12 E/N) is below the round-off floor of the geometry: that size is relaxed
 //! at `tolerance = 1e-11`.
 

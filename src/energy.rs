@@ -72,19 +72,29 @@ impl Dofs {
         }
         let edge: Vec<Option<usize>> = (0..net.n_edges()).map(|e| Some(n + e)).collect();
         n += net.n_edges();
-        let mut row = vec![None; net.faces.len()];
-        let mut bubbles = Vec::new();
-        let mut targets = Vec::new();
         // Without borders the bubble areas sum to the box area identically: one constraint is
         // redundant (and the pressures are defined up to a constant). The last bubble then
         // has no row; its pressure is the gauge, 0.
         let dry = net.faces.iter().all(|f| f.is_bubble());
         let last_bubble = net.faces.iter().rposition(|f| f.is_bubble());
+        Dofs::with_rows(net, tensions, vertex, edge, n, |f| !(dry && Some(f) == last_bubble))
+    }
+
+    /// The constraint rows (one per bubble `f` with `has_row(f)`) and tensions of the
+    /// numbering `vertex`, `edge` of `n` unknowns.
+    fn with_rows(
+        net: &Network,
+        tensions: &Tensions,
+        vertex: Vec<Option<usize>>,
+        edge: Vec<Option<usize>>,
+        n: usize,
+        has_row: impl Fn(usize) -> bool,
+    ) -> Dofs {
+        let mut row = vec![None; net.faces.len()];
+        let mut bubbles = Vec::new();
+        let mut targets = Vec::new();
         for (f, face) in net.faces.iter().enumerate() {
-            if dry && Some(f) == last_bubble {
-                continue;
-            }
-            if let Some(t) = face.target() {
+            if let (Some(t), true) = (face.target(), has_row(f)) {
                 row[f] = Some(bubbles.len());
                 bubbles.push(FaceId(f as u32));
                 targets.push(t);
@@ -93,6 +103,11 @@ impl Dofs {
         let tension =
             (0..net.n_edges()).map(|e| tensions.of(net.edge_kind(EdgeId(e as u32)))).collect();
         Dofs { vertex, edge, n, row, bubbles, targets, tension }
+    }
+
+    /// The faces with a free edge (all of them but in a local numbering).
+    pub fn moving_faces(&self, net: &Network) -> Vec<bool> {
+        faces_of_free_edges(net, &self.edge)
     }
 
     /// Number the unknowns of a local solve: only the vertices with `free[v]` move, and only
@@ -120,27 +135,8 @@ impl Dofs {
                 })
             })
             .collect();
-        let mut moves = vec![false; net.faces.len()];
-        for (e, d) in edge.iter().enumerate() {
-            if d.is_some() {
-                let id = EdgeId(e as u32);
-                moves[net.face(id.half(0)).idx()] = true;
-                moves[net.face(id.half(1)).idx()] = true;
-            }
-        }
-        let mut row = vec![None; net.faces.len()];
-        let mut bubbles = Vec::new();
-        let mut targets = Vec::new();
-        for (f, face) in net.faces.iter().enumerate() {
-            if let (Some(t), true) = (face.target(), moves[f]) {
-                row[f] = Some(bubbles.len());
-                bubbles.push(FaceId(f as u32));
-                targets.push(t);
-            }
-        }
-        let tension =
-            (0..net.n_edges()).map(|e| tensions.of(net.edge_kind(EdgeId(e as u32)))).collect();
-        Dofs { vertex, edge, n, row, bubbles, targets, tension }
+        let moves = faces_of_free_edges(net, &edge);
+        Dofs::with_rows(net, tensions, vertex, edge, n, |f| moves[f])
     }
 
     pub fn m(&self) -> usize {
@@ -186,6 +182,19 @@ impl Dofs {
             }
         }
     }
+}
+
+/// The faces on either side of an edge with an unknown half-angle (`edge[e]` is `Some`).
+fn faces_of_free_edges(net: &Network, edge: &[Option<usize>]) -> Vec<bool> {
+    let mut moves = vec![false; net.faces.len()];
+    for (e, d) in edge.iter().enumerate() {
+        if d.is_some() {
+            let id = EdgeId(e as u32);
+            moves[net.face(id.half(0)).idx()] = true;
+            moves[net.face(id.half(1)).idx()] = true;
+        }
+    }
+    moves
 }
 
 /// What to assemble.

@@ -9,12 +9,18 @@
 //!   away ([`crate::network::merge::wet_merge`], a detachment when it was a bubble's last
 //!   film), two sides of one border closer than `L_c` are split by a new film
 //!   ([`crate::network::split::wet_split`]). Anything else is a [`TopologyError`].
-//! * [`sweep`] steps from `phi_start` to `phi_end`. A step whose solve meets an event is
-//!   **bisected**: the liquid fraction is halved back `event_bisections` times between the
-//!   last clean state and the first unclean one, the events are made at the upper end (a
-//!   step of `step / 2^k` past the last clean state), and the step is then finished from
-//!   there. So events happen within `step / 2^k` of where the quasi-static path meets them,
-//!   whatever the step. Every step calls back with one [`SweepRow`] (a caller writes it at
+//! * [`sweep`] steps from `phi_start` to `phi_end`. A step whose solve meets a merge that
+//!   stands or a split is **bisected**: the liquid fraction is halved back between the last
+//!   clean state and the first unclean one down to `step / 2^event_bisections`, the events
+//!   are made at the upper end, and the step is then finished from there. So events happen
+//!   within `step / 2^k` of where the quasi-static path meets them, whatever the step. A
+//!   step whose only events are holds (below) makes them at its end, unbisected
+//!   ([`SweepParams::holds_at_step_end`]: a hold changes no topology).
+//! * After each event the faces within [`SweepParams::local_rings`] rings of it are solved
+//!   first, the rest of the foam held fixed ([`SolverParams::free_vertices`]), then the whole
+//!   foam; the solves of a sweep stop early on a border turned inside out or a side
+//!   collapsing below `L_c` ([`SolverParams::border_inversion_stop`],
+//!   [`SolverParams::side_collapse_stop`]), the marks of a merge with no valid outcome. Every step calls back with one [`SweepRow`] (a caller writes it at
 //!   once: a killed run keeps what it finished), and the sweep stops at the first step that
 //!   cannot be solved, saying why.
 //!

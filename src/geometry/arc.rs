@@ -13,7 +13,8 @@
 //! the whole functions from short Taylor series for `|alpha| < 1e-4`.
 //!
 //! Entry point: [`arc_local`], derivatives in the three local variables `(c_x, c_y, alpha)`;
-//! [`ArcLocal::expand`] maps them to the five variables `(a_x, a_y, b_x, b_y, alpha)`.
+//! [`expand_grad`] and [`expand_hess`] map them to the five variables
+//! `(a_x, a_y, b_x, b_y, alpha)`.
 
 use crate::math::{Real, Vec2};
 

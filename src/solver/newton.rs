@@ -530,14 +530,7 @@ pub fn minimise_with(
     let mut inverted = count_inverted(net);
     // The borders that can move (all of them but in a local solve).
     let borders: Vec<crate::network::FaceId> = {
-        let mut moves = vec![false; net.faces.len()];
-        for (e, d) in dofs.edge.iter().enumerate() {
-            if d.is_some() {
-                let id = crate::network::EdgeId(e as u32);
-                moves[net.face(id.half(0)).idx()] = true;
-                moves[net.face(id.half(1)).idx()] = true;
-            }
-        }
+        let moves = dofs.moving_faces(net);
         (0..net.faces.len())
             .filter(|&f| moves[f] && !net.faces[f].is_bubble())
             .map(|f| crate::network::FaceId(f as u32))

@@ -1,6 +1,6 @@
 //! Topological changes (DESIGN.md section 6) and the dry relaxation that uses them.
 //!
-//! * [`t1`]: the dry T1, a film between bubbles A | B shorter than the critical length `L_c`
+//! * [`t1()`](t1::t1): the dry T1, a film between bubbles A | B shorter than the critical length `L_c`
 //!   flips to a film C | D of length `new_length_factor * L_c`;
 //! * [`relax_dry`]: minimise a dry foam to a certified minimum in which no film is shorter
 //!   than `L_c`, alternating Newton ([`crate::solver::minimise`]) and T1s.
