@@ -20,9 +20,10 @@
 //!   first, the rest of the foam held fixed ([`SolverParams::free_vertices`]), then the whole
 //!   foam; the solves of a sweep stop early on a border turned inside out or a side
 //!   collapsing below `L_c` ([`SolverParams::border_inversion_stop`],
-//!   [`SolverParams::side_collapse_stop`]), the marks of a merge with no valid outcome. Every step calls back with one [`SweepRow`] (a caller writes it at
-//!   once: a killed run keeps what it finished), and the sweep stops at the first step that
-//!   cannot be solved, saying why.
+//!   [`SolverParams::side_collapse_stop`]), the marks of a merge with no valid outcome.
+//! * Every step calls back with one [`SweepRow`] (a caller writes it at once: a killed run
+//!   keeps what it finished), and the sweep stops at the first step that cannot be solved,
+//!   saying why.
 //!
 //! Clean means: converged, no film below `L_c`, no two sides of a border crossing (or closer
 //! than `split_gap_factor * L_c`). The inserted film is `split_film_factor * L_c` long (3 by
@@ -45,7 +46,7 @@
 
 use crate::energy::Tensions;
 use crate::math::Real;
-use crate::network::{merge, split, EdgeId, EdgeKind, FaceId, Network};
+use crate::network::{merge, split, EdgeId, EdgeKind, FaceId, HalfEdgeId, Network};
 use crate::observe::observe;
 use crate::solver::{self, validity, SolverParams, Termination};
 use serde::Serialize;
@@ -429,12 +430,11 @@ fn event_loop(
         if let Some(out) = time_up(ev.deadline, net, tensions, &p, events) {
             return out;
         }
-        let sp = with_holds(net, &p, lc, &candidates);
         if let Some(seeds) = around.take().filter(|_| ev.local_rings > 0) {
             let lp = SolverParams {
                 free_vertices: Some(local_region(net, &seeds, ev.local_rings)),
                 certify: false,
-                ..sp.clone()
+                ..with_holds(net, &p, lc, &candidates)
             };
             let before = net.clone();
             let local = minimise(net, tensions, &lp);
@@ -445,12 +445,7 @@ fn event_loop(
                 );
             }
             if local.converged() {
-                for &e in &local.new_holds {
-                    let key = pair_of(net, EdgeId(e));
-                    if !candidates.contains(&key) {
-                        candidates.push(key);
-                    }
-                }
+                add_candidates(net, &local.new_holds, &mut candidates);
             } else if ev.trust_local_failure
                 && trying.is_some()
                 && matches!(
@@ -467,12 +462,7 @@ fn event_loop(
         }
         let sp = with_holds(net, &p, lc, &candidates);
         let rep = minimise(net, tensions, &sp);
-        for &e in &rep.new_holds {
-            let key = pair_of(net, EdgeId(e));
-            if !candidates.contains(&key) {
-                candidates.push(key);
-            }
-        }
+        add_candidates(net, &rep.new_holds, &mut candidates);
         release_grown(net, lc);
         keep_at_floor(net, lc, &mut candidates);
         if trace {
@@ -614,11 +604,20 @@ fn event_loop(
     }
 }
 
+/// Add the bubble pairs of the films `held` (a solve's new holds) to `candidates`.
+fn add_candidates(net: &Network, held: &[u32], candidates: &mut Vec<[u32; 2]>) {
+    for &e in held {
+        let key = pair_of(net, EdgeId(e));
+        if !candidates.contains(&key) {
+            candidates.push(key);
+        }
+    }
+}
+
 /// The vertices of the faces within `rings` rings of `seeds` (ring 0: the seeds' own
 /// vertices; each ring adds every face that shares a vertex with the region).
 fn local_region(net: &Network, seeds: &[FaceId], rings: usize) -> Vec<bool> {
-    let n_half = 2 * net.n_edges();
-    let half = |k: usize| EdgeId((k / 2) as u32).half(k % 2);
+    let halves = || (0..2 * net.n_edges() as u32).map(HalfEdgeId);
     let mut in_face = vec![false; net.faces.len()];
     for f in seeds {
         if let Some(x) = in_face.get_mut(f.idx()) {
@@ -627,8 +626,7 @@ fn local_region(net: &Network, seeds: &[FaceId], rings: usize) -> Vec<bool> {
     }
     let mut free = vec![false; net.n_vertices()];
     for ring in 0..=rings {
-        for k in 0..n_half {
-            let h = half(k);
+        for h in halves() {
             if in_face[net.face(h).idx()] {
                 free[net.origin(h).idx()] = true;
             }
@@ -636,8 +634,7 @@ fn local_region(net: &Network, seeds: &[FaceId], rings: usize) -> Vec<bool> {
         if ring == rings {
             break;
         }
-        for k in 0..n_half {
-            let h = half(k);
+        for h in halves() {
             if free[net.origin(h).idx()] {
                 in_face[net.face(h).idx()] = true;
             }

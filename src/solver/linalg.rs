@@ -217,32 +217,15 @@ impl NormalSolver {
             return cholesky_solve(&a, b);
         };
         let params = faer::sparse::linalg::cholesky::CholeskySymbolicParams::default();
-        let symbolic = |ordering| {
-            factorize_symbolic_cholesky(a.symbolic(), Side::Lower, ordering, params)
-                .map_err(|e| LinalgError::Symbolic(format!("{e:?}")))
-        };
-        let mut sym = None;
-        if let Some(k) = kept.as_ref().filter(|k| k.n == m) {
-            let perm = PermRef::new_checked(&k.fwd, &k.inv, m);
-            let s = symbolic(SymmetricOrdering::Custom(perm))?;
-            if s.len_val() as Real <= (1.0 + ORDERING_FILL_SLACK) * k.amd_len_val as Real {
-                sym = Some(s);
-            }
-        }
-        let sym = match sym {
-            Some(s) => s,
-            None => {
-                let s = symbolic(SymmetricOrdering::Amd)?;
-                let (fwd, inv) = s.perm().expect("AMD gives a permutation").arrays();
-                *kept = Some(KeptOrdering {
-                    n: m,
-                    fwd: fwd.to_vec(),
-                    inv: inv.to_vec(),
-                    amd_len_val: s.len_val(),
-                });
-                s
-            }
-        };
+        let sym = KeptOrdering::analyse(
+            kept,
+            m,
+            |ordering| {
+                factorize_symbolic_cholesky(a.symbolic(), Side::Lower, ordering, params)
+                    .map_err(|e| LinalgError::Symbolic(format!("{e:?}")))
+            },
+            |s| s,
+        )?;
         let par = faer::get_global_parallelism();
         self.l_vals.clear();
         self.l_vals.resize(sym.len_val(), 0.0);
@@ -472,6 +455,44 @@ struct KeptOrdering {
     amd_len_val: usize,
 }
 
+impl KeptOrdering {
+    /// Analyse a new pattern of dimension `n` (`analyse`, whose symbolic factor `cholesky`
+    /// gives): with the kept ordering while its factor stays within [`ORDERING_FILL_SLACK`] of
+    /// its AMD analysis', else with AMD, whose permutation is then kept.
+    fn analyse<T>(
+        kept: &mut Option<KeptOrdering>,
+        n: usize,
+        analyse: impl Fn(SymmetricOrdering<'_, usize>) -> Result<T, LinalgError>,
+        cholesky: impl Fn(&T) -> &SymbolicCholesky<usize>,
+    ) -> Result<T, LinalgError> {
+        let trace = std::env::var_os("WETFOAM_TRACE").is_some();
+        if let Some(k) = kept.as_ref().filter(|k| k.n == n) {
+            let perm = PermRef::new_checked(&k.fwd, &k.inv, n);
+            let out = analyse(SymmetricOrdering::Custom(perm))?;
+            let len = cholesky(&out).len_val();
+            if len as Real <= (1.0 + ORDERING_FILL_SLACK) * k.amd_len_val as Real {
+                if trace {
+                    eprintln!("  kept ordering: factor {len} (its AMD's {})", k.amd_len_val);
+                }
+                return Ok(out);
+            }
+        }
+        let out = analyse(SymmetricOrdering::Amd)?;
+        let sym = cholesky(&out);
+        let (fwd, inv) = sym.perm().expect("AMD gives a permutation").arrays();
+        if trace {
+            eprintln!("  AMD ordering: factor {}", sym.len_val());
+        }
+        *kept = Some(KeptOrdering {
+            n,
+            fwd: fwd.to_vec(),
+            inv: inv.to_vec(),
+            amd_len_val: sym.len_val(),
+        });
+        Ok(out)
+    }
+}
+
 impl SymmetricSolver {
     pub fn new() -> Self {
         Self::default()
@@ -496,29 +517,12 @@ impl SymmetricSolver {
         let Some(kept) = &mut self.kept else {
             return Pattern::new(n, lower);
         };
-        if let Some(k) = kept.as_ref().filter(|k| k.n == n) {
-            let perm = PermRef::new_checked(&k.fwd, &k.inv, n);
-            let pattern = Pattern::with_ordering(n, lower, SymmetricOrdering::Custom(perm))?;
-            let len = pattern.cholesky.len_val();
-            if len as Real <= (1.0 + ORDERING_FILL_SLACK) * k.amd_len_val as Real {
-                if std::env::var_os("WETFOAM_TRACE").is_some() {
-                    eprintln!("  kept ordering: factor {len} (its AMD's {})", k.amd_len_val);
-                }
-                return Ok(pattern);
-            }
-        }
-        let pattern = Pattern::new(n, lower)?;
-        let (fwd, inv) = pattern.cholesky.perm().expect("AMD gives a permutation").arrays();
-        if std::env::var_os("WETFOAM_TRACE").is_some() {
-            eprintln!("  AMD ordering: factor {}", pattern.cholesky.len_val());
-        }
-        *kept = Some(KeptOrdering {
+        KeptOrdering::analyse(
+            kept,
             n,
-            fwd: fwd.to_vec(),
-            inv: inv.to_vec(),
-            amd_len_val: pattern.cholesky.len_val(),
-        });
-        Ok(pattern)
+            |ordering| Pattern::with_ordering(n, lower, ordering),
+            |p| &p.cholesky,
+        )
     }
 
     /// Solve `K x = b` for the KKT matrix `K` (lower triplets), whose first `n_primal`

@@ -135,27 +135,36 @@ fn chord_limit(c: &nalgebra::Vector2<Real>, dc: &nalgebra::Vector2<Real>, kappa:
     t
 }
 
-/// Films shorter than `collapse_stop` that the full step `dz` takes below `film_stop` and
-/// whose chord limits the step below [`super::COLLAPSE_STEP`], shortest first.
-fn collapsing_films(
-    net: &Network,
-    dofs: &Dofs,
-    films: &[u32],
-    dz: &[Real],
-    params: &SolverParams,
-) -> Vec<u32> {
+/// The change of edge `e`'s chord under the step `dz` (held vertices do not move).
+fn chord_step(net: &Network, dofs: &Dofs, e: usize, dz: &[Real]) -> nalgebra::Vector2<Real> {
     let d = |v: Option<usize>| {
         v.map_or(nalgebra::Vector2::zeros(), |i| nalgebra::Vector2::new(dz[i], dz[i + 1]))
     };
+    let ed = &net.edges[e];
+    d(dofs.vertex[ed.head.idx()]) - d(dofs.vertex[ed.tail.idx()])
+}
+
+/// The edges of `edges` shorter than `shorter_than` that the full step `dz` shrinks to a
+/// chord below `below` and whose chord limits the step below [`super::COLLAPSE_STEP`],
+/// shortest first: films on their way out (`collapse_stop`, `film_stop`) or border sides
+/// (`side_collapse_stop`, any length).
+fn collapsing(
+    net: &Network,
+    dofs: &Dofs,
+    edges: &[u32],
+    dz: &[Real],
+    shorter_than: Real,
+    below: Real,
+    kappa: Real,
+) -> Vec<u32> {
     let mut out: Vec<(u32, Real)> = Vec::new();
-    for &e in films {
-        let ed = &net.edges[e as usize];
+    for &e in edges {
         let c = net.edge_chord(crate::network::EdgeId(e));
         let l = c.norm();
-        if l >= params.collapse_stop {
+        if l >= shorter_than {
             continue;
         }
-        let dc = d(dofs.vertex[ed.head.idx()]) - d(dofs.vertex[ed.tail.idx()]);
+        let dc = chord_step(net, dofs, e as usize, dz);
         let cd = c.dot(&dc);
         let dd = dc.norm_squared();
         if cd >= 0.0 || dd == 0.0 {
@@ -164,34 +173,8 @@ fn collapsing_films(
         // Shortest chord along c + s dc, s in [0, 1].
         let s = (-cd / dd).min(1.0);
         let closest = (c + dc * s).norm();
-        if closest < params.film_stop
-            && chord_limit(&c, &dc, params.max_chord_change) < super::COLLAPSE_STEP
-        {
+        if closest < below && chord_limit(&c, &dc, kappa) < super::COLLAPSE_STEP {
             out.push((e, l));
-        }
-    }
-    out.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
-    out.into_iter().map(|(e, _)| e).collect()
-}
-
-/// Border sides shorter than `side_collapse_stop` that the step `dz` shrinks and whose chord
-/// limits the step below [`super::COLLAPSE_STEP`], shortest first.
-fn collapsing_sides(net: &Network, dofs: &Dofs, dz: &[Real], params: &SolverParams) -> Vec<u32> {
-    let d = |v: Option<usize>| {
-        v.map_or(nalgebra::Vector2::zeros(), |i| nalgebra::Vector2::new(dz[i], dz[i + 1]))
-    };
-    let mut out: Vec<(u32, Real)> = Vec::new();
-    for (e, ed) in net.edges.iter().enumerate() {
-        let id = crate::network::EdgeId(e as u32);
-        let c = net.edge_chord(id);
-        let l = c.norm();
-        if l >= params.side_collapse_stop || net.edge_kind(id) != crate::network::EdgeKind::Side {
-            continue;
-        }
-        let dc = d(dofs.vertex[ed.head.idx()]) - d(dofs.vertex[ed.tail.idx()]);
-        if c.dot(&dc) < 0.0 && chord_limit(&c, &dc, params.max_chord_change) < super::COLLAPSE_STEP
-        {
-            out.push((e as u32, l));
         }
     }
     out.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
@@ -214,16 +197,12 @@ fn step_guard(
     floored: &[bool],
 ) -> Real {
     let mut t: Real = 1.0;
-    let d = |v: Option<usize>| {
-        v.map_or(nalgebra::Vector2::zeros(), |i| nalgebra::Vector2::new(dz[i], dz[i + 1]))
-    };
-    for (e, ed) in net.edges.iter().enumerate() {
-        if !floored[e] {
+    for (e, (&held, &dof)) in floored.iter().zip(&dofs.edge).enumerate() {
+        if !held {
             let c = net.edge_chord(crate::network::EdgeId(e as u32));
-            let dc = d(dofs.vertex[ed.head.idx()]) - d(dofs.vertex[ed.tail.idx()]);
-            t = t.min(chord_limit(&c, &dc, params.max_chord_change));
+            t = t.min(chord_limit(&c, &chord_step(net, dofs, e, dz), params.max_chord_change));
         }
-        let Some(i) = dofs.edge[e] else { continue };
+        let Some(i) = dof else { continue };
         let da = dz[i].abs();
         if da > params.max_alpha_step {
             t = t.min(params.max_alpha_step / da);
@@ -536,11 +515,10 @@ pub fn minimise_with(
             .map(|f| crate::network::FaceId(f as u32))
             .collect()
     };
-    // The films that can move (all of them but in a local solve).
-    let films: Vec<u32> = (0..net.n_edges() as u32)
-        .filter(|&e| net.edge_kind(crate::network::EdgeId(e)) == crate::network::EdgeKind::Film)
+    // The films and the border sides that can move (all of them but in a local solve).
+    let (films, sides): (Vec<u32>, Vec<u32>) = (0..net.n_edges() as u32)
         .filter(|&e| dofs.edge[e as usize].is_some())
-        .collect();
+        .partition(|&e| net.edge_kind(crate::network::EdgeId(e)) == crate::network::EdgeKind::Film);
     let mut contacts: Vec<Contact> = Vec::new();
     for &(edge, length) in &params.hold_films {
         let c = Contact::FilmFloor { edge: crate::network::EdgeId(edge), length };
@@ -744,15 +722,18 @@ pub fn minimise_with(
             }
         }
         let t_guard = step_guard(net, &dofs, &z, &dz, params, &floored);
+        let kappa = params.max_chord_change;
         if params.collapse_stop > 0.0 && t_guard < super::COLLAPSE_STEP {
-            let edges = collapsing_films(net, &dofs, &films, &dz, params);
+            let edges =
+                collapsing(net, &dofs, &films, &dz, params.collapse_stop, params.film_stop, kappa);
             if !edges.is_empty() {
                 report.termination = Termination::FilmsCollapsing { edges };
                 break;
             }
         }
         if params.side_collapse_stop > 0.0 && t_guard < super::COLLAPSE_STEP {
-            let edges = collapsing_sides(net, &dofs, &dz, params);
+            let (stop, any) = (params.side_collapse_stop, Real::INFINITY);
+            let edges = collapsing(net, &dofs, &sides, &dz, stop, any, kappa);
             if !edges.is_empty() {
                 report.termination = Termination::SidesCollapsing { edges };
                 break;

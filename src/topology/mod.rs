@@ -450,11 +450,8 @@ pub fn relax_dry(
     let boost = net.n_bubbles() >= RELAXATION_WORKSPACE_MIN_BUBBLES;
     let mut flipped_last: Vec<bool> = vec![false; net.n_edges()];
     let mut boosted: Vec<bool> = Vec::new();
-    let mut workspace = if net.n_bubbles() >= RELAXATION_WORKSPACE_MIN_BUBBLES {
-        solver::Workspace::relaxation()
-    } else {
-        solver::Workspace::default()
-    };
+    let mut workspace =
+        if boost { solver::Workspace::relaxation() } else { solver::Workspace::default() };
     let (mut best_residual, mut quiet_rounds): (Real, usize);
     'stages: for k in 1..=stages {
         (best_residual, quiet_rounds) = (Real::INFINITY, 0);
