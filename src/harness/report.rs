@@ -479,9 +479,7 @@ sweep steps and relaxations median of 3, one core):\n\n| what | size | median |\
         1e3 * ta
     );
     let (n, m) = (dofs.n, dofs.m());
-    let mut kkt = asm.hess.clone();
-    kkt.extend(asm.jac.iter().map(|&(r, c, v)| (n + r, c, v)));
-    kkt.extend((0..m).map(|r| (n + r, n + r, 0.0)));
+    let kkt = solver::kkt_triplets(&asm.hess, &asm.jac, n, m, 0.0);
     let rhs = vec![1.0; n + m];
     let mut solver = solver::linalg::SymmetricSolver::new();
     let tk = median_time(reps, || {

@@ -25,7 +25,7 @@ pub mod validity;
 use crate::math::Real;
 use serde::{Deserialize, Serialize};
 
-pub use newton::{minimise, minimise_with};
+pub use newton::{kkt_triplets, minimise, minimise_with};
 
 /// State that [`minimise_with`] keeps from one solve to the next: the KKT solver with its
 /// symbolic analysis (reused while the sparsity pattern is unchanged: a round that made no
@@ -78,9 +78,7 @@ pub fn kkt_condition(
         return Err(format!("{} pressures for {m} constraint rows", pressures.len()));
     }
     let asm = assemble(net, &dofs, Level::Hessian, Some(pressures));
-    let mut k = asm.hess;
-    k.extend(asm.jac.iter().map(|&(r, c, v)| (n + r, c, v)));
-    k.extend((0..m).map(|r| (n + r, n + r, 0.0)));
+    let k = kkt_triplets(&asm.hess, &asm.jac, n, m, 0.0);
     linalg::condition_estimate(n + m, n, &k).map_err(|e| e.to_string())
 }
 

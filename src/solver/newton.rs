@@ -57,7 +57,7 @@ fn max_abs(v: &[Real]) -> Real {
 
 /// KKT lower triplets for `W + delta I` and `J` (`nc` rows), in a fixed order: the pattern
 /// depends only on the topology and the active contacts.
-fn kkt_triplets(
+pub fn kkt_triplets(
     hess: &[(usize, usize, Real)],
     jac: &[(usize, usize, Real)],
     n: usize,
