@@ -108,6 +108,11 @@ pub struct SweepParams {
     /// film it keeps is at `HOLD_FACTOR * L_c` either way. A step with a merge that stands or
     /// a split is bisected as before (default true; false: every event is located).
     pub holds_at_step_end: bool,
+    /// Locate the events of a step by bisection (default true). False: every event is made
+    /// at the end of its step, from the state the step's solve reaches with the films that
+    /// fell below `L_c` held at their floors; the events then lag the quasi-static path by up
+    /// to one step (REPORT.md, wet-disordered, measures what that changes).
+    pub locate_events: bool,
     /// Stop with [`SweepStop::TimeLimit`] after the first step that ends past this many
     /// seconds of wall time (0: no limit, the default).
     pub time_limit_s: Real,
@@ -134,6 +139,7 @@ impl Default for SweepParams {
             local_rings: 2,
             trust_local_failure: true,
             holds_at_step_end: true,
+            locate_events: true,
             time_limit_s: 0.0,
             // Films held at or merged near L_c put the round-off floor of the forces at
             // eps X / L_c ~ 1e-11 (box X ~ 10) to 4e-11 (1500 bubbles): a sweep asks for
@@ -261,6 +267,12 @@ pub struct EventParams {
     pub local_rings: usize,
     /// A merge whose local solve fails has no valid outcome (no whole-foam solve is tried).
     pub trust_local_failure: bool,
+    /// Bubble pairs whose merge had no valid outcome at the end of the step being located
+    /// (and that were not held before the step): held without a trial at the step's earlier
+    /// events, where the borders are smaller, instead of being tried again at each of them.
+    /// Measured on 100 bubbles (theta = 6.26 deg, 0.001 to 0.1): the same rows as with the
+    /// trials, in steps of 0.001 and 0.0005.
+    pub known_holds: Vec<[u32; 2]>,
 }
 
 impl EventParams {
@@ -274,6 +286,7 @@ impl EventParams {
             max_events: MAX_EVENTS_PER_SOLVE,
             local_rings: p.local_rings,
             trust_local_failure: p.trust_local_failure,
+            known_holds: Vec::new(),
         }
     }
 }
@@ -426,55 +439,70 @@ fn event_loop(
     let due = |rep, events| EventSolve { report: rep, events, error: None, event_due: true };
     // The faces of the last event, whose neighbourhood is solved first.
     let mut around: Option<Vec<FaceId>> = None;
+    // The converged solve of the state an undone merge went back to: that state needs no
+    // new solve (the same floors hold it: its film was a candidate and is now held).
+    let mut resume: Option<solver::SolveReport> = None;
     loop {
         if let Some(out) = time_up(ev.deadline, net, tensions, &p, events) {
             return out;
         }
-        if let Some(seeds) = around.take().filter(|_| ev.local_rings > 0) {
-            let lp = SolverParams {
-                free_vertices: Some(local_region(net, &seeds, ev.local_rings)),
-                certify: false,
-                ..with_holds(net, &p, lc, &candidates)
-            };
-            let before = net.clone();
-            let local = minimise(net, tensions, &lp);
+        let rep = if let Some(rep) = resume.take() {
+            around = None;
+            rep
+        } else {
+            if let Some(seeds) = around.take().filter(|_| ev.local_rings > 0) {
+                let lp = SolverParams {
+                    free_vertices: Some(local_region(net, &seeds, ev.local_rings)),
+                    certify: false,
+                    ..with_holds(net, &p, lc, &candidates)
+                };
+                let before = net.clone();
+                let local = minimise(net, tensions, &lp);
+                if trace {
+                    eprintln!(
+                        "local solve: {:?} ({} it, {:.3} s)",
+                        local.termination, local.iterations, local.wall_time_s
+                    );
+                }
+                if local.converged() && holds_only && trying.is_some() {
+                    // A merge that converges locally most likely stands: the attempt is given
+                    // up without its whole-foam solve (if it would not stand, the located
+                    // event finds that out).
+                    return due(local, events);
+                } else if local.converged() {
+                    add_candidates(net, &local.new_holds, &mut candidates);
+                } else if ev.trust_local_failure
+                    && trying.is_some()
+                    && matches!(
+                        local.termination,
+                        Termination::BorderInverted { .. } | Termination::SidesCollapsing { .. }
+                    )
+                {
+                    let t = trying.take().expect("checked");
+                    let why = "the local solve failed";
+                    resume = Some(undo_merge(net, &mut events, &mut candidates, t, trace, why));
+                    continue;
+                } else {
+                    *net = before;
+                }
+            }
+            let sp = with_holds(net, &p, lc, &candidates);
+            let rep = minimise(net, tensions, &sp);
+            add_candidates(net, &rep.new_holds, &mut candidates);
+            release_grown(net, lc);
+            keep_at_floor(net, lc, &mut candidates);
             if trace {
                 eprintln!(
-                    "local solve: {:?} ({} it, {:.3} s)",
-                    local.termination, local.iterations, local.wall_time_s
+                    "solve: {:?} ({} it, {:.3} s), {} held, {} candidates",
+                    rep.termination,
+                    rep.iterations,
+                    rep.wall_time_s,
+                    net.held_films.len(),
+                    candidates.len()
                 );
             }
-            if local.converged() {
-                add_candidates(net, &local.new_holds, &mut candidates);
-            } else if ev.trust_local_failure
-                && trying.is_some()
-                && matches!(
-                    local.termination,
-                    Termination::BorderInverted { .. } | Termination::SidesCollapsing { .. }
-                )
-            {
-                let t = trying.take().expect("checked");
-                undo_merge(net, &mut events, &mut candidates, t, trace, "the local solve failed");
-                continue;
-            } else {
-                *net = before;
-            }
-        }
-        let sp = with_holds(net, &p, lc, &candidates);
-        let rep = minimise(net, tensions, &sp);
-        add_candidates(net, &rep.new_holds, &mut candidates);
-        release_grown(net, lc);
-        keep_at_floor(net, lc, &mut candidates);
-        if trace {
-            eprintln!(
-                "solve: {:?} ({} it, {:.3} s), {} held, {} candidates",
-                rep.termination,
-                rep.iterations,
-                rep.wall_time_s,
-                net.held_films.len(),
-                candidates.len()
-            );
-        }
+            rep
+        };
         if events.total() >= ev.max_events {
             return done(rep, events, Some(TopologyError::TooMany { max: ev.max_events }));
         }
@@ -483,7 +511,8 @@ fn event_loop(
         if !rep.converged() {
             // The merge being tried has no equilibrium to reach: undo it, hold its film.
             if let Some(t) = trying.take() {
-                undo_merge(net, &mut events, &mut candidates, t, trace, "the solve failed");
+                let why = "the solve failed";
+                resume = Some(undo_merge(net, &mut events, &mut candidates, t, trace, why));
                 continue;
             }
             return done(rep, events, None);
@@ -514,7 +543,8 @@ fn event_loop(
                         // equilibrium (its new sides cross) and the film had none either:
                         // two borders touching at a point. Undo the merge, hold the film.
                         let t = trying.take().expect("checked");
-                        undo_merge(net, &mut events, &mut candidates, t, trace, "split back");
+                        let why = "split back";
+                        resume = Some(undo_merge(net, &mut events, &mut candidates, t, trace, why));
                         continue;
                     }
                     if holds_only {
@@ -541,7 +571,8 @@ fn event_loop(
                     if let Some(t) = trying.take() {
                         // The merged border pinches where no split applies (a corner on
                         // the opposite side): no valid outcome of the merge either.
-                        undo_merge(net, &mut events, &mut candidates, t, trace, "no split");
+                        let why = "no split";
+                        resume = Some(undo_merge(net, &mut events, &mut candidates, t, trace, why));
                         continue;
                     }
                     let error = TopologyError::Split { border: c.border.0, message: e.to_string() };
@@ -557,7 +588,8 @@ fn event_loop(
         // corner of the merged border turned inside out is not).
         if trying.is_some() && !validity::check(net).is_valid() {
             let t = trying.take().expect("checked");
-            undo_merge(net, &mut events, &mut candidates, t, trace, "invalid state");
+            let why = "invalid state";
+            resume = Some(undo_merge(net, &mut events, &mut candidates, t, trace, why));
             continue;
         }
         if holds_only && trying.is_some() {
@@ -578,7 +610,23 @@ fn event_loop(
             candidates.remove(0);
             continue;
         };
-        trying = Some(Tried { key, net: net.clone(), events, candidates: candidates.clone() });
+        if ev.known_holds.contains(&key) {
+            if trace {
+                eprintln!("bubbles {key:?}: no valid merge at the step's end; held");
+            }
+            candidates.remove(0);
+            net.held_films.push(key);
+            events.holds += 1;
+            resume = Some(rep);
+            continue;
+        }
+        trying = Some(Tried {
+            key,
+            net: net.clone(),
+            events,
+            candidates: candidates.clone(),
+            report: rep.clone(),
+        });
         candidates.remove(0);
         let bubble_before = net.bubble_areas();
         match merge::wet_merge(net, edge, ev.merge_neck_factor * lc) {
@@ -664,9 +712,12 @@ struct Tried {
     net: Network,
     events: EventCounts,
     candidates: Vec<[u32; 2]>,
+    /// The converged solve of `net`.
+    report: solver::SolveReport,
 }
 
-/// Undo the merge being tried (it had no valid outcome: `why`) and hold its film for good.
+/// Undo the merge being tried (it had no valid outcome: `why`) and hold its film for good;
+/// returns the converged solve of the state it goes back to.
 fn undo_merge(
     net: &mut Network,
     events: &mut EventCounts,
@@ -674,7 +725,7 @@ fn undo_merge(
     tried: Tried,
     trace: bool,
     why: &str,
-) {
+) -> solver::SolveReport {
     if trace {
         eprintln!("bubbles {:?}: {why} after their merge; back to their film, held", tried.key);
     }
@@ -683,6 +734,7 @@ fn undo_merge(
     *candidates = tried.candidates;
     candidates.retain(|k| *k != tried.key);
     net.held_films.push(tried.key);
+    tried.report
 }
 
 /// Check the invariants after an event and record its area change.
@@ -770,10 +822,20 @@ fn advance(
     phi_to: Real,
     deadline: Option<Instant>,
 ) -> EventSolve {
-    let ev = EventParams { deadline, ..EventParams::from_sweep(params) };
+    let mut ev = EventParams { deadline, ..EventParams::from_sweep(params) };
     let lc = params.critical_length;
     let mut total = EventCounts::default();
     let mut phi_lo = liquid_fraction(net);
+    if !params.locate_events {
+        // Events at the end of the step; a step that does not end clean is bisected.
+        let mut trial = net.clone();
+        set_liquid_fraction(&mut trial, phi_to);
+        let out = solve_with_events(&mut trial, tensions, &params.solver, &ev);
+        if out.clean() {
+            *net = trial;
+            return out;
+        }
+    }
     for _ in 0..ev.max_events {
         if let Some(out) = time_up(deadline, net, tensions, &params.solver, total) {
             return out;
@@ -787,6 +849,14 @@ fn advance(
                 *net = trial;
                 total.add(&out.events);
                 return EventSolve { events: total, ..out };
+            }
+            // (Not the pairs `net` holds already, whose hold the trial released and made again:
+            // measured on 100 bubbles, theta = 6.26 deg, to 0.1, holding those without a trial
+            // changed the rows by up to 0.011 in E/N and made them depend on the step.)
+            for key in &trial.held_films {
+                if !net.held_films.contains(key) && !ev.known_holds.contains(key) {
+                    ev.known_holds.push(*key);
+                }
             }
         } else {
             let (clean, report) =

@@ -33,6 +33,36 @@ const PROJECTION_GAP: Real = 1e-13;
 /// A contact is satisfied when its tangent difference is within this of the target gap
 /// (radians; a few hundred ulps).
 const CONTACT_TOL: Real = 1e-13;
+/// [`CONTACT_TOL`], or for a tangency between arcs with a short chord `l` the round-off of
+/// its tangent angles, `FLOOR_FACTOR * eps * X / l` (`X` the box size): measured on the
+/// perturbed 8 x 8 lattice at theta = 10 deg, a tangency next to a film held at `2 L_c` =
+/// 2e-4 stayed at 4.6e-12 (eps X / l = 9e-12) and was released and taken again for 150
+/// iterations.
+fn contact_tolerance(net: &Network, c: &Contact) -> Real {
+    match c {
+        Contact::Tangency { a, b } => {
+            let l = net.chord(*a).norm().min(net.chord(*b).norm());
+            let x_scale = net.lattice.l1.norm().max(net.lattice.l2.norm());
+            CONTACT_TOL.max(FLOOR_FACTOR * Real::EPSILON * x_scale / l)
+        }
+        Contact::FilmFloor { .. } => CONTACT_TOL,
+    }
+}
+/// A contact released `REHOLD_LIMIT` times in one solve is kept at a converged state whose
+/// multiplier for it is this small (relative to `E / N`): the energy it would gain by opening
+/// is negligible, and opening it only swaps the arcs again. Measured on the perturbed 8 x 8
+/// lattice at theta = 10 deg: a tangency with multiplier -2.5e-7 (E / N = 1.8) was released
+/// and taken again by the next step's projection for 150 iterations.
+const WEAK_MULTIPLIER: Real = 1e-5;
+
+/// A contact's identity across its releases.
+fn contact_key(c: &Contact) -> (u32, u32) {
+    match c {
+        Contact::Tangency { a, b } => (a.0, b.0),
+        Contact::FilmFloor { edge, .. } => (u32::MAX, edge.0),
+    }
+}
+
 /// Opening given to a released contact, radians.
 const RELEASE_KICK: Real = 1e-2;
 /// An accepted step shorter than this fraction of the guarded step marks the Newton model as
@@ -50,6 +80,9 @@ const STALL_WINDOW: usize = 10;
 const CONTACT_CLOSE: Real = 1e-3;
 /// Keep `|alpha|` this far from pi.
 const ALPHA_MARGIN: Real = 1e-3;
+/// A film that a floor will catch ([`SolverParams::hold_new_films`]) may shrink in one step
+/// to this fraction of `film_stop` (below it, so that the film is held at once).
+const BLOCK_FRACTION: Real = 0.5;
 
 fn max_abs(v: &[Real]) -> Real {
     v.iter().fold(0.0, |m, x| m.max(x.abs()))
@@ -113,26 +146,54 @@ fn chord_limit(c: &nalgebra::Vector2<Real>, dc: &nalgebra::Vector2<Real>, kappa:
     if l == 0.0 {
         return 0.0;
     }
-    let mut t: Real = 1.0;
-    // Shrink: smallest positive root of |c + s dc|^2 = (1 - kappa)^2 |c|^2.
-    let cd = c.dot(dc);
-    if cd < 0.0 {
-        let q = (1.0 - (1.0 - kappa).powi(2)) * l * l;
-        let disc = cd * cd - dd * q;
-        if disc >= 0.0 {
-            // Root -(cd + sqrt(disc)) / dd, written stably as q / (-cd + sqrt(disc)).
-            t = t.min(q / (-cd + disc.sqrt()));
-        }
+    let q = (1.0 - (1.0 - kappa).powi(2)) * l * l;
+    shrink_root(c.dot(dc), dd, q).min(turn_limit(c, dc, kappa))
+}
+
+/// [`chord_limit`] for a film that a floor catches below `floor`: the shrink bound is replaced
+/// by the first `s` at which `|c + s dc|` reaches `floor` (none if the step passes above it;
+/// the turn bound stays). A film already at or below `floor` keeps [`chord_limit`].
+fn blocked_limit(
+    c: &nalgebra::Vector2<Real>,
+    dc: &nalgebra::Vector2<Real>,
+    kappa: Real,
+    floor: Real,
+) -> Real {
+    let l = c.norm();
+    let dd = dc.norm_squared();
+    if l <= floor || dd == 0.0 {
+        return chord_limit(c, dc, kappa);
     }
-    // Turn: the polar angle of c + s dc is monotone in s; tan(angle) <= kappa at s = t.
-    let a = cd / l;
+    shrink_root(c.dot(dc), dd, l * l - floor * floor).min(turn_limit(c, dc, kappa))
+}
+
+/// Smallest positive root of `|c + s dc|^2 = |c|^2 - q` (`q > 0`; `cd = c . dc`,
+/// `dd = |dc|^2`), or 1 if the chord never shrinks that far.
+fn shrink_root(cd: Real, dd: Real, q: Real) -> Real {
+    if cd >= 0.0 {
+        return 1.0;
+    }
+    let disc = cd * cd - dd * q;
+    if disc < 0.0 {
+        return 1.0;
+    }
+    // Root -(cd + sqrt(disc)) / dd, written stably as q / (-cd + sqrt(disc)).
+    (q / (-cd + disc.sqrt())).min(1.0)
+}
+
+/// Largest `s` for which the chord `c + s dc` has turned by at most `atan(kappa)` from `c`
+/// (the polar angle of `c + s dc` is monotone in `s`), or 1.
+fn turn_limit(c: &nalgebra::Vector2<Real>, dc: &nalgebra::Vector2<Real>, kappa: Real) -> Real {
+    let l = c.norm();
+    let a = c.dot(dc) / l;
     let b = (c.x * dc.y - c.y * dc.x).abs() / l;
     let (sin, cos) = (kappa / (1.0 + kappa * kappa).sqrt(), 1.0 / (1.0 + kappa * kappa).sqrt());
     let den = b * cos - a * sin;
     if den > 0.0 {
-        t = t.min(sin * l / den);
+        (sin * l / den).min(1.0)
+    } else {
+        1.0
     }
-    t
 }
 
 /// The change of edge `e`'s chord under the step `dz` (held vertices do not move).
@@ -195,12 +256,25 @@ fn step_guard(
     dz: &[Real],
     params: &SolverParams,
     floored: &[bool],
+    is_film: &[bool],
 ) -> Real {
     let mut t: Real = 1.0;
+    // Films that fall below `film_stop` are held by a floor (`hold_new_films`): such a film may
+    // shrink to `BLOCK_FRACTION * film_stop` in one step (the floor then takes it), where the
+    // shrink bound would halve it once per iteration.
+    let block = (params.hold_new_films > 0.0 && params.film_stop > 0.0)
+        .then_some(BLOCK_FRACTION * params.film_stop);
     for (e, (&held, &dof)) in floored.iter().zip(&dofs.edge).enumerate() {
         if !held {
-            let c = net.edge_chord(crate::network::EdgeId(e as u32));
-            t = t.min(chord_limit(&c, &chord_step(net, dofs, e, dz), params.max_chord_change));
+            let id = crate::network::EdgeId(e as u32);
+            let c = net.edge_chord(id);
+            let dc = chord_step(net, dofs, e, dz);
+            let kappa = params.max_chord_change;
+            let limit = match block {
+                Some(floor) if is_film[e] => blocked_limit(&c, &dc, kappa, floor),
+                _ => chord_limit(&c, &dc, kappa),
+            };
+            t = t.min(limit);
         }
         let Some(i) = dof else { continue };
         let da = dz[i].abs();
@@ -519,6 +593,10 @@ pub fn minimise_with(
     let (films, sides): (Vec<u32>, Vec<u32>) = (0..net.n_edges() as u32)
         .filter(|&e| dofs.edge[e as usize].is_some())
         .partition(|&e| net.edge_kind(crate::network::EdgeId(e)) == crate::network::EdgeKind::Film);
+    let mut is_film = vec![false; net.n_edges()];
+    for &e in &films {
+        is_film[e as usize] = true;
+    }
     let mut contacts: Vec<Contact> = Vec::new();
     for &(edge, length) in &params.hold_films {
         let c = Contact::FilmFloor { edge: crate::network::EdgeId(edge), length };
@@ -528,7 +606,11 @@ pub fn minimise_with(
         }
     }
     let mut last_release = 0usize;
+    // The last iteration at which the set of contacts changed.
+    let mut last_change = 0usize;
     let mut reheld: std::collections::BTreeMap<u32, usize> = Default::default();
+    // How often each contact was released in this solve (see WEAK_MULTIPLIER).
+    let mut released: std::collections::BTreeMap<(u32, u32), usize> = Default::default();
     let mut holds = params.hold_films.clone();
     // `is_held[e]`: film `e` is in `holds` (exempt from the film stop).
     let mut is_held = vec![false; net.n_edges()];
@@ -553,6 +635,7 @@ pub fn minimise_with(
                 if !contacts.contains(&c) && !c.gradient(net, &dofs).is_empty() {
                     contacts.push(c);
                     p.push(0.0);
+                    last_change = report.iterations;
                 }
             }
         }
@@ -575,7 +658,8 @@ pub fn minimise_with(
             break;
         }
         let force_tol = params.tolerance * asm.energy.abs() / nb;
-        let contact_ok = cons.viol[m..].iter().all(|c| c.abs() <= CONTACT_TOL);
+        let contact_ok =
+            cons.viol[m..].iter().zip(&contacts).all(|(v, c)| v.abs() <= contact_tolerance(net, c));
         let converged_on_set = report.max_force_residual <= force_tol
             && report.max_area_error <= params.area_tolerance
             && contact_ok;
@@ -596,8 +680,16 @@ pub fn minimise_with(
                     l >= -force_tol
                         || matches!(c, Contact::FilmFloor { edge, .. }
                             if reheld.get(&edge.0).is_some_and(|&n| n >= REHOLD_LIMIT))
+                        || (converged_on_set
+                            && l >= -WEAK_MULTIPLIER * asm.energy.abs() / nb
+                            && released.get(&contact_key(c)).is_some_and(|&n| n >= REHOLD_LIMIT))
                 })
                 .collect();
+            for (k, c) in contacts.iter().enumerate() {
+                if !keep[k] {
+                    *released.entry(contact_key(c)).or_insert(0) += 1;
+                }
+            }
             if keep.iter().all(|k| *k) {
                 if converged_on_set {
                     report.termination = Termination::Converged;
@@ -605,6 +697,7 @@ pub fn minimise_with(
                 }
             } else {
                 last_release = report.iterations;
+                last_change = report.iterations;
                 let mut q = p[..m].to_vec();
                 let mut kept = Vec::new();
                 for (k, c) in contacts.clone().iter().enumerate() {
@@ -627,8 +720,13 @@ pub fn minimise_with(
         }
         // Round-off floor: chords are differences of coordinates of size X, so the force on a
         // chord of length l is known to ~ eps X / l times the tensions.
+        // (Only over iterations on one set of contacts: a released or new contact restarts the
+        // residual's history, measured on the perturbed 8 x 8 lattice at theta = 10 deg, where a
+        // re-held floor two iterations before convergence read as a stall.)
         let h = &report.history;
-        if h.len() > STALL_WINDOW && report.max_force_residual > 0.5 * h[h.len() - 1 - STALL_WINDOW]
+        if h.len() > STALL_WINDOW
+            && report.iterations >= last_change + STALL_WINDOW
+            && report.max_force_residual > 0.5 * h[h.len() - 1 - STALL_WINDOW]
         {
             let x_scale = net.lattice.l1.norm().max(net.lattice.l2.norm());
             let l_min = net.shortest_chord();
@@ -721,7 +819,7 @@ pub fn minimise_with(
                 floored[edge.idx()] = true;
             }
         }
-        let t_guard = step_guard(net, &dofs, &z, &dz, params, &floored);
+        let t_guard = step_guard(net, &dofs, &z, &dz, params, &floored, &is_film);
         let kappa = params.max_chord_change;
         if params.collapse_stop > 0.0 && t_guard < super::COLLAPSE_STEP {
             let edges =
@@ -877,6 +975,9 @@ pub fn minimise_with(
                 *reheld.entry(edge).or_insert(0) += 1;
                 new_contacts.push(Contact::FilmFloor { edge: e, length });
             }
+        }
+        if !new_contacts.is_empty() {
+            last_change = report.iterations;
         }
         for c in new_contacts.drain(..) {
             contacts.push(c);

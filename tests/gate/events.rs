@@ -308,7 +308,8 @@ fn lattice_through_phim_merges_where_films_vanish() {
 }
 
 /// Measured (one run each): seeds 1 and 3 make 13 merges, the energy per bubble at
-/// phi = 0.14 is 1.7985-1.7986 against the homogeneous 1.8066 and E(phi0) = 1.7937. Seed 2's
+/// phi = 0.14 is 1.7977 (1.7985-1.7986 before the solver's blocked film steps) against the
+/// homogeneous 1.8066 and E(phi0) = 1.7937. Seed 2's
 /// displaced start does not converge within 200 iterations (the sweep stops at its first
 /// step, saying so); it is left out.
 #[test]
@@ -339,8 +340,8 @@ fn perturbed_lattice_cracks_above_phi0() {
 /// digits: the sweep's solves stop below 1e-10 E/N, so energies and areas are exact to
 /// ~1e-10 relative and platform round-off stays far below the rounding, while a solver or
 /// event change that moves a state or an event by more than 1e-6 trips the snapshot.
-/// (Measured: theta = 6.26 deg to 0.05 makes its first merges at 0.028; theta = 15.9 deg to
-/// 0.15 merges and splits throughout.)
+/// (Measured: theta = 6.26 deg to 0.05 makes its first merge at 0.032, at 0.028 before the
+/// solver's blocked film steps; theta = 15.9 deg to 0.15 merges and splits throughout.)
 #[test]
 fn disordered_sweep_snapshot() {
     faer::set_global_parallelism(faer::Par::Seq);
@@ -626,4 +627,22 @@ fn resumed_sweep_with_events_matches_the_uninterrupted_one() {
         assert_eq!(key(a), key(b), "step {}", a.step);
     }
     assert!(again[0].merges > 0, "the first resumed step has merges");
+}
+
+/// The paper's six disordered sweeps (issue 4, item 4) are scenes: each parses, has 1500
+/// bubbles and the contact angle its name says (gamma = 0.5, 0.5005, 0.501, 0.503, 0.507,
+/// 0.52 with 2 gamma_f = 1), to the paper's 3 significant digits (gamma = 0.52 is 15.94 deg).
+#[test]
+fn paper_sweep_scenes_have_their_contact_angles() {
+    for theta in [0.0, 2.56, 3.62, 6.26, 9.53, 15.9] {
+        let sc = super::common::load(&format!("voronoi-sweep-theta{theta}.toml"), &[]);
+        let digits = if theta >= 10.0 { 0.05 } else { 0.005 };
+        assert!((sc.theta_deg - theta).abs() <= digits, "{theta}: theta = {}", sc.theta_deg);
+        match sc.foam {
+            wetfoam::harness::scene::FoamSpec::Voronoi { disorder, .. } => {
+                assert_eq!(disorder.n_bubbles, 1500, "{theta}")
+            }
+            ref other => panic!("{theta}: {other:?}"),
+        }
+    }
 }
