@@ -881,8 +881,27 @@ fn advance(
                 hi = mid;
             }
         }
+        let before = net.clone();
         set_liquid_fraction(net, hi);
-        let out = solve_with_events(net, tensions, &params.solver, &ev);
+        let mut out = solve_with_events(net, tensions, &params.solver, &ev);
+        if out.error.is_none() && !out.report.converged() && !before.held_films.is_empty() {
+            // No equilibrium at `hi` with the films held where their merges had no valid
+            // outcome (a fold of the held state): try those merges again there.
+            if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() {
+                eprintln!(
+                    "no equilibrium at phi {hi:.6} with {} holds: their merges tried again",
+                    before.held_films.len()
+                );
+            }
+            let mut retry = before;
+            retry.held_films.clear();
+            set_liquid_fraction(&mut retry, hi);
+            let again = solve_with_events(&mut retry, tensions, &params.solver, &ev);
+            if again.clean() {
+                *net = retry;
+                out = again;
+            }
+        }
         total.add(&out.events);
         if !out.clean() || hi == phi_to {
             return EventSolve { events: total, ..out };
