@@ -591,6 +591,66 @@ fn disordered_trends() {
     assert!(ends[0] >= ends[1] + MEAN_GAP, "<A_pb>/pred at 0.25: {ends:?}");
 }
 
+/// The paper's disordered trends (section 5) on a mid-size foam, as the issue asks: 300
+/// bubbles (seed 1) swept 0.001 -> 0.25 in steps of 0.002 at theta = 6.26 and 15.9 deg
+/// (gamma = 0.503 and 0.52; theta = 2.56 deg takes over 10 minutes at this size, so the
+/// 40-bubble test above keeps it). The two sweeps run in parallel. Measured (prof run of the
+/// same foam, one run; about 280 s and 66 s sharing 2 cores):
+/// * `A_pb^max/<A_pb>_pred` grows exponentially over 0.03-0.25: fitted rates of `ln`
+///   6.47 (r^2 0.76) and 12.73 (r^2 0.91). Pinned: each rate within `RATE_BAND` (25 %) of
+///   its measured value (a regression band: a change of the events that moves the largest
+///   border's growth by more trips it), with r^2 at least `MIN_R2` = 0.5.
+/// * `<A_pb>/<A_pb>_pred` at the end is 1.558 and 1.271: larger at the smaller angle by at
+///   least `MEAN_GAP` = 0.2.
+/// * `E/N` falls and flattens: slopes -0.587 and -0.515 over 0.03-0.08, -0.092 and -0.068
+///   over the last 0.05; asserted: below `-FALL` = -0.3 first, and at most a quarter of that
+///   in size at the end.
+#[test]
+fn disordered_trends_at_300_bubbles() {
+    const RATE_BAND: f64 = 0.25;
+    const MIN_R2: f64 = 0.5;
+    const MEAN_GAP: f64 = 0.2;
+    const FALL: f64 = 0.3;
+    const MEASURED_RATE: [f64; 2] = [6.47, 12.73];
+    let gammas = [0.503f64, 0.52];
+    let runs: Vec<Vec<sweep::SweepRow>> = std::thread::scope(|s| {
+        let handles: Vec<_> = gammas
+            .iter()
+            .map(|&g| {
+                s.spawn(move || {
+                    faer::set_global_parallelism(faer::Par::Seq);
+                    checked_sweep(300, 1, (0.5 / g).acos().to_degrees(), 0.25, 0.002)
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().expect("sweep thread")).collect()
+    });
+    let mut ends = Vec::new();
+    for ((rows, g), measured) in runs.iter().zip(gammas).zip(MEASURED_RATE) {
+        let theta = (0.5 / g).acos().to_degrees();
+        let after = |lo: f64| rows.iter().filter(move |r| r.phi >= lo - 1e-9);
+        let growth: Vec<(f64, f64)> =
+            after(0.03).map(|r| (r.phi, (r.max_border_area / r.pred_border_area).ln())).collect();
+        let (rate, r2) = wetfoam::harness::wet_report::linear_fit(&growth);
+        let end = rows.last().expect("rows");
+        let e = |lo: f64, hi: f64| -> Vec<(f64, f64)> {
+            after(lo).filter(|r| r.phi <= hi + 1e-9).map(|r| (r.phi, r.energy_per_bubble)).collect()
+        };
+        let (first, last) = (slope(&e(0.03, 0.08)), slope(&e(end.phi - 0.05, end.phi)));
+        let mean = end.mean_border_area / end.pred_border_area;
+        println!(
+            "theta {theta:.2}: rate {rate:.2} (r^2 {r2:.3}), <A>/pred {mean:.3}, dE/dphi {first:.4} then {last:.4}, {} borders",
+            end.n_borders
+        );
+        assert!((rate / measured - 1.0).abs() <= RATE_BAND, "theta {theta}: growth rate {rate}");
+        assert!(r2 >= MIN_R2, "theta {theta}: r^2 {r2} of the exponential fit");
+        assert!(first <= -FALL, "theta {theta}: E/N slope {first} over 0.03-0.08");
+        assert!(last.abs() <= 0.25 * first.abs(), "theta {theta}: E/N slope {last} at the end");
+        ends.push(mean);
+    }
+    assert!(ends[0] >= ends[1] + MEAN_GAP, "<A_pb>/pred at the end: {ends:?}");
+}
+
 /// A sweep resumed from a saved step (`SweepParams::start_index`, as `wetfoam sweep --resume`
 /// does) takes the same path as the uninterrupted one through steps with events: every row
 /// after the resume point is identical bit for bit (but its wall time). The resume point is
