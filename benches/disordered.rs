@@ -72,7 +72,9 @@ fn dry_relaxation(c: &mut Criterion) {
 /// after the local event solves, the fast stops of hopeless merges and the holds at the end
 /// of a step): 0.06 s, 0.49 s and 4.26 s; this bench in one run on the shared machine:
 /// 49.6 ms, 463 ms and 5.76 s (before them: 0.31 s, 11.8 s, and the 1500-bubble start at
-/// 0.001 did not finish in 200 s).
+/// 0.001 did not finish in 200 s). With films caught by their floors in one Newton step and
+/// undone merges resuming their converged state (the next stop), one run: 29.5 ms, 181 ms and
+/// 1.55 s; the report's medians 0.05 s, 0.25 s and 2.08 s.
 fn sweep_step(c: &mut Criterion) {
     use wetfoam::sweep::{self, SweepParams};
     faer::set_global_parallelism(faer::Par::Seq);
