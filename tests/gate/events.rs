@@ -651,6 +651,22 @@ fn disordered_trends_at_300_bubbles() {
     assert!(ends[0] >= ends[1] + MEAN_GAP, "<A_pb>/pred at the end: {ends:?}");
 }
 
+/// A fold of the held state: the report's 100-bubble sweep at theta = 2.56 deg (gamma =
+/// 0.5005) was converged at phi = 0.107974 and had no equilibrium 4e-6 further on with its 44
+/// held films (the solve's residual stuck at 4e-8, MaxIterations), and the sweep stopped
+/// there. A located event with no equilibrium now tries the held films' merges again
+/// (`sweep::advance`); measured: it does so at 0.108 and 0.117 and the sweep goes on (to
+/// 0.25 in the report). Asserted: the sweep passes 0.12 with every row converged and valid.
+#[test]
+fn sweep_passes_a_fold_of_its_held_films() {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let theta = (0.5f64 / 0.5005).acos().to_degrees();
+    let rows = checked_sweep(100, 1, theta, 0.12, 0.001);
+    let [m, s, _, h] = event_totals(&rows);
+    eprintln!("theta {theta}: {m} merges, {s} splits, {h} holds to 0.12");
+    assert!(rows.last().expect("rows").phi > 0.1195);
+}
+
 /// A sweep resumed from a saved step (`SweepParams::start_index`, as `wetfoam sweep --resume`
 /// does) takes the same path as the uninterrupted one through steps with events: every row
 /// after the resume point is identical bit for bit (but its wall time). The resume point is
