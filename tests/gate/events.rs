@@ -551,17 +551,51 @@ fn slope(pts: &[(f64, f64)]) -> f64 {
     wetfoam::harness::wet_report::linear_fit(pts).0
 }
 
+/// The paper's trends of one sweep (section 5).
+struct Trends {
+    /// Fitted rate of `ln(A_pb^max / <A_pb>_pred)` against phi over phi >= 0.03, and its r^2.
+    rate: f64,
+    r2: f64,
+    /// Slope of `E/N` over 0.03-0.08 and over `late` (phi from, to).
+    early_slope: f64,
+    late_slope: f64,
+    /// `<A_pb> / <A_pb>_pred` at the last row.
+    mean: f64,
+}
+
+fn trends(rows: &[sweep::SweepRow], late: (f64, f64)) -> Trends {
+    let after = |lo: f64| rows.iter().filter(move |r| r.phi >= lo - 1e-9);
+    let growth: Vec<(f64, f64)> =
+        after(0.03).map(|r| (r.phi, (r.max_border_area / r.pred_border_area).ln())).collect();
+    let (rate, r2) = wetfoam::harness::wet_report::linear_fit(&growth);
+    let e = |lo: f64, hi: f64| -> Vec<(f64, f64)> {
+        after(lo).filter(|r| r.phi <= hi + 1e-9).map(|r| (r.phi, r.energy_per_bubble)).collect()
+    };
+    let end = rows.last().expect("rows");
+    Trends {
+        rate,
+        r2,
+        early_slope: slope(&e(0.03, 0.08)),
+        late_slope: slope(&e(late.0, late.1)),
+        mean: end.mean_border_area / end.pred_border_area,
+    }
+}
+
 /// The paper's disordered trends (section 5) on one 40-bubble foam swept 0.001 -> 0.25 at
-/// theta = 2.56 and 15.9 deg (gamma = 0.5005 and 0.52). Measured (this foam, step 0.002):
-/// * `<A_pb>/<A_pb>_pred` at 0.25 is 1.70 at 2.56 deg and 1.31 at 15.9 deg (it rises faster
-///   at the smaller angle, as in the paper); asserted: larger by at least `MEAN_GAP` = 0.2.
+/// theta = 2.56 and 15.9 deg (gamma = 0.5005 and 0.52). Measured (this foam, step 0.002,
+/// with the solver's blocked film steps of December 2026; the values before them in
+/// brackets):
+/// * `<A_pb>/<A_pb>_pred` at the end is 1.538 (1.70) at 2.56 deg and 1.333 (1.31) at 15.9
+///   deg (it rises faster at the smaller angle, as in the paper); asserted: larger by at
+///   least `MEAN_GAP` = 0.2. The margin is now thin (0.205): on so small a foam the mean
+///   follows a few events; the 300-bubble test below has 0.287.
 /// * `A_pb^max/<A_pb>_pred` grows roughly exponentially over 0.03-0.25: the fitted rate of
-///   `ln` is 9.2 (r^2 0.77) and 4.8 (r^2 0.57); asserted: at least `MIN_RATE` = 3. (On so
-///   small a foam the largest border soon spans the box and the fit is rough; at 60 bubbles
-///   the rate at 2.56 deg was 1.6, r^2 0.10: this is the foam-size limit of the trend.)
-/// * `E/N` falls and flattens: slope -0.49 and -0.51 over 0.03-0.08, -0.023 and +0.093 over
-///   0.20-0.25; asserted: below `-FALL` = -0.3 first, and at most a quarter of that in size
-///   over the last 0.05.
+///   `ln` is 11.7 (9.2) and 5.3 (4.8); asserted: at least `MIN_RATE` = 3. (On so small a foam
+///   the largest border soon spans the box and the fit is rough; at 60 bubbles the rate at
+///   2.56 deg was 1.6, r^2 0.10: this is the foam-size limit of the trend.)
+/// * `E/N` falls and flattens: slope -0.340 (-0.49) and -0.474 (-0.51) over 0.03-0.08,
+///   -0.015 (-0.023) and -0.038 (+0.093) over 0.20-0.25; asserted: below `-FALL` = -0.3
+///   first, and at most a quarter of that in size over the last 0.05.
 #[test]
 fn disordered_trends() {
     const MEAN_GAP: f64 = 0.2;
@@ -572,16 +606,8 @@ fn disordered_trends() {
     for gamma in [0.5005f64, 0.52] {
         let theta = (0.5 / gamma).acos().to_degrees();
         let rows = checked_sweep(40, 1, theta, 0.25, 0.002);
-        let after = |lo: f64| rows.iter().filter(move |r| r.phi >= lo - 1e-9);
-        let growth: Vec<(f64, f64)> =
-            after(0.03).map(|r| (r.phi, (r.max_border_area / r.pred_border_area).ln())).collect();
-        let rate = slope(&growth);
-        let e = |lo: f64, hi: f64| -> Vec<(f64, f64)> {
-            after(lo).filter(|r| r.phi <= hi + 1e-9).map(|r| (r.phi, r.energy_per_bubble)).collect()
-        };
-        let (first, last) = (slope(&e(0.03, 0.08)), slope(&e(0.20, 0.25)));
-        let end = rows.last().expect("rows");
-        let mean = end.mean_border_area / end.pred_border_area;
+        let Trends { rate, early_slope: first, late_slope: last, mean, .. } =
+            trends(&rows, (0.20, 0.25));
         println!("theta {theta:.2}: rate {rate:.2}, <A>/pred {mean:.3}, dE/dphi {first:.4} then {last:.4}");
         assert!(rate >= MIN_RATE, "theta {theta}: growth rate {rate}");
         assert!(first <= -FALL, "theta {theta}: E/N slope {first} over 0.03-0.08");
@@ -628,16 +654,9 @@ fn disordered_trends_at_300_bubbles() {
     let mut ends = Vec::new();
     for ((rows, g), measured) in runs.iter().zip(gammas).zip(MEASURED_RATE) {
         let theta = (0.5 / g).acos().to_degrees();
-        let after = |lo: f64| rows.iter().filter(move |r| r.phi >= lo - 1e-9);
-        let growth: Vec<(f64, f64)> =
-            after(0.03).map(|r| (r.phi, (r.max_border_area / r.pred_border_area).ln())).collect();
-        let (rate, r2) = wetfoam::harness::wet_report::linear_fit(&growth);
         let end = rows.last().expect("rows");
-        let e = |lo: f64, hi: f64| -> Vec<(f64, f64)> {
-            after(lo).filter(|r| r.phi <= hi + 1e-9).map(|r| (r.phi, r.energy_per_bubble)).collect()
-        };
-        let (first, last) = (slope(&e(0.03, 0.08)), slope(&e(end.phi - 0.05, end.phi)));
-        let mean = end.mean_border_area / end.pred_border_area;
+        let Trends { rate, r2, early_slope: first, late_slope: last, mean } =
+            trends(rows, (end.phi - 0.05, end.phi));
         println!(
             "theta {theta:.2}: rate {rate:.2} (r^2 {r2:.3}), <A>/pred {mean:.3}, dE/dphi {first:.4} then {last:.4}, {} borders",
             end.n_borders
