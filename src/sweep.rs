@@ -885,19 +885,19 @@ fn advance(
                 hi = mid;
             }
         }
-        let before = net.clone();
+        // The state to go back to if `hi` has no equilibrium with its holds (below).
+        let before = (!net.held_films.is_empty()).then(|| net.clone());
         set_liquid_fraction(net, hi);
         let mut out = solve_with_events(net, tensions, &params.solver, &ev);
-        if out.error.is_none() && !out.report.converged() && !before.held_films.is_empty() {
+        if let Some(mut retry) = before.filter(|_| out.error.is_none() && !out.report.converged()) {
             // No equilibrium at `hi` with the films held where their merges had no valid
             // outcome (a fold of the held state): try those merges again there.
             if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() {
                 eprintln!(
                     "no equilibrium at phi {hi:.6} with {} holds: their merges tried again",
-                    before.held_films.len()
+                    retry.held_films.len()
                 );
             }
-            let mut retry = before;
             retry.held_films.clear();
             set_liquid_fraction(&mut retry, hi);
             let again = solve_with_events(&mut retry, tensions, &params.solver, &ev);

@@ -42,11 +42,18 @@ fn contact_tolerance(net: &Network, c: &Contact) -> Real {
     match c {
         Contact::Tangency { a, b } => {
             let l = net.chord(*a).norm().min(net.chord(*b).norm());
-            let x_scale = net.lattice.l1.norm().max(net.lattice.l2.norm());
-            CONTACT_TOL.max(FLOOR_FACTOR * Real::EPSILON * x_scale / l)
+            CONTACT_TOL.max(FLOOR_FACTOR * chord_roundoff(net, l))
         }
         Contact::FilmFloor { .. } => CONTACT_TOL,
     }
+}
+
+/// Relative round-off of a chord of length `l`: chords are differences of coordinates of
+/// size `X` (the box), known to `eps X`, so `eps X / l` (the error of its direction, and of
+/// the force on it per unit tension).
+fn chord_roundoff(net: &Network, l: Real) -> Real {
+    let x_scale = net.lattice.l1.norm().max(net.lattice.l2.norm());
+    Real::EPSILON * x_scale / l
 }
 /// A contact released `REHOLD_LIMIT` times in one solve is kept at a converged state whose
 /// multiplier for it is this small (relative to `E / N`): the energy it would gain by opening
@@ -264,12 +271,11 @@ fn step_guard(
     // shrink bound would halve it once per iteration.
     let block = (params.hold_new_films > 0.0 && params.film_stop > 0.0)
         .then_some(BLOCK_FRACTION * params.film_stop);
+    let kappa = params.max_chord_change;
     for (e, (&held, &dof)) in floored.iter().zip(&dofs.edge).enumerate() {
         if !held {
-            let id = crate::network::EdgeId(e as u32);
-            let c = net.edge_chord(id);
+            let c = net.edge_chord(crate::network::EdgeId(e as u32));
             let dc = chord_step(net, dofs, e, dz);
-            let kappa = params.max_chord_change;
             let limit = match block {
                 Some(floor) if is_film[e] => blocked_limit(&c, &dc, kappa, floor),
                 _ => chord_limit(&c, &dc, kappa),
@@ -728,10 +734,8 @@ pub fn minimise_with(
             && report.iterations >= last_change + STALL_WINDOW
             && report.max_force_residual > 0.5 * h[h.len() - 1 - STALL_WINDOW]
         {
-            let x_scale = net.lattice.l1.norm().max(net.lattice.l2.norm());
-            let l_min = net.shortest_chord();
             let t_max = dofs.tension.iter().fold(0.0, |a: Real, t| a.max(*t));
-            let floor = Real::EPSILON * x_scale / l_min * t_max;
+            let floor = chord_roundoff(net, net.shortest_chord()) * t_max;
             if report.max_force_residual <= FLOOR_FACTOR * floor {
                 report.termination =
                     Termination::RoundOffFloor { residual: report.max_force_residual, floor };
