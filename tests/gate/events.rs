@@ -563,6 +563,24 @@ struct Trends {
     mean: f64,
 }
 
+impl Trends {
+    /// `E/N` falls (slope at most `-FALL` over 0.03-0.08) and flattens (the late slope at
+    /// most a quarter of that in size).
+    fn assert_energy_falls_and_flattens(&self, theta: f64) {
+        const FALL: f64 = 0.3;
+        let (first, last) = (self.early_slope, self.late_slope);
+        assert!(first <= -FALL, "theta {theta}: E/N slope {first} over 0.03-0.08");
+        assert!(last.abs() <= 0.25 * first.abs(), "theta {theta}: E/N slope {last} at the end");
+    }
+}
+
+/// `<A_pb>/<A_pb>_pred` at the end rises faster at the smaller angle: `means` (smaller angle
+/// first) differ by at least 0.2.
+fn assert_mean_larger_at_smaller_angle(means: &[f64]) {
+    const MEAN_GAP: f64 = 0.2;
+    assert!(means[0] >= means[1] + MEAN_GAP, "<A_pb>/pred at the end: {means:?}");
+}
+
 fn trends(rows: &[sweep::SweepRow], late: (f64, f64)) -> Trends {
     let after = |lo: f64| rows.iter().filter(move |r| r.phi >= lo - 1e-9);
     let growth: Vec<(f64, f64)> =
@@ -587,7 +605,7 @@ fn trends(rows: &[sweep::SweepRow], late: (f64, f64)) -> Trends {
 /// brackets):
 /// * `<A_pb>/<A_pb>_pred` at the end is 1.538 (1.70) at 2.56 deg and 1.333 (1.31) at 15.9
 ///   deg (it rises faster at the smaller angle, as in the paper); asserted: larger by at
-///   least `MEAN_GAP` = 0.2. The margin is now thin (0.205): on so small a foam the mean
+///   least 0.2. The margin is now thin (0.205): on so small a foam the mean
 ///   follows a few events; the 300-bubble test below has 0.287.
 /// * `A_pb^max/<A_pb>_pred` grows roughly exponentially over 0.03-0.25: the fitted rate of
 ///   `ln` is 11.7 (9.2) and 5.3 (4.8); asserted: at least `MIN_RATE` = 3. (On so small a foam
@@ -598,23 +616,20 @@ fn trends(rows: &[sweep::SweepRow], late: (f64, f64)) -> Trends {
 ///   first, and at most a quarter of that in size over the last 0.05.
 #[test]
 fn disordered_trends() {
-    const MEAN_GAP: f64 = 0.2;
     const MIN_RATE: f64 = 3.0;
-    const FALL: f64 = 0.3;
     faer::set_global_parallelism(faer::Par::Seq);
     let mut ends = Vec::new();
     for gamma in [0.5005f64, 0.52] {
         let theta = (0.5 / gamma).acos().to_degrees();
         let rows = checked_sweep(40, 1, theta, 0.25, 0.002);
-        let Trends { rate, early_slope: first, late_slope: last, mean, .. } =
-            trends(&rows, (0.20, 0.25));
+        let tr = trends(&rows, (0.20, 0.25));
+        let Trends { rate, early_slope: first, late_slope: last, mean, .. } = tr;
         println!("theta {theta:.2}: rate {rate:.2}, <A>/pred {mean:.3}, dE/dphi {first:.4} then {last:.4}");
         assert!(rate >= MIN_RATE, "theta {theta}: growth rate {rate}");
-        assert!(first <= -FALL, "theta {theta}: E/N slope {first} over 0.03-0.08");
-        assert!(last.abs() <= 0.25 * first.abs(), "theta {theta}: E/N slope {last} at the end");
+        tr.assert_energy_falls_and_flattens(theta);
         ends.push(mean);
     }
-    assert!(ends[0] >= ends[1] + MEAN_GAP, "<A_pb>/pred at 0.25: {ends:?}");
+    assert_mean_larger_at_smaller_angle(&ends);
 }
 
 /// The paper's disordered trends (section 5) on a mid-size foam, as the issue asks: 300
@@ -635,8 +650,6 @@ fn disordered_trends() {
 fn disordered_trends_at_300_bubbles() {
     const RATE_BAND: f64 = 0.25;
     const MIN_R2: f64 = 0.5;
-    const MEAN_GAP: f64 = 0.2;
-    const FALL: f64 = 0.3;
     const MEASURED_RATE: [f64; 2] = [6.47, 12.73];
     let gammas = [0.503f64, 0.52];
     let runs: Vec<Vec<sweep::SweepRow>> = std::thread::scope(|s| {
@@ -655,19 +668,18 @@ fn disordered_trends_at_300_bubbles() {
     for ((rows, g), measured) in runs.iter().zip(gammas).zip(MEASURED_RATE) {
         let theta = (0.5 / g).acos().to_degrees();
         let end = rows.last().expect("rows");
-        let Trends { rate, r2, early_slope: first, late_slope: last, mean } =
-            trends(rows, (end.phi - 0.05, end.phi));
+        let tr = trends(rows, (end.phi - 0.05, end.phi));
+        let Trends { rate, r2, early_slope: first, late_slope: last, mean } = tr;
         println!(
             "theta {theta:.2}: rate {rate:.2} (r^2 {r2:.3}), <A>/pred {mean:.3}, dE/dphi {first:.4} then {last:.4}, {} borders",
             end.n_borders
         );
         assert!((rate / measured - 1.0).abs() <= RATE_BAND, "theta {theta}: growth rate {rate}");
         assert!(r2 >= MIN_R2, "theta {theta}: r^2 {r2} of the exponential fit");
-        assert!(first <= -FALL, "theta {theta}: E/N slope {first} over 0.03-0.08");
-        assert!(last.abs() <= 0.25 * first.abs(), "theta {theta}: E/N slope {last} at the end");
+        tr.assert_energy_falls_and_flattens(theta);
         ends.push(mean);
     }
-    assert!(ends[0] >= ends[1] + MEAN_GAP, "<A_pb>/pred at the end: {ends:?}");
+    assert_mean_larger_at_smaller_angle(&ends);
 }
 
 /// A fold of the held state: the report's 100-bubble sweep at theta = 2.56 deg (gamma =
