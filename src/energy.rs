@@ -55,6 +55,11 @@ pub struct Dofs {
     pub targets: Vec<Real>,
     /// Tension per edge.
     pub tension: Vec<Real>,
+    /// The edges with an unknown half-angle, in increasing order, when some edges are held
+    /// (a local numbering); `None`: every edge.
+    pub moving: Option<Vec<u32>>,
+    /// The energy of the held edges (constant while they are held; 0 without them).
+    pub held_energy: Real,
 }
 
 impl Dofs {
@@ -100,9 +105,20 @@ impl Dofs {
                 targets.push(t);
             }
         }
-        let tension =
+        let tension: Vec<Real> =
             (0..net.n_edges()).map(|e| tensions.of(net.edge_kind(EdgeId(e as u32)))).collect();
-        Dofs { vertex, edge, n, row, bubbles, targets, tension }
+        let (moving, held_energy) = if edge.iter().all(Option::is_some) {
+            (None, 0.0)
+        } else {
+            let moving =
+                (0..net.n_edges() as u32).filter(|&e| edge[e as usize].is_some()).collect();
+            let held = (0..net.n_edges())
+                .filter(|&e| edge[e].is_none())
+                .map(|e| edge_energy(net, tension[e], e))
+                .sum();
+            (Some(moving), held)
+        };
+        Dofs { vertex, edge, n, row, bubbles, targets, tension, moving, held_energy }
     }
 
     /// The faces with a free edge (all of them but in a local numbering).
@@ -248,74 +264,97 @@ pub fn assemble(net: &Network, dofs: &Dofs, level: Level, p: Option<&[Real]>) ->
     if level == Level::Hessian {
         out.hess.reserve(15 * net.n_edges());
     }
-    // eps_ij / 2 block of the polygon term of the forward half-edge, in 5 local variables.
-    for e in 0..net.n_edges() {
-        let ed = &net.edges[e];
-        let c = net.edge_chord(EdgeId(e as u32));
-        let gamma = dofs.tension[e];
-        if level == Level::Value {
-            out.energy += gamma * c.norm() * crate::geometry::arc::shape_f(ed.alpha);
-            continue;
+    // A local numbering visits only its moving edges: the held ones add their energy, a
+    // constant, and no derivatives.
+    match &dofs.moving {
+        None => (0..net.n_edges()).for_each(|e| add_edge(net, dofs, level, p, e, &mut out)),
+        Some(moving) => {
+            out.energy = dofs.held_energy;
+            moving.iter().for_each(|&e| add_edge(net, dofs, level, p, e as usize, &mut out));
         }
-        let loc = dofs.local(net, e);
-        if loc.iter().all(Option::is_none) {
-            // Held fixed (a local solve): no derivatives.
-            out.energy += gamma * c.norm() * crate::geometry::arc::shape_f(ed.alpha);
-            continue;
+    }
+    out
+}
+
+/// `gamma L` of edge `e` at tension `gamma`.
+fn edge_energy(net: &Network, gamma: Real, e: usize) -> Real {
+    let c = net.edge_chord(EdgeId(e as u32));
+    gamma * c.norm() * crate::geometry::arc::shape_f(net.edges[e].alpha)
+}
+
+/// Add edge `e`'s terms to `out` (see [`assemble`]).
+fn add_edge(
+    net: &Network,
+    dofs: &Dofs,
+    level: Level,
+    p: Option<&[Real]>,
+    e: usize,
+    out: &mut Assembly,
+) {
+    let gamma = dofs.tension[e];
+    if level == Level::Value {
+        out.energy += edge_energy(net, gamma, e);
+        return;
+    }
+    let ed = &net.edges[e];
+    let c = net.edge_chord(EdgeId(e as u32));
+    let loc = dofs.local(net, e);
+    if loc.iter().all(Option::is_none) {
+        // Held fixed (a local solve): no derivatives.
+        out.energy += edge_energy(net, gamma, e);
+        return;
+    }
+    let arc = arc_local(&c, ed.alpha);
+    out.energy += gamma * arc.length;
+    let gl = expand_grad(&arc.grad_length);
+    let ga = expand_grad(&arc.grad_area);
+    for k in 0..5 {
+        if let Some(i) = loc[k] {
+            out.grad[i] += gamma * gl[k];
         }
-        let arc = arc_local(&c, ed.alpha);
-        out.energy += gamma * arc.length;
-        let gl = expand_grad(&arc.grad_length);
-        let ga = expand_grad(&arc.grad_area);
-        for k in 0..5 {
-            if let Some(i) = loc[k] {
-                out.grad[i] += gamma * gl[k];
-            }
-        }
-        let f0 = net.face(EdgeId(e as u32).half(0));
-        let f1 = net.face(EdgeId(e as u32).half(1));
-        let r0 = dofs.row[f0.idx()];
-        let r1 = dofs.row[f1.idx()];
-        // Forward half-edge area gradient: polygon perp_right(c)/2 at both ends, minus S.
-        let pr = perp_right(&c) * 0.5;
-        let gpoly = [pr.x, pr.y, pr.x, pr.y, 0.0];
-        for (row, sign) in [(r0, 1.0), (r1, -1.0)] {
-            if let Some(row) = row {
-                for k in 0..5 {
-                    if let Some(i) = loc[k] {
-                        out.jac.push((row, i, sign * (gpoly[k] - ga[k])));
-                    }
+    }
+    let f0 = net.face(EdgeId(e as u32).half(0));
+    let f1 = net.face(EdgeId(e as u32).half(1));
+    let r0 = dofs.row[f0.idx()];
+    let r1 = dofs.row[f1.idx()];
+    // Forward half-edge area gradient: polygon perp_right(c)/2 at both ends, minus S.
+    let pr = perp_right(&c) * 0.5;
+    let gpoly = [pr.x, pr.y, pr.x, pr.y, 0.0];
+    for (row, sign) in [(r0, 1.0), (r1, -1.0)] {
+        if let Some(row) = row {
+            for k in 0..5 {
+                if let Some(i) = loc[k] {
+                    out.jac.push((row, i, sign * (gpoly[k] - ga[k])));
                 }
             }
         }
-        if level == Level::Hessian {
-            let p = p.expect("pressures are needed for the Hessian");
-            let p0 = r0.map_or(0.0, |r| p[r]);
-            let p1 = r1.map_or(0.0, |r| p[r]);
-            let dp = p0 - p1;
-            let hl = expand_hess(&arc.hess_length);
-            let ha = expand_hess(&arc.hess_area);
-            // W = gamma H_L - dp (H_poly - H_S).
-            for r in 0..5 {
-                for s in 0..=r {
-                    let hpoly = poly_hess(r, s);
-                    let w = gamma * hl[r][s] - dp * (hpoly - ha[r][s]);
-                    if let (Some(i), Some(j)) = (loc[r], loc[s]) {
-                        if i == j && r != s {
-                            // An edge from a vertex to its own image: both off-diagonal
-                            // blocks land on the diagonal.
-                            out.hess.push((i, i, 2.0 * w));
-                        } else if i >= j {
-                            out.hess.push((i, j, w));
-                        } else {
-                            out.hess.push((j, i, w));
-                        }
+    }
+    if level == Level::Hessian {
+        let p = p.expect("pressures are needed for the Hessian");
+        let p0 = r0.map_or(0.0, |r| p[r]);
+        let p1 = r1.map_or(0.0, |r| p[r]);
+        let dp = p0 - p1;
+        let hl = expand_hess(&arc.hess_length);
+        let ha = expand_hess(&arc.hess_area);
+        // W = gamma H_L - dp (H_poly - H_S).
+        for r in 0..5 {
+            for s in 0..=r {
+                let hpoly = poly_hess(r, s);
+                let w = gamma * hl[r][s] - dp * (hpoly - ha[r][s]);
+                if let (Some(i), Some(j)) = (loc[r], loc[s]) {
+                    if i == j && r != s {
+                        // An edge from a vertex to its own image: both off-diagonal
+                        // blocks land on the diagonal.
+                        out.hess.push((i, i, 2.0 * w));
+                    } else if i >= j {
+                        out.hess.push((i, j, w));
+                    } else {
+                        out.hess.push((j, i, w));
                     }
                 }
             }
         }
     }
-    out
 }
 
 /// Hessian of the polygon term `a x b' / 2` of the forward half-edge in the local variables

@@ -570,9 +570,17 @@ impl Network {
             return true;
         }
         let two_pi = std::f64::consts::TAU;
-        let t: Vec<Real> = out.iter().map(|&o| self.tangent_angle(o)).collect();
-        let sum: Real =
-            (0..t.len()).map(|k| (t[k] - t[(k + 1) % t.len()]).rem_euclid(two_pi)).sum();
+        // sum_k (t_k - t_{k+1}) mod 2 pi, cyclically, in that order (no allocation: this runs
+        // at every vertex for every line-search trial).
+        let first = self.tangent_angle(out[0]);
+        let mut prev = first;
+        let mut sum: Real = 0.0;
+        for &o in &out[1..] {
+            let t = self.tangent_angle(o);
+            sum += (prev - t).rem_euclid(two_pi);
+            prev = t;
+        }
+        sum += (prev - first).rem_euclid(two_pi);
         (sum - two_pi).abs() < ORDER_SUM_TOL
     }
 

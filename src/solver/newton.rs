@@ -272,7 +272,11 @@ fn step_guard(
     let block = (params.hold_new_films > 0.0 && params.film_stop > 0.0)
         .then_some(BLOCK_FRACTION * params.film_stop);
     let kappa = params.max_chord_change;
-    for (e, (&held, &dof)) in floored.iter().zip(&dofs.edge).enumerate() {
+    // (A held edge neither moves nor bends: only the moving ones limit the step.)
+    let all = dofs.moving.is_none().then(|| 0..dofs.edge.len() as u32);
+    let moving = all.into_iter().flatten().chain(dofs.moving.iter().flatten().copied());
+    for e in moving.map(|e| e as usize) {
+        let (held, dof) = (floored[e], dofs.edge[e]);
         if !held {
             let c = net.edge_chord(crate::network::EdgeId(e as u32));
             let dc = chord_step(net, dofs, e, dz);
@@ -581,9 +585,13 @@ pub fn minimise_with(
     let mut delta_floor: Real = 0.0;
     // Rotation order at every vertex: a step may not swap the arcs at a vertex (they would
     // cross next to it), the local half of the validity check, cheap enough for every trial.
+    // (Only where an arc can move: the order of held arcs cannot change.)
     let outgoing = net.outgoing();
-    let rotations: Vec<Vec<HalfEdgeId>> =
-        outgoing.iter().filter(|l| l.len() >= 3).map(|l| net.rotation(l[0])).collect();
+    let rotations: Vec<Vec<HalfEdgeId>> = outgoing
+        .iter()
+        .filter(|l| l.len() >= 3 && l.iter().any(|h| dofs.edge[h.edge().idx()].is_some()))
+        .map(|l| net.rotation(l[0]))
+        .collect();
     let count_inverted =
         |net: &Network| rotations.iter().filter(|r| !net.vertex_order_ok(r)).count();
     let mut inverted = count_inverted(net);

@@ -512,6 +512,8 @@ proptest! {
         let argv: Vec<&str> = args.iter().map(String::as_str).collect();
         let o = wetfoam(&argv);
         let _ = std::fs::remove_file(&file);
+        // (Empty by now: nothing of the run is left in the temporary directory.)
+        let _ = std::fs::remove_dir(&dir);
         let msg = stderr(&o);
         let what = format!("{muts:?} {dmg:?}\n{text}");
         prop_assert!(o.status.code().is_some(), "killed: {what}");
