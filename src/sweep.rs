@@ -274,8 +274,12 @@ pub struct EventParams {
     /// Bubble pairs whose merge had no valid outcome at the end of the step being located
     /// (and that were not held before the step): held without a trial at the step's earlier
     /// events, where the borders are smaller, instead of being tried again at each of them.
-    /// Measured on 100 bubbles (theta = 6.26 deg, 0.001 to 0.1): the same rows as with the
-    /// trials, in steps of 0.001 and 0.0005.
+    /// The bisection does not locate them either: their films are held where they fall below
+    /// `L_c` in its solves, so that it brackets only the events that change the topology.
+    /// Measured on 1500 bubbles (theta = 6.26 deg, 0.001 to 0.03): 390 s to 269 s, the same
+    /// rows to 1e-6 in E/N (each such film had cost a bisection, a located solve and a new
+    /// attempt at the step's end: 10 of them in the step to 0.026, 73 s to 32 s). On 100
+    /// bubbles (0.001 to 0.1) the rows then depend more on the step (see the README).
     pub known_holds: Vec<[u32; 2]>,
 }
 
@@ -413,9 +417,13 @@ pub fn solve_with_events(
     event_loop(net, tensions, params, ev, false)
 }
 
-/// [`solve_with_events`]; with `holds_only`, it gives up (with [`EventSolve::event_due`])
-/// as soon as a merge stands or a split is due, and `net` is then to be discarded: it makes
-/// only the holds of merges with no valid outcome.
+/// [`solve_with_events`]; with `holds_only`, it makes only the holds of merges with no valid
+/// outcome, and ends with [`EventSolve::event_due`] (`net` is then to be discarded) when a
+/// split is due or a merge stood. A merge that stands is undone and its film kept at its
+/// floor untried, and the other candidates are still tried: every merge with no valid
+/// outcome is then known to the caller ([`EventParams::known_holds`]). Measured on 1500
+/// bubbles (theta = 6.26 deg): giving up at the first merge that stood left the candidates
+/// after it untried, and each of them then cost the bisection a located event of its own.
 fn event_loop(
     net: &mut Network,
     tensions: &Tensions,
@@ -446,6 +454,8 @@ fn event_loop(
     // The converged solve of the state an undone merge went back to: that state needs no
     // new solve (the same floors hold it: its film was a candidate and is now held).
     let mut resume: Option<solver::SolveReport> = None;
+    // (`holds_only`) The pairs whose merge stood, undone: held at their floors, not tried.
+    let mut stood: Vec<[u32; 2]> = Vec::new();
     loop {
         if let Some(out) = time_up(ev.deadline, net, tensions, &p, events) {
             return out;
@@ -458,7 +468,7 @@ fn event_loop(
                 let lp = SolverParams {
                     free_vertices: Some(local_region(net, &seeds, ev.local_rings)),
                     certify: false,
-                    ..with_holds(net, &p, lc, &candidates)
+                    ..with_holds(net, &p, lc, &[&candidates[..], &stood].concat())
                 };
                 let before = net.clone();
                 let local = minimise(net, tensions, &lp);
@@ -469,12 +479,14 @@ fn event_loop(
                     );
                 }
                 if local.converged() && holds_only && trying.is_some() {
-                    // A merge that converges locally most likely stands: the attempt is given
-                    // up without its whole-foam solve (if it would not stand, the located
-                    // event finds that out).
-                    return due(local, events);
+                    // A merge that converges locally most likely stands: it is undone without
+                    // its whole-foam solve (if it would not stand, the located event finds
+                    // that out).
+                    let t = trying.take().expect("checked");
+                    resume = Some(set_aside(net, &mut events, &mut candidates, &mut stood, t));
+                    continue;
                 } else if local.converged() {
-                    add_candidates(net, &local.new_holds, &mut candidates);
+                    add_candidates(net, &local.new_holds, &stood, &mut candidates);
                 } else if ev.trust_local_failure
                     && trying.is_some()
                     && matches!(
@@ -490,9 +502,9 @@ fn event_loop(
                     *net = before;
                 }
             }
-            let sp = with_holds(net, &p, lc, &candidates);
+            let sp = with_holds(net, &p, lc, &[&candidates[..], &stood].concat());
             let rep = minimise(net, tensions, &sp);
-            add_candidates(net, &rep.new_holds, &mut candidates);
+            add_candidates(net, &rep.new_holds, &stood, &mut candidates);
             release_grown(net, lc);
             keep_at_floor(net, lc, &mut candidates);
             if trace {
@@ -597,17 +609,23 @@ fn event_loop(
             continue;
         }
         if holds_only && trying.is_some() {
-            return due(rep, events);
+            let t = trying.take().expect("checked");
+            resume = Some(set_aside(net, &mut events, &mut candidates, &mut stood, t));
+            continue;
         }
         trying = None;
         // Converged films below L_c that are not held (the stop only sees them shrink).
         for e in merge::short_wet_films(net, lc) {
             let key = pair_of(net, e);
-            if !net.held_films.contains(&key) && !candidates.contains(&key) {
+            if !net.held_films.contains(&key) && !candidates.contains(&key) && !stood.contains(&key)
+            {
                 candidates.push(key);
             }
         }
         let Some(key) = candidates.first().copied() else {
+            if !stood.is_empty() {
+                return due(rep, events);
+            }
             return done(rep, events, None);
         };
         let Some(edge) = film_of(net, key) else {
@@ -656,11 +674,17 @@ fn event_loop(
     }
 }
 
-/// Add the bubble pairs of the films `held` (a solve's new holds) to `candidates`.
-fn add_candidates(net: &Network, held: &[u32], candidates: &mut Vec<[u32; 2]>) {
+/// Add the bubble pairs of the films `held` (a solve's new holds) to `candidates`, except
+/// those in `untried`.
+fn add_candidates(
+    net: &Network,
+    held: &[u32],
+    untried: &[[u32; 2]],
+    candidates: &mut Vec<[u32; 2]>,
+) {
     for &e in held {
         let key = pair_of(net, EdgeId(e));
-        if !candidates.contains(&key) {
+        if !candidates.contains(&key) && !untried.contains(&key) {
             candidates.push(key);
         }
     }
@@ -741,6 +765,24 @@ fn undo_merge(
     tried.report
 }
 
+/// Undo the merge being tried although it stood (a holds-only attempt: see [`event_loop`])
+/// and set its pair aside in `stood`; returns the converged solve of the state it goes back
+/// to.
+fn set_aside(
+    net: &mut Network,
+    events: &mut EventCounts,
+    candidates: &mut Vec<[u32; 2]>,
+    stood: &mut Vec<[u32; 2]>,
+    tried: Tried,
+) -> solver::SolveReport {
+    *net = tried.net;
+    *events = tried.events;
+    *candidates = tried.candidates;
+    candidates.retain(|k| *k != tried.key);
+    stood.push(tried.key);
+    tried.report
+}
+
 /// Check the invariants after an event and record its area change.
 fn after_event(
     net: &Network,
@@ -762,13 +804,17 @@ fn film_of(net: &Network, key: [u32; 2]) -> Option<EdgeId> {
 }
 
 /// A fixed-topology solve with event detection: clean iff converged with no film or side
-/// contact below `lc`.
+/// contact below `lc`. The films of the bubble pairs `known` (holds due at the step's end,
+/// see [`EventParams::known_holds`]) are held at their floors when they fall below `lc`
+/// instead of making the state unclean: the bisection then locates only the events that
+/// change the topology.
 fn solve_clean(
     net: &mut Network,
     tensions: &Tensions,
     params: &SolverParams,
     lc: Real,
     split_gap: Real,
+    known: &[[u32; 2]],
 ) -> (bool, solver::SolveReport) {
     let p = SolverParams {
         film_stop: lc,
@@ -776,7 +822,18 @@ fn solve_clean(
         border_inversion_stop: true,
         ..params.clone()
     };
-    let p = with_holds(net, &p, lc, &[]);
+    let mut p = with_holds(net, &p, lc, &[]);
+    if !known.is_empty() {
+        // A known hold's film is held where it falls below `lc`, as the event loop would.
+        p.hold_new_films = HOLD_FACTOR * lc;
+        p.hold_new_only = Some(
+            (0..net.n_edges() as u32)
+                .map(EdgeId)
+                .filter(|&e| net.edge_kind(e) == EdgeKind::Film && known.contains(&pair_of(net, e)))
+                .map(|e| e.0)
+                .collect(),
+        );
+    }
     let rep = minimise(net, tensions, &p);
     release_grown(net, lc);
     let clean = rep.converged()
@@ -863,8 +920,14 @@ fn advance(
                 }
             }
         } else {
-            let (clean, report) =
-                solve_clean(&mut trial, tensions, &params.solver, lc, ev.split_gap_factor * lc);
+            let (clean, report) = solve_clean(
+                &mut trial,
+                tensions,
+                &params.solver,
+                lc,
+                ev.split_gap_factor * lc,
+                &[],
+            );
             if clean {
                 *net = trial;
                 return EventSolve { report, events: total, error: None, event_due: false };
@@ -878,7 +941,8 @@ fn advance(
             let mid = 0.5 * (phi_lo + hi);
             let mut t = net.clone();
             set_liquid_fraction(&mut t, mid);
-            if solve_clean(&mut t, tensions, &params.solver, lc, ev.split_gap_factor * lc).0 {
+            let gap = ev.split_gap_factor * lc;
+            if solve_clean(&mut t, tensions, &params.solver, lc, gap, &ev.known_holds).0 {
                 *net = t;
                 phi_lo = mid;
             } else {

@@ -112,6 +112,11 @@ pub struct SolverParams {
     /// it is held at this length from then on (a floor as in `hold_films`) and listed in
     /// [`SolveReport::new_holds`] (default 0: stop).
     pub hold_new_films: Real,
+    /// With `hold_new_films`, only the films listed here (by edge) are held when they fall
+    /// below `film_stop`; any other film ends the solve there as without `hold_new_films`
+    /// (`None`, the default: every film). Not read from scene files.
+    #[serde(skip)]
+    pub hold_new_only: Option<Vec<u32>>,
     /// Stop before a Newton step that would take a film shorter than this below `film_stop`
     /// when that film holds the step guard below [`COLLAPSE_STEP`] (0: never): such a film
     /// is on its way out, and shrinking it by the guard's fraction per iteration throttles
@@ -154,6 +159,7 @@ impl Default for SolverParams {
             film_stop: 0.0,
             hold_films: Vec::new(),
             hold_new_films: 0.0,
+            hold_new_only: None,
             collapse_stop: 0.0,
             side_collapse_stop: 0.0,
             free_vertices: None,

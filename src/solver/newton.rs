@@ -263,7 +263,7 @@ fn step_guard(
     dz: &[Real],
     params: &SolverParams,
     floored: &[bool],
-    is_film: &[bool],
+    may_hold: &[bool],
 ) -> Real {
     let mut t: Real = 1.0;
     // Films that fall below `film_stop` are held by a floor (`hold_new_films`): such a film may
@@ -281,7 +281,7 @@ fn step_guard(
             let c = net.edge_chord(crate::network::EdgeId(e as u32));
             let dc = chord_step(net, dofs, e, dz);
             let limit = match block {
-                Some(floor) if is_film[e] => blocked_limit(&c, &dc, kappa, floor),
+                Some(floor) if may_hold[e] => blocked_limit(&c, &dc, kappa, floor),
                 _ => chord_limit(&c, &dc, kappa),
             };
             t = t.min(limit);
@@ -607,9 +607,16 @@ pub fn minimise_with(
     let (films, sides): (Vec<u32>, Vec<u32>) = (0..net.n_edges() as u32)
         .filter(|&e| dofs.edge[e as usize].is_some())
         .partition(|&e| net.edge_kind(crate::network::EdgeId(e)) == crate::network::EdgeKind::Film);
-    let mut is_film = vec![false; net.n_edges()];
-    for &e in &films {
-        is_film[e as usize] = true;
+    // `may_hold[e]`: film `e` is held by a floor when it falls below `film_stop`
+    // (`hold_new_films`, restricted by `hold_new_only`).
+    let mut may_hold = vec![false; net.n_edges()];
+    match &params.hold_new_only {
+        None => films.iter().for_each(|&e| may_hold[e as usize] = true),
+        Some(only) => only.iter().for_each(|&e| {
+            if let Some(m) = may_hold.get_mut(e as usize) {
+                *m = net.edge_kind(crate::network::EdgeId(e)) == crate::network::EdgeKind::Film;
+            }
+        }),
     }
     let mut contacts: Vec<Contact> = Vec::new();
     for &(edge, length) in &params.hold_films {
@@ -831,7 +838,44 @@ pub fn minimise_with(
                 floored[edge.idx()] = true;
             }
         }
-        let t_guard = step_guard(net, &dofs, &z, &dz, params, &floored, &is_film);
+        if params.hold_new_films > 0.0 && params.film_stop > 0.0 {
+            // A film that the Newton step would take below `BLOCK_FRACTION * film_stop` is
+            // held by its floor now, and the step is computed again with those floors (the
+            // floors the films would get after the step). Without this each such film held
+            // the step guard to its own shrink, one film per iteration: measured on 1500
+            // bubbles (theta = 6.26 deg), a sweep step's first solve spent 12 of its 15
+            // iterations so, and took 7 with it (the same rows to 1e-6 in E/N up to 0.022).
+            // (Also for films longer than a few L_c: bounded to 4 L_c, the 1500-bubble sweep
+            // to 0.03 took 174 s instead of 141 s, and a 100-bubble sweep failed once.)
+            let below = BLOCK_FRACTION * params.film_stop;
+            let mut preempted = false;
+            for &e in &films {
+                if is_held[e as usize] || !may_hold[e as usize] {
+                    continue;
+                }
+                let c = net.edge_chord(crate::network::EdgeId(e));
+                let dc = chord_step(net, &dofs, e as usize, &dz);
+                let (cd, dd) = (c.dot(&dc), dc.norm_squared());
+                if cd >= 0.0 || dd == 0.0 {
+                    continue;
+                }
+                // Shortest chord along c + s dc, s in [0, 1].
+                if (c + dc * (-cd / dd).min(1.0)).norm() < below {
+                    let length = params.hold_new_films;
+                    holds.push((e, length));
+                    is_held[e as usize] = true;
+                    report.new_holds.push(e);
+                    contacts.push(Contact::FilmFloor { edge: crate::network::EdgeId(e), length });
+                    p.push(0.0);
+                    preempted = true;
+                }
+            }
+            if preempted {
+                last_change = report.iterations;
+                continue;
+            }
+        }
+        let t_guard = step_guard(net, &dofs, &z, &dz, params, &floored, &may_hold);
         let kappa = params.max_chord_change;
         if params.collapse_stop > 0.0 && t_guard < super::COLLAPSE_STEP {
             let edges =
@@ -953,6 +997,7 @@ pub fn minimise_with(
             if params.hold_new_films > 0.0 {
                 for &e in &films {
                     if !is_held[e as usize]
+                        && may_hold[e as usize]
                         && net.edge_chord(crate::network::EdgeId(e)).norm() < params.film_stop
                     {
                         holds.push((e, params.hold_new_films));
