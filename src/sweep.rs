@@ -24,7 +24,8 @@
 //! * A located event whose solve finds no equilibrium next to the converged state below it
 //!   (a fold of the held state: the held films pin a configuration that ceases to exist)
 //!   tries the held films' merges again there. The merges a step's end rejected are held
-//!   without a trial at its earlier events ([`EventParams::known_holds`]).
+//!   without a trial at its earlier events, and the bisection does not locate them
+//!   ([`EventParams::known_holds`]).
 //! * Every step calls back with one [`SweepRow`] (a caller writes it at once: a killed run
 //!   keeps what it finished), and the sweep stops at the first step that cannot be solved,
 //!   saying why.

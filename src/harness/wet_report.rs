@@ -432,6 +432,9 @@ s | stop |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
         }
     }
     body.push_str(&trends);
+    if !opts.quick {
+        all_ok &= step_dependence(n, &mut body);
+    }
     let put = |name: &str, caption: &str, text: String, body: &mut String| {
         body.push('\n');
         put_figure(&opts.out_dir, name, caption, &text, body);
@@ -481,6 +484,96 @@ s | stop |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
         body,
         seconds: t0.elapsed().as_secs_f64(),
     }
+}
+
+/// How much a sweep's rows depend on its step (issue 4): the `n`-bubble foam of
+/// [`disordered`] swept from 0.001 to 0.1 at two angles and three steps, with events located
+/// by bisection and made at the step's end ([`SweepParams::locate_events`]), each compared
+/// with the bisected sweep in steps of 0.001 on their common rows. Appends the table to
+/// `body`; false if a sweep failed.
+fn step_dependence(n: usize, body: &mut String) -> bool {
+    use rayon::prelude::*;
+    const STEPS: [Real; 3] = [0.002, 0.001, 0.0005];
+    const TO: Real = 0.1;
+    let mut cases = Vec::new();
+    for g in [PAPER_GAMMAS[0], PAPER_GAMMAS[2]] {
+        for locate in [true, false] {
+            for step in STEPS {
+                cases.push((g, locate, step));
+            }
+        }
+    }
+    let runs: Vec<Result<Outcome, String>> = cases
+        .par_iter()
+        .map(|&(g, locate, step)| {
+            let theta = (0.5 / g).acos().to_degrees();
+            let sets = vec![
+                format!("foam.n_bubbles={n}"),
+                "foam.seed=1".to_string(),
+                format!("physics.theta_deg={theta:?}"),
+            ];
+            let params = SweepParams { locate_events: locate, ..span(0.001, TO, step) };
+            sweep_scene("voronoi-wet.toml", &sets, &params)
+        })
+        .collect();
+    let _ = writeln!(
+        body,
+        "
+**Step dependence** (issue 4): the same foam swept from 0.001 to {TO} at three steps, with the events located by bisection (to step/256, the default) or made at the end of their step (`SweepParams::locate_events = false`). Each sweep is compared with the bisected one in steps of 0.001, on their common rows (every row of the coarser sweep). A marginal merge (one whose merged border barely has an equilibrium) can go either way when it is met a little earlier or later, and the foams then part: the differences are those of such forks, not of a drift.
+
+| theta (deg) | events | step | rows | merges | borders at the end | E/N at the last common row | largest change of E/N against 0.001 bisected | largest change of borders | s |
+|---|---|---|---|---|---|---|---|---|---|"
+    );
+    let mut ok = true;
+    for (k, &(g, locate, step)) in cases.iter().enumerate() {
+        let theta = (0.5 / g).acos().to_degrees();
+        let how = if locate { "bisected" } else { "at step end" };
+        let base =
+            cases.iter().position(|&c| c == (g, true, 0.001)).and_then(|b| runs[b].as_ref().ok());
+        match (&runs[k], base) {
+            (Ok(o), Some(b)) => {
+                ok &= o.stop == SweepStop::Completed;
+                // Rows at the same phi (the steps are 1, 2 and 1/2 thousandths from 0.001).
+                let common: Vec<(&SweepRow, &SweepRow)> = o
+                    .rows
+                    .iter()
+                    .filter_map(|r| {
+                        b.rows.iter().find(|q| (q.phi - r.phi).abs() < 1e-9).map(|q| (r, q))
+                    })
+                    .collect();
+                let de = common
+                    .iter()
+                    .map(|(r, q)| (r.energy_per_bubble - q.energy_per_bubble).abs())
+                    .fold(0.0, Real::max);
+                let db = common
+                    .iter()
+                    .map(|(r, q)| r.n_borders.abs_diff(q.n_borders))
+                    .max()
+                    .unwrap_or(0);
+                let last = common.last().map(|(r, _)| r);
+                let _ = writeln!(
+                    body,
+                    "| {theta:.2} | {how} | {step} | {} | {} | {} | {} | {} | {db} | {:.1} |",
+                    o.rows.len(),
+                    totals(&o.rows)[0],
+                    o.rows.last().map_or(0, |r| r.n_borders),
+                    last.map_or("–".into(), |r| format!(
+                        "{:.6} (phi {:.3})",
+                        r.energy_per_bubble, r.phi
+                    )),
+                    super::report::e(de),
+                    o.seconds
+                );
+            }
+            (Ok(_), None) | (Err(_), _) => {
+                ok = false;
+                let why = runs[k].as_ref().err().cloned().unwrap_or("no baseline".into());
+                let _ =
+                    writeln!(body, "| {theta:.2} | {how} | {step} | failed: {why} | | | | | | |");
+            }
+        }
+    }
+    ok
 }
 
 /// The foams of the wet (1+p) collapse: name, scene, overrides (mean bubble area 1 each).

@@ -273,7 +273,7 @@ fn step_guard(
         .then_some(BLOCK_FRACTION * params.film_stop);
     let kappa = params.max_chord_change;
     // (A held edge neither moves nor bends: only the moving ones limit the step.)
-    let all = dofs.moving.is_none().then(|| 0..dofs.edge.len() as u32);
+    let all = dofs.moving.is_none().then_some(0..dofs.edge.len() as u32);
     let moving = all.into_iter().flatten().chain(dofs.moving.iter().flatten().copied());
     for e in moving.map(|e| e as usize) {
         let (held, dof) = (floored[e], dofs.edge[e]);

@@ -341,7 +341,9 @@ fn perturbed_lattice_cracks_above_phi0() {
 /// ~1e-10 relative and platform round-off stays far below the rounding, while a solver or
 /// event change that moves a state or an event by more than 1e-6 trips the snapshot.
 /// (Measured: theta = 6.26 deg to 0.05 makes its first merge at 0.032, at 0.028 before the
-/// solver's blocked film steps; theta = 15.9 deg to 0.15 merges and splits throughout.)
+/// solver's blocked film steps; theta = 15.9 deg to 0.15 merges and splits throughout, and
+/// its rows parted from 0.041 on when the bisection stopped locating known holds and the
+/// solver began to hold collapsing films before its step.)
 #[test]
 fn disordered_sweep_snapshot() {
     faer::set_global_parallelism(faer::Par::Seq);
