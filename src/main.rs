@@ -52,6 +52,10 @@ enum Command {
         /// DIR/state-phiX.json, DIR/foam-phiX.svg.
         #[arg(long, value_delimiter = ',', value_name = "PHI,...")]
         save_at: Vec<f64>,
+        /// Make each step's events at its end instead of locating them by bisection (faster;
+        /// the rows depend more on the step: REPORT.md, wet-disordered).
+        #[arg(long)]
+        events_at_step_end: bool,
     },
     /// Rerun the baselines of reference-data/baselines.json and compare (exit 1 on a regression).
     Regress {
@@ -213,7 +217,17 @@ fn main() -> ExitCode {
                 },
             }
         }
-        Command::Sweep { scene, sets, out, from, to, step, resume, save_at } => {
+        Command::Sweep {
+            scene,
+            sets,
+            out,
+            from,
+            to,
+            step,
+            resume,
+            save_at,
+            events_at_step_end,
+        } => {
             let user_sets = sets.clone();
             let mut sets = sets;
             // The scene's own phi is replaced by the sweep's start.
@@ -237,6 +251,7 @@ fn main() -> ExitCode {
                     phi_start: from,
                     phi_end: to,
                     step,
+                    locate_events: !events_at_step_end,
                     ..Default::default()
                 },
                 out_dir: out.clone(),

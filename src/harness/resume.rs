@@ -64,6 +64,10 @@ pub struct SweepIdentity {
     pub from: String,
     pub to: String,
     pub step: String,
+    /// `--events-at-step-end` ([`SweepParams::locate_events`] false); files written before
+    /// the flag existed were all bisected sweeps.
+    #[serde(default)]
+    pub events_at_step_end: bool,
     /// Settings fixed by the program rather than the command line: a resume by a program
     /// with other defaults would not continue the same sweep.
     pub critical_length: String,
@@ -130,6 +134,7 @@ impl SweepIdentity {
             from: exact(params.phi_start),
             to: exact(params.phi_end),
             step: exact(params.step),
+            events_at_step_end: !params.locate_events,
             critical_length: exact(params.critical_length),
             solver: format!("{:?}", params.solver),
             wetfoam_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -170,6 +175,14 @@ impl SweepIdentity {
             if bits(a).is_none() || bits(a) != bits(b) {
                 return Some(format!("{key} is {b} now, {a} when the sweep started"));
             }
+        }
+        if self.events_at_step_end != now.events_at_step_end {
+            let said = |on: bool| if on { "given" } else { "not given" };
+            return Some(format!(
+                "--events-at-step-end is {} now, {} when the sweep started",
+                said(now.events_at_step_end),
+                said(self.events_at_step_end)
+            ));
         }
         for (key, a, b) in [
             ("critical_length", &self.critical_length, &now.critical_length),
@@ -337,6 +350,7 @@ mod tests {
             from: exact(0.03),
             to: exact(0.25),
             step: exact(step),
+            events_at_step_end: false,
             critical_length: exact(1e-4),
             solver: "S".into(),
             wetfoam_version: "0".into(),
@@ -353,11 +367,23 @@ mod tests {
         assert!(m.contains("`solver.tolerance`") && m.contains("not set"), "{m}");
         let m = a.mismatch(&identity(&["physics.theta_deg=11.0"], 0.001)).unwrap_or_default();
         assert!(m.contains("`physics.theta_deg`") && m.contains("11.0"), "{m}");
+        let at_end = SweepIdentity { events_at_step_end: true, ..a.clone() };
+        let m = a.mismatch(&at_end).unwrap_or_default();
+        assert!(m.contains("--events-at-step-end is given now, not given"), "{m}");
         // The same value set by --set instead of the file, or comments changed: the same sweep.
         let mut b = identity(&["physics.theta_deg=10.0"], 0.001);
         b.scene_text = "name = \"a\"\n".into();
         b.scene_file = "elsewhere/a.toml".into();
         assert_eq!(a.mismatch(&b), None);
+    }
+
+    #[test]
+    fn a_file_from_before_the_step_end_flag_is_a_bisected_sweep() {
+        let mut v = serde_json::to_value(identity(&[], 0.001)).unwrap_or_else(|e| panic!("{e}"));
+        let fields = v.as_object_mut().unwrap_or_else(|| panic!("an object"));
+        assert!(fields.remove("events_at_step_end").is_some());
+        let back: SweepIdentity = serde_json::from_value(v).unwrap_or_else(|e| panic!("{e}"));
+        assert!(!back.events_at_step_end);
     }
 
     #[test]

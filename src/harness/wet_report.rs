@@ -519,7 +519,7 @@ fn step_dependence(n: usize, body: &mut String) -> bool {
     let _ = writeln!(
         body,
         "
-**Step dependence** (issue 4): the same foam swept from 0.001 to {TO} at three steps, with the events located by bisection (to step/256, the default) or made at the end of their step (`SweepParams::locate_events = false`). Each sweep is compared with the bisected one in steps of 0.001, on their common rows (every row of the coarser sweep). A marginal merge (one whose merged border barely has an equilibrium) can go either way when it is met a little earlier or later, and the foams then part: the differences are those of such forks, not of a drift.
+**Step dependence** (issue 4): the same foam swept from 0.001 to {TO} at three steps, with the events located by bisection (to step/256, the default) or made at the end of their step (`wetfoam sweep --events-at-step-end`). Each sweep is compared with the bisected one in steps of 0.001, on their common rows (every row of the coarser sweep). A marginal merge (one whose merged border barely has an equilibrium) can go either way when it is met a little earlier or later, and the foams then part: the differences are those of such forks, not of a drift.
 
 | theta (deg) | events | step | rows | merges | borders at the end | E/N at the last common row | largest change of E/N against 0.001 bisected | largest change of borders | s |
 |---|---|---|---|---|---|---|---|---|---|"

@@ -144,6 +144,20 @@ fn killed_sweep_resumes_to_the_uninterrupted_csv() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `--events-at-step-end` runs the sweep (one row per step) and resumes its own sweep.
+#[test]
+fn sweep_with_events_at_step_end_runs_and_resumes() {
+    let args = &["--from", "0.02", "--to", "0.025", "--step", "0.001", "--events-at-step-end"];
+    let dir = scratch("step-end");
+    let o = run(&dir, &[], args);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    assert_eq!(rows(&dir.join("sweep.csv")), 6);
+    let o = run(&dir, &["--resume"], args);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    assert!(stderr(&o).contains("already complete"), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn resume_of_another_sweep_is_refused_naming_the_key() {
     let short = &["--from", "0.02", "--to", "0.025", "--step", "0.001"];
@@ -170,6 +184,10 @@ fn resume_of_another_sweep_is_refused_naming_the_key() {
         (
             &["--from", "0.02", "--to", "0.025", "--step", "0.001", "--set", "physics.theta_deg=7"],
             &["physics.theta_deg", "7", "6.26"],
+        ),
+        (
+            &["--from", "0.02", "--to", "0.025", "--step", "0.001", "--events-at-step-end"],
+            &["--events-at-step-end", "given now, not given"],
         ),
     ];
     for (args, needles) in cases {
