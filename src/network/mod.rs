@@ -569,19 +569,21 @@ impl Network {
         if out.len() < 3 {
             return true;
         }
-        let two_pi = std::f64::consts::TAU;
-        // sum_k (t_k - t_{k+1}) mod 2 pi, cyclically, in that order (no allocation: this runs
-        // at every vertex for every line-search trial).
-        let first = self.tangent_angle(out[0]);
-        let mut prev = first;
-        let mut sum: Real = 0.0;
-        for &o in &out[1..] {
-            let t = self.tangent_angle(o);
-            sum += (prev - t).rem_euclid(two_pi);
-            prev = t;
+        self.with_tangents(out, tangents_in_order)
+    }
+
+    /// `f` of the tangent angles of the outgoing half-edges `out` (no allocation for up to
+    /// 16 of them: this runs at every vertex for every line-search trial).
+    pub fn with_tangents<R>(&self, out: &[HalfEdgeId], f: impl FnOnce(&[Real]) -> R) -> R {
+        let mut buf = [0.0; 16];
+        if out.len() <= buf.len() {
+            for (t, &o) in buf.iter_mut().zip(out) {
+                *t = self.tangent_angle(o);
+            }
+            f(&buf[..out.len()])
+        } else {
+            f(&out.iter().map(|&o| self.tangent_angle(o)).collect::<Vec<_>>())
         }
-        sum += (prev - first).rem_euclid(two_pi);
-        (sum - two_pi).abs() < ORDER_SUM_TOL
     }
 
     /// Vertices whose arc tangents are out of rotation order.
@@ -592,4 +594,20 @@ impl Network {
             .map(|v| VertexId(v as u32))
             .collect()
     }
+}
+
+/// Whether tangent angles `t` (of a vertex's outgoing half-edges in rotation order) are in
+/// that cyclic order: `sum_k (t_k - t_{k+1}) mod 2 pi` (cyclically, in that order) is one
+/// turn. Fewer than 3: true.
+pub fn tangents_in_order(t: &[Real]) -> bool {
+    if t.len() < 3 {
+        return true;
+    }
+    let two_pi = std::f64::consts::TAU;
+    let mut sum: Real = 0.0;
+    for w in t.windows(2) {
+        sum += (w[0] - w[1]).rem_euclid(two_pi);
+    }
+    sum += (t[t.len() - 1] - t[0]).rem_euclid(two_pi);
+    (sum - two_pi).abs() < ORDER_SUM_TOL
 }

@@ -19,17 +19,21 @@ const REPAIR_SWEEPS: usize = 20;
 /// vertex only `2 theta` apart); the start of a solve must be a valid foam. Returns the
 /// number of vertices that were still out of order afterwards (0 on success).
 pub fn repair_vertex_order(net: &mut Network, gap: Real) -> usize {
+    let rotations: Vec<Vec<HalfEdgeId>> =
+        net.outgoing().iter().filter(|l| l.len() >= 3).map(|l| net.rotation(l[0])).collect();
+    repair_rotations(net, &rotations, gap)
+}
+
+/// [`repair_vertex_order`] at the vertices of `rotations` only (each a vertex's outgoing
+/// half-edges in rotation order, as [`Network::rotation`] gives them).
+pub fn repair_rotations(net: &mut Network, rotations: &[Vec<HalfEdgeId>], gap: Real) -> usize {
     let two_pi = std::f64::consts::TAU;
-    let outgoing = net.outgoing();
     let mut bad = 0;
     for _ in 0..REPAIR_SWEEPS {
         bad = 0;
-        for list in &outgoing {
-            if list.len() < 3 {
-                continue;
-            }
-            let rot = net.rotation(list[0]);
-            if net.vertex_order_ok(&rot) {
+        for rot in rotations {
+            let rot = &rot[..];
+            if net.vertex_order_ok(rot) {
                 continue;
             }
             bad += 1;

@@ -4,8 +4,8 @@ use super::linalg::sym_matvec;
 use super::{certify, SolveReport, SolverParams, Termination, Workspace};
 use crate::energy::{assemble, Assembly, Dofs, Level, Tensions};
 use crate::math::Real;
-use crate::network::order::repair_vertex_order;
-use crate::network::{HalfEdgeId, Network, VertexId};
+use crate::network::order::repair_rotations;
+use crate::network::{tangents_in_order, HalfEdgeId, Network, VertexId};
 use std::time::Instant;
 
 /// Armijo constant of the merit line search.
@@ -475,30 +475,32 @@ impl Contact {
 /// The swapped pair at a vertex (consecutive clockwise half-edges with the second just
 /// counter-clockwise of the first), if any.
 fn swapped_pair(net: &Network, rot: &[HalfEdgeId]) -> Option<Contact> {
-    if net.vertex_order_ok(rot) {
-        return None;
-    }
-    let k = rot.len();
-    let t: Vec<Real> = rot.iter().map(|&o| net.tangent_angle(o)).collect();
-    (0..k)
-        .map(|i| (i, (t[(i + 1) % k] - t[i]).rem_euclid(std::f64::consts::TAU)))
-        .min_by(|x, y| x.1.total_cmp(&y.1))
-        .map(|(i, _)| Contact::Tangency { a: rot[i], b: rot[(i + 1) % k] })
+    net.with_tangents(rot, |t| {
+        if tangents_in_order(t) {
+            return None;
+        }
+        let k = rot.len();
+        (0..k)
+            .map(|i| (i, (t[(i + 1) % k] - t[i]).rem_euclid(std::f64::consts::TAU)))
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+            .map(|(i, _)| Contact::Tangency { a: rot[i], b: rot[(i + 1) % k] })
+    })
 }
 
 /// The consecutive pair at a vertex whose clockwise tangent gap is below [`CONTACT_CLOSE`]
 /// (but still in order), if any.
 fn closing_pair(net: &Network, rot: &[HalfEdgeId]) -> Option<Contact> {
-    if !net.vertex_order_ok(rot) {
-        return None;
-    }
-    let k = rot.len();
-    let t: Vec<Real> = rot.iter().map(|&o| net.tangent_angle(o)).collect();
-    (0..k)
-        .map(|i| (i, (t[i] - t[(i + 1) % k]).rem_euclid(std::f64::consts::TAU)))
-        .filter(|&(_, g)| g < CONTACT_CLOSE)
-        .min_by(|x, y| x.1.total_cmp(&y.1))
-        .map(|(i, _)| Contact::Tangency { a: rot[i], b: rot[(i + 1) % k] })
+    net.with_tangents(rot, |t| {
+        if !tangents_in_order(t) {
+            return None;
+        }
+        let k = rot.len();
+        (0..k)
+            .map(|i| (i, (t[i] - t[(i + 1) % k]).rem_euclid(std::f64::consts::TAU)))
+            .filter(|&(_, g)| g < CONTACT_CLOSE)
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+            .map(|(i, _)| Contact::Tangency { a: rot[i], b: rot[(i + 1) % k] })
+    })
 }
 
 /// Constraint values and Jacobian of areas and active contacts.
@@ -913,7 +915,7 @@ pub fn minimise_with(
                         }
                     }
                 }
-                repair_vertex_order(net, PROJECTION_GAP);
+                repair_rotations(net, &rotations, PROJECTION_GAP);
                 z = dofs.gather(net);
                 now = count_inverted(net);
             }
