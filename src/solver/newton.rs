@@ -60,7 +60,7 @@ fn chord_roundoff(net: &Network, l: Real) -> Real {
 /// is negligible, and opening it only swaps the arcs again. Measured on the perturbed 8 x 8
 /// lattice at theta = 10 deg: a tangency with multiplier -2.5e-7 (E / N = 1.8) was released
 /// and taken again by the next step's projection for 150 iterations.
-const WEAK_MULTIPLIER: Real = 1e-5;
+const WEAK_MULTIPLIER: Real = 1e-4;
 
 /// A contact's identity across its releases.
 fn contact_key(c: &Contact) -> (u32, u32) {
