@@ -59,7 +59,12 @@ fn chord_roundoff(net: &Network, l: Real) -> Real {
 /// multiplier for it is this small (relative to `E / N`): the energy it would gain by opening
 /// is negligible, and opening it only swaps the arcs again. Measured on the perturbed 8 x 8
 /// lattice at theta = 10 deg: a tangency with multiplier -2.5e-7 (E / N = 1.8) was released
-/// and taken again by the next step's projection for 150 iterations.
+/// and taken again by the next step's projection for 150 iterations; on the 100-bubble
+/// disordered sweep at theta = 0 (report, wet-disordered), two cusp tangencies with
+/// multipliers -1.8e-5 (1.03e-5 E / N) were released and taken again every third iteration
+/// until the iteration cap, which stopped that sweep at phi = 0.044 (with 1e-4 it reaches
+/// 0.137). At theta = 0 the corner arcs are tangent at equilibrium: the multiplier of such a
+/// contact is that of a nearly natural tangency, not a force holding arcs apart.
 const WEAK_MULTIPLIER: Real = 1e-4;
 
 /// A contact's identity across its releases.
