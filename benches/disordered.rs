@@ -74,7 +74,10 @@ fn dry_relaxation(c: &mut Criterion) {
 /// 49.6 ms, 463 ms and 5.76 s (before them: 0.31 s, 11.8 s, and the 1500-bubble start at
 /// 0.001 did not finish in 200 s). With films caught by their floors in one Newton step and
 /// undone merges resuming their converged state (the next stop), one run: 29.5 ms, 181 ms and
-/// 1.55 s; the report's medians 0.05 s, 0.25 s and 2.08 s.
+/// 1.55 s; the report's medians 0.05 s, 0.25 s and 2.08 s. With local solves that visit
+/// only their region, known holds not located and collapsing films held before the step
+/// (the stop after), one run: 39.0 ms, 184 ms and 635 ms; the report's medians 0.03 s,
+/// 0.16 s and 0.63 s.
 fn sweep_step(c: &mut Criterion) {
     use wetfoam::sweep::{self, SweepParams};
     faer::set_global_parallelism(faer::Par::Seq);
