@@ -307,6 +307,49 @@ fn lattice_through_phim_merges_where_films_vanish() {
     assert!(d <= STEP_RTOL, "{d:e}");
 }
 
+/// `SolverParams::hold_new_only`: on the 4 x 4 lattice just past phim (theta = 10 deg),
+/// where every film shrinks towards zero, a solve that may hold any film holds them at their
+/// floors and converges; one that may hold only the first of those films stops at another
+/// film falling below L_c (`FilmBelowCritical`), having held at most that one.
+#[test]
+fn only_the_listed_films_are_held_when_they_fall_below_lc() {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let th = 10.0_f64.to_radians();
+    let phim = theory::phim(th);
+    let sc = super::common::load(
+        "hex-lattice.toml",
+        &["foam.cells=[4,4]", "physics.theta_deg=10", &format!("physics.phi={}", 0.97 * phim)],
+    );
+    let mut start = run::sweep_start(&sc).unwrap_or_else(|e| panic!("{e}"));
+    let t = Tensions::from_theta(th);
+    assert!(solve(&mut start, 10.0).converged());
+    sweep::set_liquid_fraction(&mut start, 1.01 * phim);
+    // (The sweeps' tolerance: films held at ~L_c put the round-off floor near 5e-12.)
+    let params = SolverParams {
+        certify: false,
+        tolerance: sweep::SWEEP_TOLERANCE,
+        film_stop: LC,
+        hold_new_films: 2.0 * LC,
+        ..SolverParams::default()
+    };
+    let mut any = start.clone();
+    let rep = solver::minimise(&mut any, &t, &params);
+    assert!(rep.converged(), "{:?}", rep.termination);
+    assert!(rep.new_holds.len() >= 2, "films held: {:?}", rep.new_holds);
+    let first = rep.new_holds[0];
+    let mut one = start.clone();
+    let only = SolverParams { hold_new_only: Some(vec![first]), ..params };
+    let rep = solver::minimise(&mut one, &t, &only);
+    match rep.termination {
+        solver::Termination::FilmBelowCritical { edge, length } => {
+            assert_ne!(edge, first, "the listed film stopped the solve");
+            assert!(length < LC);
+        }
+        other => panic!("expected a stop at an unlisted film, got {other:?}"),
+    }
+    assert!(rep.new_holds.iter().all(|&e| e == first), "held: {:?}", rep.new_holds);
+}
+
 /// Measured (one run each): seeds 1 and 3 make 13 merges, the energy per bubble at
 /// phi = 0.14 is 1.7977 (1.7985-1.7986 before the solver's blocked film steps) against the
 /// homogeneous 1.8066 and E(phi0) = 1.7937. Seed 2's
