@@ -121,6 +121,14 @@ impl Dofs {
         Dofs { vertex, edge, n, row, bubbles, targets, tension, moving, held_energy }
     }
 
+    /// The edges with an unknown half-angle (every edge but in a local numbering), in
+    /// increasing order.
+    pub fn moving_edges(&self) -> impl Iterator<Item = usize> + '_ {
+        let all = self.moving.is_none().then_some(0..self.edge.len());
+        let listed = self.moving.iter().flatten().map(|&e| e as usize);
+        all.into_iter().flatten().chain(listed)
+    }
+
     /// The faces with a free edge (all of them but in a local numbering).
     pub fn moving_faces(&self, net: &Network) -> Vec<bool> {
         faces_of_free_edges(net, &self.edge)
@@ -266,12 +274,9 @@ pub fn assemble(net: &Network, dofs: &Dofs, level: Level, p: Option<&[Real]>) ->
     }
     // A local numbering visits only its moving edges: the held ones add their energy, a
     // constant, and no derivatives.
-    match &dofs.moving {
-        None => (0..net.n_edges()).for_each(|e| add_edge(net, dofs, level, p, e, &mut out)),
-        Some(moving) => {
-            out.energy = dofs.held_energy;
-            moving.iter().for_each(|&e| add_edge(net, dofs, level, p, e as usize, &mut out));
-        }
+    out.energy = dofs.held_energy;
+    for e in dofs.moving_edges() {
+        add_edge(net, dofs, level, p, e, &mut out);
     }
     out
 }
@@ -282,7 +287,7 @@ fn edge_energy(net: &Network, gamma: Real, e: usize) -> Real {
     gamma * c.norm() * crate::geometry::arc::shape_f(net.edges[e].alpha)
 }
 
-/// Add edge `e`'s terms to `out` (see [`assemble`]).
+/// Add the terms of edge `e`, which has an unknown half-angle, to `out` (see [`assemble`]).
 fn add_edge(
     net: &Network,
     dofs: &Dofs,
@@ -299,11 +304,6 @@ fn add_edge(
     let ed = &net.edges[e];
     let c = net.edge_chord(EdgeId(e as u32));
     let loc = dofs.local(net, e);
-    if loc.iter().all(Option::is_none) {
-        // Held fixed (a local solve): no derivatives.
-        out.energy += edge_energy(net, gamma, e);
-        return;
-    }
     let arc = arc_local(&c, ed.alpha);
     out.energy += gamma * arc.length;
     let gl = expand_grad(&arc.grad_length);

@@ -758,12 +758,10 @@ fn undo_merge(
     if trace {
         eprintln!("bubbles {:?}: {why} after their merge; back to their film, held", tried.key);
     }
-    *net = tried.net;
-    *events = EventCounts { holds: tried.events.holds + 1, ..tried.events };
-    *candidates = tried.candidates;
-    candidates.retain(|k| *k != tried.key);
-    net.held_films.push(tried.key);
-    tried.report
+    let (key, report) = go_back(net, events, candidates, tried);
+    events.holds += 1;
+    net.held_films.push(key);
+    report
 }
 
 /// Undo the merge being tried although it stood (a holds-only attempt: see [`event_loop`])
@@ -776,12 +774,24 @@ fn set_aside(
     stood: &mut Vec<[u32; 2]>,
     tried: Tried,
 ) -> solver::SolveReport {
+    let (key, report) = go_back(net, events, candidates, tried);
+    stood.push(key);
+    report
+}
+
+/// Restore the state, counts and candidates from before the merge being tried (its pair no
+/// longer a candidate); returns its pair and the converged solve of that state.
+fn go_back(
+    net: &mut Network,
+    events: &mut EventCounts,
+    candidates: &mut Vec<[u32; 2]>,
+    tried: Tried,
+) -> ([u32; 2], solver::SolveReport) {
     *net = tried.net;
     *events = tried.events;
     *candidates = tried.candidates;
     candidates.retain(|k| *k != tried.key);
-    stood.push(tried.key);
-    tried.report
+    (tried.key, tried.report)
 }
 
 /// Check the invariants after an event and record its area change.

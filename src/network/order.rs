@@ -6,7 +6,7 @@
 //! theta = 0 the PB sides of a border corner are tangent, so the solution lies on the
 //! boundary of that set).
 
-use super::{HalfEdgeId, Network};
+use super::{tangents_in_order, HalfEdgeId, Network};
 use crate::math::Real;
 
 /// Sweeps of [`repair_vertex_order`] (a repair at one end of an arc turns the tangent at
@@ -27,28 +27,17 @@ pub fn repair_vertex_order(net: &mut Network, gap: Real) -> usize {
 /// [`repair_vertex_order`] at the vertices of `rotations` only (each a vertex's outgoing
 /// half-edges in rotation order, as [`Network::rotation`] gives them).
 pub fn repair_rotations(net: &mut Network, rotations: &[Vec<HalfEdgeId>], gap: Real) -> usize {
-    let two_pi = std::f64::consts::TAU;
     let mut bad = 0;
     for _ in 0..REPAIR_SWEEPS {
         bad = 0;
         for rot in rotations {
-            let rot = &rot[..];
-            if net.vertex_order_ok(rot) {
-                continue;
-            }
-            bad += 1;
             // The swapped pair: consecutive (clockwise) half-edges whose clockwise gap is
             // nearly a full turn, i.e. the second lies just counter-clockwise of the first.
+            let swapped =
+                net.with_tangents(rot, |t| (!tangents_in_order(t)).then(|| swapped_in(t)));
+            let Some((best, best_gap)) = swapped else { continue };
+            bad += 1;
             let k = rot.len();
-            let t: Vec<Real> = rot.iter().map(|&o| net.tangent_angle(o)).collect();
-            let (mut best, mut best_gap) = (0, Real::INFINITY);
-            for i in 0..k {
-                let ccw = (t[(i + 1) % k] - t[i]).rem_euclid(two_pi);
-                if ccw < best_gap {
-                    best_gap = ccw;
-                    best = i;
-                }
-            }
             // b lies `best_gap` counter-clockwise of a: turn a counter-clockwise and b
             // clockwise so that b ends `gap` clockwise of a.
             let (a, b): (HalfEdgeId, HalfEdgeId) = (rot[best], rot[(best + 1) % k]);
@@ -61,6 +50,22 @@ pub fn repair_rotations(net: &mut Network, rotations: &[Vec<HalfEdgeId>], gap: R
         }
     }
     bad
+}
+
+/// The swapped pair among tangent angles `t` (of a vertex's outgoing half-edges in rotation
+/// order): the `i` whose successor `i + 1` (cyclically) lies the least angle counter-clockwise
+/// of it, and that angle (the first such `i` on a tie).
+pub fn swapped_in(t: &[Real]) -> (usize, Real) {
+    let k = t.len();
+    let (mut best, mut best_gap) = (0, Real::INFINITY);
+    for i in 0..k {
+        let ccw = (t[(i + 1) % k] - t[i]).rem_euclid(std::f64::consts::TAU);
+        if ccw < best_gap {
+            best_gap = ccw;
+            best = i;
+        }
+    }
+    (best, best_gap)
 }
 
 /// Turn the tangent of outgoing half-edge `o` at its origin by `d` (counter-clockwise).

@@ -4,7 +4,7 @@ use super::linalg::sym_matvec;
 use super::{certify, SolveReport, SolverParams, Termination, Workspace};
 use crate::energy::{assemble, Assembly, Dofs, Level, Tensions};
 use crate::math::Real;
-use crate::network::order::repair_rotations;
+use crate::network::order::{repair_rotations, swapped_in};
 use crate::network::{tangents_in_order, HalfEdgeId, Network, VertexId};
 use std::time::Instant;
 
@@ -238,20 +238,34 @@ fn collapsing(
             continue;
         }
         let dc = chord_step(net, dofs, e as usize, dz);
-        let cd = c.dot(&dc);
-        let dd = dc.norm_squared();
-        if cd >= 0.0 || dd == 0.0 {
-            continue;
-        }
-        // Shortest chord along c + s dc, s in [0, 1].
-        let s = (-cd / dd).min(1.0);
-        let closest = (c + dc * s).norm();
+        let Some(closest) = closest_chord(&c, &dc) else { continue };
         if closest < below && chord_limit(&c, &dc, kappa) < super::COLLAPSE_STEP {
             out.push((e, l));
         }
     }
     out.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
     out.into_iter().map(|(e, _)| e).collect()
+}
+
+/// The shortest chord `|c + s dc|` over `s` in `[0, 1]` when the step `dc` shrinks `c`
+/// (`None` if it does not).
+fn closest_chord(c: &nalgebra::Vector2<Real>, dc: &nalgebra::Vector2<Real>) -> Option<Real> {
+    let (cd, dd) = (c.dot(dc), dc.norm_squared());
+    (cd < 0.0 && dd != 0.0).then(|| (c + dc * (-cd / dd).min(1.0)).norm())
+}
+
+/// A film that falls below `film_stop` is held at `length` from now on (a floor, see
+/// [`SolverParams::hold_new_films`]): listed in `holds`, marked in `is_held` and reported.
+fn hold_new(
+    e: u32,
+    length: Real,
+    holds: &mut Vec<(u32, Real)>,
+    is_held: &mut [bool],
+    new_holds: &mut Vec<u32>,
+) {
+    holds.push((e, length));
+    is_held[e as usize] = true;
+    new_holds.push(e);
 }
 
 /// Largest step fraction in `(0, 1]` that keeps every chord from collapsing or turning too
@@ -278,9 +292,7 @@ fn step_guard(
         .then_some(BLOCK_FRACTION * params.film_stop);
     let kappa = params.max_chord_change;
     // (A held edge neither moves nor bends: only the moving ones limit the step.)
-    let all = dofs.moving.is_none().then_some(0..dofs.edge.len() as u32);
-    let moving = all.into_iter().flatten().chain(dofs.moving.iter().flatten().copied());
-    for e in moving.map(|e| e as usize) {
+    for e in dofs.moving_edges() {
         let (held, dof) = (floored[e], dofs.edge[e]);
         if !held {
             let c = net.edge_chord(crate::network::EdgeId(e as u32));
@@ -484,11 +496,8 @@ fn swapped_pair(net: &Network, rot: &[HalfEdgeId]) -> Option<Contact> {
         if tangents_in_order(t) {
             return None;
         }
-        let k = rot.len();
-        (0..k)
-            .map(|i| (i, (t[(i + 1) % k] - t[i]).rem_euclid(std::f64::consts::TAU)))
-            .min_by(|x, y| x.1.total_cmp(&y.1))
-            .map(|(i, _)| Contact::Tangency { a: rot[i], b: rot[(i + 1) % k] })
+        let i = swapped_in(t).0;
+        Some(Contact::Tangency { a: rot[i], b: rot[(i + 1) % rot.len()] })
     })
 }
 
@@ -611,8 +620,9 @@ pub fn minimise_with(
             .collect()
     };
     // The films and the border sides that can move (all of them but in a local solve).
-    let (films, sides): (Vec<u32>, Vec<u32>) = (0..net.n_edges() as u32)
-        .filter(|&e| dofs.edge[e as usize].is_some())
+    let (films, sides): (Vec<u32>, Vec<u32>) = dofs
+        .moving_edges()
+        .map(|e| e as u32)
         .partition(|&e| net.edge_kind(crate::network::EdgeId(e)) == crate::network::EdgeKind::Film);
     // `may_hold[e]`: film `e` is held by a floor when it falls below `film_stop`
     // (`hold_new_films`, restricted by `hold_new_only`).
@@ -862,16 +872,9 @@ pub fn minimise_with(
                 }
                 let c = net.edge_chord(crate::network::EdgeId(e));
                 let dc = chord_step(net, &dofs, e as usize, &dz);
-                let (cd, dd) = (c.dot(&dc), dc.norm_squared());
-                if cd >= 0.0 || dd == 0.0 {
-                    continue;
-                }
-                // Shortest chord along c + s dc, s in [0, 1].
-                if (c + dc * (-cd / dd).min(1.0)).norm() < below {
+                if closest_chord(&c, &dc).is_some_and(|l| l < below) {
                     let length = params.hold_new_films;
-                    holds.push((e, length));
-                    is_held[e as usize] = true;
-                    report.new_holds.push(e);
+                    hold_new(e, length, &mut holds, &mut is_held, &mut report.new_holds);
                     contacts.push(Contact::FilmFloor { edge: crate::network::EdgeId(e), length });
                     p.push(0.0);
                     preempted = true;
@@ -1007,9 +1010,8 @@ pub fn minimise_with(
                         && may_hold[e as usize]
                         && net.edge_chord(crate::network::EdgeId(e)).norm() < params.film_stop
                     {
-                        holds.push((e, params.hold_new_films));
-                        is_held[e as usize] = true;
-                        report.new_holds.push(e);
+                        let length = params.hold_new_films;
+                        hold_new(e, length, &mut holds, &mut is_held, &mut report.new_holds);
                     }
                 }
             }
