@@ -1007,6 +1007,9 @@ pub fn sweep(
     let ev = EventParams { deadline, ..EventParams::from_sweep(params) };
     for k in params.start_index..=n_steps {
         let phi = params.phi_start + k as Real * params.step;
+        if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() {
+            eprintln!("step {k} to phi {phi:.6} at {:.3} s", t0.elapsed().as_secs_f64());
+        }
         let out = if !params.topology {
             set_liquid_fraction(net, phi);
             let report = minimise(net, tensions, &params.solver);
