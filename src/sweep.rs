@@ -97,7 +97,8 @@ pub struct SweepParams {
     /// (default 0: only where they cross).
     pub split_gap_factor: Real,
     /// After an event, first solve only the faces within this many rings of it, the rest
-    /// of the foam held fixed, then the whole foam (0: the whole foam at once). Default 2:
+    /// of the foam held fixed, then the whole foam (0: the whole foam at once); on large
+    /// foams more rings, up to [`LOCAL_RINGS_MAX`] (see there). Default 2:
     /// measured on 400-bubble foams (theta = 15.9 deg, 0.001 to 0.02) the event solves took
     /// 23.0 s whole and 6.5 s with 2 rings, the same events; on 100 bubbles (theta = 6.26
     /// deg, 0.001 to 0.08) 3 rings, a third of that foam, were slower than 2 (19.5 s of
@@ -313,6 +314,19 @@ pub const HOLD_FACTOR: Real = 2.0;
 /// (measured: theta = 2.56 deg, 100 bubbles, stopped at phi = 0.173 with a cycle before; with
 /// the hold it ran on to 0.25); a held pair that still cycles is a [`TopologyError::Cycle`].
 pub const MAX_CYCLES: usize = 3;
+
+/// The local solve after an event takes up to this many rings around it
+/// ([`SweepParams::local_rings`] at least) while the region holds at most [`LOCAL_SHARE`] of
+/// the bubbles. Measured on 1500 bubbles (theta = 6.26 deg, four steps at 0.035 and 0.052,
+/// events at the step's end), the whole-foam Newton iterations with 2 / 3 / 4 / 5 rings:
+/// 1718 / 1051 / 842 / 996. A wider region's converged local solve more often means a
+/// merge that stands, so fewer whole-foam solves fail after it.
+pub const LOCAL_RINGS_MAX: usize = 4;
+
+/// See [`LOCAL_RINGS_MAX`]: on 100 bubbles (0.001 to 0.1, theta = 6.26 deg) 2 rings are a
+/// fifth of the foam already, and 3 / 4 / 5 rings were slower (16.4 / 26.1 / 30.5 s against
+/// 13.9 s): there a local solve costs nearly what a whole-foam solve does.
+pub const LOCAL_SHARE: Real = 0.08;
 
 /// Largest number of events within one solve before giving up.
 pub const MAX_EVENTS_PER_SOLVE: usize = 10_000;
@@ -692,7 +706,8 @@ fn add_candidates(
 }
 
 /// The vertices of the faces within `rings` rings of `seeds` (ring 0: the seeds' own
-/// vertices; each ring adds every face that shares a vertex with the region).
+/// vertices; each ring adds every face that shares a vertex with the region). More rings, up
+/// to [`LOCAL_RINGS_MAX`], while the region holds at most [`LOCAL_SHARE`] of the bubbles.
 fn local_region(net: &Network, seeds: &[FaceId], rings: usize) -> Vec<bool> {
     let halves = || (0..2 * net.n_edges() as u32).map(HalfEdgeId);
     let mut in_face = vec![false; net.faces.len()];
@@ -701,21 +716,34 @@ fn local_region(net: &Network, seeds: &[FaceId], rings: usize) -> Vec<bool> {
             *x = true;
         }
     }
+    let cap = LOCAL_SHARE * net.n_bubbles() as Real;
     let mut free = vec![false; net.n_vertices()];
-    for ring in 0..=rings {
+    let mut last = 0;
+    for ring in 0.. {
+        last = ring;
         for h in halves() {
             if in_face[net.face(h).idx()] {
                 free[net.origin(h).idx()] = true;
             }
         }
-        if ring == rings {
+        if ring >= rings.max(LOCAL_RINGS_MAX) {
             break;
         }
+        let mut next = in_face.clone();
         for h in halves() {
             if free[net.origin(h).idx()] {
-                in_face[net.face(h).idx()] = true;
+                next[net.face(h).idx()] = true;
             }
         }
+        let bubbles = (0..net.faces.len()).filter(|&f| next[f] && net.faces[f].is_bubble()).count();
+        if ring >= rings && bubbles as Real > cap {
+            break;
+        }
+        in_face = next;
+    }
+    if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() {
+        let b = (0..net.faces.len()).filter(|&f| in_face[f] && net.faces[f].is_bubble()).count();
+        eprintln!("local region: {b} bubbles, {last} rings");
     }
     free
 }

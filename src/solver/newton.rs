@@ -643,6 +643,24 @@ pub fn minimise_with(
             p.push(0.0);
         }
     }
+    if !contacts.is_empty() {
+        // The floors' multipliers from the same least squares as the pressures (bubbles and
+        // floors together): the contacts' curvature terms enter the first Newton matrix with
+        // them. Started at zero, each solve of a foam with held films spent its first
+        // iterations rebuilding them: measured on 1500 bubbles (theta = 6.26 deg, four steps
+        // at 0.035 and 0.052, events at the step's end), 2153 whole-foam Newton iterations
+        // without this and 1718 with it.
+        let cons = constraints(net, &dofs, &asm0, &targets, &contacts);
+        let mut jg = vec![0.0; cons.viol.len()];
+        for &(r, c, v) in &cons.jac {
+            jg[r] += v * asm0.grad[c];
+        }
+        if let Ok(q) = super::linalg::normal_solve(jg.len(), n, &cons.jac, &jg) {
+            if q.iter().all(|v| v.is_finite()) {
+                p = q;
+            }
+        }
+    }
     let mut last_release = 0usize;
     // The last iteration at which the set of contacts changed.
     let mut last_change = 0usize;
@@ -881,6 +899,13 @@ pub fn minimise_with(
                 }
             }
             if preempted {
+                if std::env::var_os("WETFOAM_TRACE").is_some() {
+                    eprintln!(
+                        "iter {}: films held before the step, {} contacts",
+                        report.iterations,
+                        contacts.len()
+                    );
+                }
                 last_change = report.iterations;
                 continue;
             }
@@ -1031,10 +1056,15 @@ pub fn minimise_with(
         // Released floors whose film shrank back below its length: hold again (and for good
         // after REHOLD_LIMIT times: the multiplier test at a stall is then not to be trusted).
         // (Each film is in `holds` once, and the line search adds no floors: `floored`, of the
-        // contacts before the step, says which are active.)
+        // contacts before the step, says which are active. Not the held films of a local
+        // solve with both ends held: their floors have no unknown, and such rows made the KKT
+        // matrix singular. Measured on 1500 bubbles, theta = 6.26 deg: 170 empty floors after
+        // the first iteration of a merge's local solve, an LU fallback at every iteration and
+        // a failed line search.)
         for &(edge, length) in &holds {
             let e = crate::network::EdgeId(edge);
             if (edge as usize) < net.n_edges()
+                && dofs.edge[edge as usize].is_some()
                 && !floored[edge as usize]
                 && net.edge_chord(e).norm() < length
             {

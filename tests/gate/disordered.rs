@@ -475,10 +475,10 @@ fn hundredfold_areas_relax_to_a_certified_minimum() {
 
 /// Measured spreads `(max - min) / mean` of `(1 + p) E/N` in
 /// `wet_scaling_collapse_is_measured`, at phi = 0.03, 0.06, 0.09.
-const WET_SCALED_SPREAD: [f64; 3] = [0.0287, 0.0272, 0.0149];
+const WET_SCALED_SPREAD: [f64; 3] = [0.0287, 0.0262, 0.0234];
 /// ... and of `E/N` without the factor.
-const WET_RAW_SPREAD: [f64; 3] = [0.0697, 0.0716, 0.0788];
-/// The factor narrows the spread at least this much at each phi (measured 2.4, 2.6, 5.3;
+const WET_RAW_SPREAD: [f64; 3] = [0.0697, 0.0716, 0.0785];
+/// The factor narrows the spread at least this much at each phi (measured 2.4, 2.7, 3.4;
 /// dry at 400 bubbles: 2.8).
 const WET_MIN_REDUCTION: f64 = 2.0;
 
@@ -486,8 +486,8 @@ const WET_MIN_REDUCTION: f64 = 2.0;
 /// with sweeps through the wet topological changes: three 40-bubble foams (hexagons 4 x 4,
 /// p = 0; Poisson cells, p = 0.032; lognormal 1.0, p = 0.094) at theta = 6.26 deg swept from
 /// 0.001 to 0.09 (`harness::wet_report::wet_collapse`, which the report runs at 100 bubbles
-/// with five foams, p up to 0.14). Measured here: spreads of E/N 0.0697, 0.0716, 0.0788 at
-/// 0.03, 0.06, 0.09 become 0.0287, 0.0272, 0.0149 with the factor: it works at phi > 0 about
+/// with five foams, p up to 0.14). Measured here: spreads of E/N 0.0697, 0.0716, 0.0785 at
+/// 0.03, 0.06, 0.09 become 0.0287, 0.0262, 0.0234 with the factor: it works at phi > 0 about
 /// as well as dry, and better as phi grows; what is left is mostly the hexagons sitting ~3 %
 /// below the disordered foams (as dry). Pinned: each spread within `SPREAD_TOL` (the dry
 /// gate's band) of its measured value, and the reduction at least `WET_MIN_REDUCTION`. The
@@ -496,7 +496,9 @@ const WET_MIN_REDUCTION: f64 = 2.0;
 /// up to 0.0065 (from 0.0700, 0.0781, 0.0825 and 0.0278, 0.0266, 0.0206); the solver's
 /// blocked film steps (films caught by their floors in one step, session 5) moved the two at
 /// 0.09 by 0.0003 and 0.0085 (from 0.0785, 0.0234) and the scaled one at 0.06 by 0.0010 (from
-/// 0.0262): the lognormal foam's events between 0.06 and 0.09 changed.
+/// 0.0262): the lognormal foam's events between 0.06 and 0.09 changed; dropping the local
+/// solves' empty floors and warm-starting the floors' multipliers (December 2026) moved
+/// those three back to 0.0785, 0.0234 and 0.0262.
 #[test]
 fn wet_scaling_collapse_is_measured() {
     faer::set_global_parallelism(faer::Par::Seq);

@@ -644,21 +644,24 @@ fn trends(rows: &[sweep::SweepRow], late: (f64, f64)) -> Trends {
     }
 }
 
-/// The paper's disordered trends (section 5) on one 40-bubble foam swept 0.001 -> 0.25 at
-/// theta = 2.56 and 15.9 deg (gamma = 0.5005 and 0.52). Measured (this foam, step 0.002,
-/// with the solver's blocked film steps of December 2026; the values before them in
-/// brackets):
-/// * `<A_pb>/<A_pb>_pred` at the end is 1.538 (1.70) at 2.56 deg and 1.333 (1.31) at 15.9
-///   deg (it rises faster at the smaller angle, as in the paper); asserted: larger by at
-///   least 0.2. The margin is now thin (0.205): on so small a foam the mean
-///   follows a few events; the 300-bubble test below has 0.287.
+/// The paper's disordered trends (section 5) on one 100-bubble foam swept 0.001 -> 0.25 at
+/// theta = 2.56 and 15.9 deg (gamma = 0.5005 and 0.52; the 300-bubble test below cannot take
+/// 2.56 deg in the gate's time). Measured (this foam, step 0.002; the solver before the local
+/// solves' empty floors were dropped and the floors' multipliers warm-started, in brackets:
+/// the test must not hang on one event path):
+/// * `<A_pb>/<A_pb>_pred` at the end is 1.681 (1.695) at 2.56 deg and 1.282 (1.282) at 15.9
+///   deg: it rises faster at the smaller angle, as in the paper; asserted: larger by at
+///   least 0.2.
 /// * `A_pb^max/<A_pb>_pred` grows roughly exponentially over 0.03-0.25: the fitted rate of
-///   `ln` is 11.7 (9.2) and 5.3 (4.8); asserted: at least `MIN_RATE` = 3. (On so small a foam
-///   the largest border soon spans the box and the fit is rough; at 60 bubbles the rate at
-///   2.56 deg was 1.6, r^2 0.10: this is the foam-size limit of the trend.)
-/// * `E/N` falls and flattens: slope -0.340 (-0.49) and -0.474 (-0.51) over 0.03-0.08,
-///   -0.015 (-0.023) and -0.038 (+0.093) over 0.20-0.25; asserted: below `-FALL` = -0.3
+///   `ln` is 5.95 (4.34) and 5.56 (5.56); asserted: at least `MIN_RATE` = 3.
+/// * `E/N` falls and flattens: slope -0.449 (-0.475) and -0.468 (-0.468) over 0.03-0.08,
+///   -0.041 (-0.025) and -0.035 (-0.035) over 0.20-0.25; asserted: below `-FALL` = -0.3
 ///   first, and at most a quarter of that in size over the last 0.05.
+///
+/// It was a 40-bubble foam, too small for these trends: there the late slope at 2.56 deg
+/// followed single avalanches (with the solver change above, 31 merges and 24 splits in the
+/// one step to 0.205 made it -0.099 against -0.015 before, the energy flat between events),
+/// and the means' margin was 0.205.
 #[test]
 fn disordered_trends() {
     const MIN_RATE: f64 = 3.0;
@@ -666,7 +669,7 @@ fn disordered_trends() {
     let mut ends = Vec::new();
     for gamma in [0.5005f64, 0.52] {
         let theta = (0.5 / gamma).acos().to_degrees();
-        let rows = checked_sweep(40, 1, theta, 0.25, 0.002);
+        let rows = checked_sweep(100, 1, theta, 0.25, 0.002);
         let tr = trends(&rows, (0.20, 0.25));
         let Trends { rate, early_slope: first, late_slope: last, mean, .. } = tr;
         println!("theta {theta:.2}: rate {rate:.2}, <A>/pred {mean:.3}, dE/dphi {first:.4} then {last:.4}");
@@ -680,16 +683,18 @@ fn disordered_trends() {
 /// The paper's disordered trends (section 5) on a mid-size foam, as the issue asks: 300
 /// bubbles (seed 1) swept 0.001 -> 0.25 in steps of 0.002 at theta = 6.26 and 15.9 deg
 /// (gamma = 0.503 and 0.52; theta = 2.56 deg takes over 10 minutes at this size, so the
-/// 40-bubble test above keeps it). The two sweeps run in parallel. Measured (prof run of the
-/// same foam, one run; about 280 s and 66 s sharing 2 cores):
+/// 100-bubble test above keeps it). The two sweeps run in parallel. Measured (prof run of the
+/// same foam, one run; about 280 s and 66 s sharing 2 cores; in brackets, with the local
+/// solves' empty floors dropped and the floors' multipliers warm-started, December 2026):
 /// * `A_pb^max/<A_pb>_pred` grows exponentially over 0.03-0.25: fitted rates of `ln`
-///   6.47 (r^2 0.76) and 12.73 (r^2 0.91). Pinned: each rate within `RATE_BAND` (25 %) of
+///   6.47 (r^2 0.76) and 12.73 (r^2 0.91) (7.24, r^2 0.62, and 14.01, r^2 0.94). Pinned: each rate within `RATE_BAND` (25 %) of
 ///   its measured value (a regression band: a change of the events that moves the largest
 ///   border's growth by more trips it), with r^2 at least `MIN_R2` = 0.5.
-/// * `<A_pb>/<A_pb>_pred` at the end is 1.558 and 1.271: larger at the smaller angle by at
-///   least `MEAN_GAP` = 0.2.
-/// * `E/N` falls and flattens: slopes -0.587 and -0.515 over 0.03-0.08, -0.092 and -0.068
-///   over the last 0.05; asserted: below `-FALL` = -0.3 first, and at most a quarter of that
+/// * `<A_pb>/<A_pb>_pred` at the end is 1.558 and 1.271 (1.519 and 1.277): larger at the
+///   smaller angle by at least `MEAN_GAP` = 0.2. (The floors' fix alone, without the warm
+///   start, gave 1.474 and 1.277, a gap of 0.197: this margin follows the event path.)
+/// * `E/N` falls and flattens: slopes -0.587 and -0.515 (-0.591, -0.599) over 0.03-0.08,
+///   -0.092 and -0.068 (-0.018, -0.059) over the last 0.05; asserted: below `-FALL` = -0.3 first, and at most a quarter of that
 ///   in size at the end.
 #[test]
 fn disordered_trends_at_300_bubbles() {
