@@ -320,12 +320,17 @@ pub const MAX_CYCLES: usize = 3;
 /// the bubbles. Measured on 1500 bubbles (theta = 6.26 deg, four steps at 0.035 and 0.052,
 /// events at the step's end), the whole-foam Newton iterations with 2 / 3 / 4 / 5 rings:
 /// 1718 / 1051 / 842 / 996. A wider region's converged local solve more often means a
-/// merge that stands, so fewer whole-foam solves fail after it.
+/// merge that stands, so fewer whole-foam solves fail after it. (Below phi = 0.03, where the
+/// events are mostly holds, the wider regions cost more than they save: 0.001 to 0.03,
+/// bisected, took 273 s against 251 s with 2 rings and the code before this stop's floor
+/// fix, the same events.)
 pub const LOCAL_RINGS_MAX: usize = 4;
 
-/// See [`LOCAL_RINGS_MAX`]: on 100 bubbles (0.001 to 0.1, theta = 6.26 deg) 2 rings are a
-/// fifth of the foam already, and 3 / 4 / 5 rings were slower (16.4 / 26.1 / 30.5 s against
-/// 13.9 s): there a local solve costs nearly what a whole-foam solve does.
+/// See [`LOCAL_RINGS_MAX`]. A merge's region holds about 30 bubbles at 2 rings, 55 at 3 and
+/// 92 at 4 (measured at 1500 bubbles), so 8 % gives 2 rings below about 700 bubbles and 4
+/// from about 1200. On 100 bubbles (0.001 to 0.1, theta = 6.26 deg) 3 / 4 / 5 rings were
+/// slower than 2 (16.4 / 26.1 / 30.5 s against 13.9 s): there a local solve costs nearly
+/// what a whole-foam solve does.
 pub const LOCAL_SHARE: Real = 0.08;
 
 /// Largest number of events within one solve before giving up.
