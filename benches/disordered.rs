@@ -77,7 +77,12 @@ fn dry_relaxation(c: &mut Criterion) {
 /// 1.55 s; the report's medians 0.05 s, 0.25 s and 2.08 s. With local solves that visit
 /// only their region, known holds not located and collapsing films held before the step
 /// (the stop after), one run: 39.0 ms, 184 ms and 635 ms; the report's medians 0.03 s,
-/// 0.16 s and 0.63 s.
+/// 0.16 s and 0.63 s. With the floors' multipliers warm-started, no empty floors in local
+/// solves and 4-ring regions from about 1200 bubbles (December 2026), one run: 42.2 ms,
+/// 244 ms and 1.28 s; the report's medians 0.04 s, 0.21 s and 1.26 s. This early step got
+/// slower (the wider regions' local solves at 1500 bubbles, where the events are holds);
+/// the steps past phi = 0.03 got faster (two steps from 0.034 and two from 0.051: 90 s
+/// against 178 s).
 fn sweep_step(c: &mut Criterion) {
     use wetfoam::sweep::{self, SweepParams};
     faer::set_global_parallelism(faer::Par::Seq);
