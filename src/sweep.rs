@@ -721,17 +721,18 @@ fn local_region(net: &Network, seeds: &[FaceId], rings: usize) -> Vec<bool> {
             *x = true;
         }
     }
+    let bubbles_in =
+        |faces: &[bool]| faces.iter().zip(&net.faces).filter(|(&i, f)| i && f.is_bubble()).count();
     let cap = LOCAL_SHARE * net.n_bubbles() as Real;
     let mut free = vec![false; net.n_vertices()];
-    let mut last = 0;
-    for ring in 0.. {
-        last = ring;
+    let mut ring = 0;
+    loop {
         for h in halves() {
             if in_face[net.face(h).idx()] {
                 free[net.origin(h).idx()] = true;
             }
         }
-        if ring >= rings.max(LOCAL_RINGS_MAX) {
+        if ring == rings.max(LOCAL_RINGS_MAX) {
             break;
         }
         let mut next = in_face.clone();
@@ -740,15 +741,14 @@ fn local_region(net: &Network, seeds: &[FaceId], rings: usize) -> Vec<bool> {
                 next[net.face(h).idx()] = true;
             }
         }
-        let bubbles = (0..net.faces.len()).filter(|&f| next[f] && net.faces[f].is_bubble()).count();
-        if ring >= rings && bubbles as Real > cap {
+        if ring >= rings && bubbles_in(&next) as Real > cap {
             break;
         }
         in_face = next;
+        ring += 1;
     }
     if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() {
-        let b = (0..net.faces.len()).filter(|&f| in_face[f] && net.faces[f].is_bubble()).count();
-        eprintln!("local region: {b} bubbles, {last} rings");
+        eprintln!("local region: {} bubbles, {ring} rings", bubbles_in(&in_face));
     }
     free
 }
@@ -1038,9 +1038,10 @@ pub fn sweep(
     let deadline = (params.time_limit_s > 0.0)
         .then(|| t0 + std::time::Duration::from_secs_f64(params.time_limit_s));
     let ev = EventParams { deadline, ..EventParams::from_sweep(params) };
+    let trace = std::env::var_os("WETFOAM_TRACE_EVENTS").is_some();
     for k in params.start_index..=n_steps {
         let phi = params.phi_start + k as Real * params.step;
-        if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() {
+        if trace {
             eprintln!("step {k} to phi {phi:.6} at {:.3} s", t0.elapsed().as_secs_f64());
         }
         let out = if !params.topology {

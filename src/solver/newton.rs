@@ -123,22 +123,24 @@ pub fn kkt_triplets(
     t
 }
 
-/// Least-squares multipliers `p = argmin |grad E - J^T p|`: the normal equations
-/// `(J J^T) p = J grad E`, sparse and small (one row per bubble, coupling neighbours).
-fn initial_pressures(
-    asm: &Assembly,
-    dofs: &Dofs,
+/// Least-squares multipliers `p = argmin |grad E - J^T p|` of the `rows` constraint rows
+/// `jac` over `n` unknowns: the normal equations `(J J^T) p = J grad E`, sparse and small
+/// (one row per bubble or contact, coupling neighbours).
+fn initial_multipliers(
+    grad: &[Real],
+    jac: &[(usize, usize, Real)],
+    rows: usize,
+    n: usize,
     normal: &mut super::linalg::NormalSolver,
 ) -> Result<Vec<Real>, String> {
-    let m = dofs.m();
-    if m == 0 {
+    if rows == 0 {
         return Ok(Vec::new());
     }
-    let mut jg = vec![0.0; m];
-    for &(r, c, v) in &asm.jac {
-        jg[r] += v * asm.grad[c];
+    let mut jg = vec![0.0; rows];
+    for &(r, c, v) in jac {
+        jg[r] += v * grad[c];
     }
-    normal.solve(m, dofs.n, &asm.jac, &jg).map_err(|e| e.to_string())
+    normal.solve(rows, n, jac, &jg).map_err(|e| e.to_string())
 }
 
 /// Largest `t` in `(0, 1]` such that the chord `c + s dc`, `s` in `[0, t]`, neither shrinks
@@ -584,17 +586,7 @@ pub fn minimise_with(
     let mut z = dofs.gather(net);
     let mut report = SolveReport::start();
     let asm0 = assemble(net, &dofs, Level::Gradient, None);
-    // A local solve's normal equations are those of its free bubbles: a fresh solver.
-    let mut fresh_normal = super::linalg::NormalSolver::default();
-    let normal = if local.is_some() { &mut fresh_normal } else { &mut workspace.normal };
-    let mut p = match initial_pressures(&asm0, &dofs, normal) {
-        Ok(p) => p,
-        Err(message) => {
-            report.termination = Termination::LinearSolveFailed { message };
-            report.wall_time_s = start.elapsed().as_secs_f64();
-            return report;
-        }
-    };
+    let trace = std::env::var_os("WETFOAM_TRACE").is_some();
     let solver = if local.is_some() { &mut workspace.local_kkt } else { &mut workspace.kkt };
     let mut mu: Real = 0.0;
     let mut delta_prev: Real = 0.0;
@@ -635,39 +627,60 @@ pub fn minimise_with(
             }
         }),
     }
-    let mut contacts: Vec<Contact> = Vec::new();
-    for &(edge, length) in &params.hold_films {
-        let c = Contact::FilmFloor { edge: crate::network::EdgeId(edge), length };
-        if (edge as usize) < net.n_edges() && !c.gradient(net, &dofs).is_empty() {
-            contacts.push(c);
-            p.push(0.0);
-        }
-    }
-    if !contacts.is_empty() {
-        // The floors' multipliers from the same least squares as the pressures (bubbles and
-        // floors together): the contacts' curvature terms enter the first Newton matrix with
-        // them. Started at zero, each solve of a foam with held films spent its first
-        // iterations rebuilding them: measured on 1500 bubbles (theta = 6.26 deg, four steps
-        // at 0.035 and 0.052, events at the step's end), 2153 whole-foam Newton iterations
-        // without this and 1718 with it.
-        let cons = constraints(net, &dofs, &asm0, &targets, &contacts);
-        let mut jg = vec![0.0; cons.viol.len()];
-        for &(r, c, v) in &cons.jac {
-            jg[r] += v * asm0.grad[c];
-        }
-        if let Ok(q) = super::linalg::normal_solve(jg.len(), n, &cons.jac, &jg) {
-            if q.iter().all(|v| v.is_finite()) {
-                p = q;
+    // The held films this solve can move (a local solve's films with both ends held have no
+    // unknown: their floors would be empty rows of a singular KKT matrix, measured on 1500
+    // bubbles, theta = 6.26 deg, as 170 such floors re-held after a merge's first local
+    // iteration, an LU fallback at every iteration and a failed line search).
+    let mut holds: Vec<(u32, Real)> = params
+        .hold_films
+        .iter()
+        .copied()
+        .filter(|&(e, _)| dofs.edge.get(e as usize).is_some_and(|d| d.is_some()))
+        .collect();
+    let mut contacts: Vec<Contact> = holds
+        .iter()
+        .map(|&(edge, length)| Contact::FilmFloor { edge: crate::network::EdgeId(edge), length })
+        .collect();
+    // The pressures and the floors' multipliers from one least squares: the floors' curvature
+    // terms enter the first Newton matrix with them. Started at zero, each solve of a foam
+    // with held films spent its first iterations rebuilding them: measured on 1500 bubbles
+    // (theta = 6.26 deg, four steps at 0.035 and 0.052, events at the step's end), 2153
+    // whole-foam Newton iterations without this and 1718 with it. (The pressures alone, the
+    // floors at zero, when that fails.)
+    let with_floors = (!contacts.is_empty())
+        .then(|| {
+            let cons = constraints(net, &dofs, &asm0, &targets, &contacts);
+            let rows = cons.viol.len();
+            let mut fresh = super::linalg::NormalSolver::default();
+            initial_multipliers(&asm0.grad, &cons.jac, rows, n, &mut fresh).ok()
+        })
+        .flatten()
+        .filter(|q| q.iter().all(|v| v.is_finite()));
+    let mut p = match with_floors {
+        Some(q) => q,
+        None => {
+            // A local solve's normal equations are those of its free bubbles: a fresh solver.
+            let mut fresh = super::linalg::NormalSolver::default();
+            let normal = if local.is_some() { &mut fresh } else { &mut workspace.normal };
+            match initial_multipliers(&asm0.grad, &asm0.jac, m, n, normal) {
+                Ok(mut p) => {
+                    p.resize(m + contacts.len(), 0.0);
+                    p
+                }
+                Err(message) => {
+                    report.termination = Termination::LinearSolveFailed { message };
+                    report.wall_time_s = start.elapsed().as_secs_f64();
+                    return report;
+                }
             }
         }
-    }
+    };
     let mut last_release = 0usize;
     // The last iteration at which the set of contacts changed.
     let mut last_change = 0usize;
     let mut reheld: std::collections::BTreeMap<u32, usize> = Default::default();
     // How often each contact was released in this solve (see WEAK_MULTIPLIER).
     let mut released: std::collections::BTreeMap<(u32, u32), usize> = Default::default();
-    let mut holds = params.hold_films.clone();
     // `is_held[e]`: film `e` is in `holds` (exempt from the film stop).
     let mut is_held = vec![false; net.n_edges()];
     for &(e, _) in &holds {
@@ -899,7 +912,7 @@ pub fn minimise_with(
                 }
             }
             if preempted {
-                if std::env::var_os("WETFOAM_TRACE").is_some() {
+                if trace {
                     eprintln!(
                         "iter {}: films held before the step, {} contacts",
                         report.iterations,
@@ -1016,7 +1029,7 @@ pub fn minimise_with(
                 break;
             }
         }
-        if std::env::var_os("WETFOAM_TRACE").is_some() {
+        if trace {
             eprintln!(
                 "iter {} t {t:.3e} guard {t_guard:.3e} delta {delta:.1e} refine {refinements} contacts {} new {} res {:.3e} viol {:.3e}",
                 report.iterations,
@@ -1056,18 +1069,10 @@ pub fn minimise_with(
         // Released floors whose film shrank back below its length: hold again (and for good
         // after REHOLD_LIMIT times: the multiplier test at a stall is then not to be trusted).
         // (Each film is in `holds` once, and the line search adds no floors: `floored`, of the
-        // contacts before the step, says which are active. Not the held films of a local
-        // solve with both ends held: their floors have no unknown, and such rows made the KKT
-        // matrix singular. Measured on 1500 bubbles, theta = 6.26 deg: 170 empty floors after
-        // the first iteration of a merge's local solve, an LU fallback at every iteration and
-        // a failed line search.)
+        // contacts before the step, says which are active; `holds` has only films that move.)
         for &(edge, length) in &holds {
             let e = crate::network::EdgeId(edge);
-            if (edge as usize) < net.n_edges()
-                && dofs.edge[edge as usize].is_some()
-                && !floored[edge as usize]
-                && net.edge_chord(e).norm() < length
-            {
+            if !floored[edge as usize] && net.edge_chord(e).norm() < length {
                 *reheld.entry(edge).or_insert(0) += 1;
                 new_contacts.push(Contact::FilmFloor { edge: e, length });
             }
