@@ -39,8 +39,12 @@
 //! cross, so the split puts the film back, or the next solve fails), the state before the
 //! merge comes back and the film is held at `HOLD_FACTOR * L_c` by an active-set floor in
 //! the solver ([`SolverParams::hold_films`]): two borders touching at a point. Holds live in
-//! [`Network::held_films`] (saved with the state) and go when the film lengthens. A pair
-//! that still cycles ends with [`TopologyError::Cycle`], never with a silent wrong state.
+//! [`Network::held_films`] (saved with the state) and go when the film lengthens; a held
+//! merge is tried again when its film presses on the floor [`RETRY_FORCE_FACTOR`] times as
+//! hard as at its last trial (at theta = 0, where a film's borders join continuously, a
+//! merge tried at `L_c` comes before the borders touch and fails; without the retry every
+//! such film stayed held). A pair that still cycles ends with [`TopologyError::Cycle`],
+//! never with a silent wrong state.
 //!
 //! **Merges one at a time.** A film that falls below `L_c` during a solve is held at its
 //! floor and the solve goes on ([`SolverParams::hold_new_films`]); from the converged state
@@ -109,6 +113,10 @@ pub struct SweepParams {
     /// Measured on those 400 bubbles: 42 of 44 local solves failed, every one a merge that
     /// the whole-foam solve also rejected.
     pub trust_local_failure: bool,
+    /// A held film's merge is tried again once the film presses on its floor this many
+    /// times as hard as at its last trial (default [`RETRY_FORCE_FACTOR`]; infinite: never,
+    /// as before this parameter).
+    pub retry_force_factor: Real,
     /// A step whose only events are holds (merges with no valid outcome, undone) makes them
     /// at the end of the step, without locating them: a hold changes no topology, and the
     /// film it keeps is at `HOLD_FACTOR * L_c` either way. A step with a merge that stands or
@@ -144,6 +152,7 @@ impl Default for SweepParams {
             split_gap_factor: 0.0,
             local_rings: 2,
             trust_local_failure: true,
+            retry_force_factor: RETRY_FORCE_FACTOR,
             holds_at_step_end: true,
             locate_events: true,
             time_limit_s: 0.0,
@@ -216,8 +225,9 @@ pub struct EventCounts {
     pub merges: usize,
     pub splits: usize,
     pub detachments: usize,
-    /// Films held at `HOLD_FACTOR * L_c` because their bubbles cycled between the film and
-    /// the merged border (the merges and splits of the cycle are not counted).
+    /// Merge trials with no valid outcome, whose films were held (again) at
+    /// `HOLD_FACTOR * L_c`, retries of held merges included (the merges and splits of such a
+    /// trial are not counted).
     pub holds: usize,
     pub max_event_area_error: Real,
 }
@@ -273,6 +283,8 @@ pub struct EventParams {
     pub local_rings: usize,
     /// A merge whose local solve fails has no valid outcome (no whole-foam solve is tried).
     pub trust_local_failure: bool,
+    /// See [`SweepParams::retry_force_factor`].
+    pub retry_force_factor: Real,
     /// Bubble pairs whose merge had no valid outcome at the end of the step being located
     /// (and that were not held before the step): held without a trial at the step's earlier
     /// events, where the borders are smaller, instead of being tried again at each of them.
@@ -296,6 +308,7 @@ impl EventParams {
             max_events: MAX_EVENTS_PER_SOLVE,
             local_rings: p.local_rings,
             trust_local_failure: p.trust_local_failure,
+            retry_force_factor: p.retry_force_factor,
             known_holds: Vec::new(),
         }
     }
@@ -309,6 +322,19 @@ impl Default for EventParams {
 
 /// A film held because its bubbles cycled stays at least this many `L_c` long.
 pub const HOLD_FACTOR: Real = 2.0;
+
+/// A held film's merge is tried again once the film presses on its floor this many times as
+/// hard as at its last trial ([`Network::hold_forces`]). A hold is made where the merged
+/// border had no valid equilibrium yet; as phi grows, the film's natural length `l` falls
+/// and the floor's force grows like `k (HOLD_FACTOR L_c - l)`. A film held at `l` between 0
+/// and `L_c` presses with between `k L_c` and `2 k L_c`, so the force has at most doubled
+/// when `l` reaches 0, where the borders touch: a factor of 2 retries every such merge
+/// within `l >= -2 L_c` of that point (a few 1e-5 in phi for films shrinking like phi), and
+/// a hold that keeps failing is tried about `log2` of its force's growth times. Measured at
+/// theta = 0 (100 bubbles, seed 1): without retries 217 films were held at phi = 0.12 (of
+/// 300), the osmotic pressure was negative from 0.08 and E/N rose; clearing the holds there
+/// and solving again made 172 merges and 117 splits and lowered E/N from 1.7751 to 1.7249.
+pub const RETRY_FORCE_FACTOR: Real = 2.0;
 
 /// A pair of bubbles split apart more often than this within one solve has its film held
 /// (measured: theta = 2.56 deg, 100 bubbles, stopped at phi = 0.173 with a cycle before; with
@@ -387,6 +413,8 @@ fn with_holds(
         .map(|e| (e, pair_of(net, e)))
         .collect();
     net.held_films.retain(|k| films.iter().any(|(_, q)| q == k));
+    let held = &net.held_films;
+    net.hold_forces.retain(|(k, _)| held.contains(k));
     p.hold_films = films
         .iter()
         .filter(|(_, q)| net.held_films.contains(q) || extra.contains(q))
@@ -511,7 +539,9 @@ fn event_loop(
                     && trying.is_some()
                     && matches!(
                         local.termination,
-                        Termination::BorderInverted { .. } | Termination::SidesCollapsing { .. }
+                        Termination::BorderInverted { .. }
+                            | Termination::SidesCollapsing { .. }
+                            | Termination::LineSearchFailed { .. }
                     )
                 {
                     let t = trying.take().expect("checked");
@@ -600,6 +630,7 @@ fn event_loop(
                             eprintln!("bubbles {key:?}: split {n} times in one solve; held");
                         }
                         net.held_films.push(key);
+                        set_hold_force(net, key, Real::MAX);
                         events.holds += 1;
                     }
                 }
@@ -615,7 +646,7 @@ fn event_loop(
                     return done(rep, events, Some(error));
                 }
             }
-            if let Err(e) = after_event(net, &bubble_before, &mut events) {
+            if let Err(e) = after_event(net, &bubble_before, &mut events, trace) {
                 return done(rep, events, Some(e));
             }
             continue;
@@ -642,6 +673,15 @@ fn event_loop(
                 candidates.push(key);
             }
         }
+        if candidates.is_empty() {
+            let force_tol = p.tolerance * rep.energy.abs() / net.n_bubbles() as Real;
+            let retry = holds_to_retry(net, &rep, ev.retry_force_factor, force_tol);
+            if trace && !retry.is_empty() {
+                eprintln!("held pairs {retry:?} press harder on their floors: merges tried again");
+            }
+            net.held_films.retain(|k| !retry.contains(k));
+            candidates.extend(retry);
+        }
         let Some(key) = candidates.first().copied() else {
             if !stood.is_empty() {
                 return due(rep, events);
@@ -658,6 +698,7 @@ fn event_loop(
             }
             candidates.remove(0);
             net.held_films.push(key);
+            set_hold_force(net, key, floor_force(net, &rep, key).unwrap_or(0.0));
             events.holds += 1;
             resume = Some(rep);
             continue;
@@ -680,6 +721,14 @@ fn event_loop(
                     events.merges += 1;
                 }
             }
+            Err(merge::MergeError::AreaNotKept { .. }) => {
+                // No joined arc goes round the bubble (its other films' ends too close):
+                // no valid outcome of the merge (the network is as it was).
+                let t = trying.take().expect("set above");
+                let why = "no joined arc keeps the areas";
+                resume = Some(undo_merge(net, &mut events, &mut candidates, t, trace, why));
+                continue;
+            }
             Err(e) => {
                 let error = TopologyError::Merge { edge: edge.0, message: e.to_string() };
                 return done(rep, events, Some(error));
@@ -688,7 +737,7 @@ fn event_loop(
         if trace {
             eprintln!("merge of bubbles {key:?} (film {})", edge.0);
         }
-        if let Err(e) = after_event(net, &bubble_before, &mut events) {
+        if let Err(e) = after_event(net, &bubble_before, &mut events, trace) {
             return done(rep, events, Some(e));
         }
     }
@@ -794,7 +843,42 @@ fn undo_merge(
     let (key, report) = go_back(net, events, candidates, tried);
     events.holds += 1;
     net.held_films.push(key);
+    set_hold_force(net, key, floor_force(net, &report, key).unwrap_or(0.0));
     report
+}
+
+/// The floor's multiplier on the film of the bubble pair `key` where the solve `rep` of
+/// `net` ended, if that film was held at its floor.
+fn floor_force(net: &Network, rep: &solver::SolveReport, key: [u32; 2]) -> Option<Real> {
+    let e = film_of(net, key)?;
+    rep.floor_forces.iter().find(|(f, _)| *f == e.0).map(|(_, l)| *l)
+}
+
+/// Record `force` as the floor's force on the held pair `key` at its last merge trial.
+fn set_hold_force(net: &mut Network, key: [u32; 2], force: Real) {
+    match net.hold_forces.iter_mut().find(|(k, _)| *k == key) {
+        Some((_, f)) => *f = force,
+        None => net.hold_forces.push((key, force)),
+    }
+}
+
+/// The held pairs whose films press on their floors at least `factor` times
+/// as hard as at their last merge trial (and more than `force_tol`), in the order they were
+/// held: their merges are due to be tried again.
+fn holds_to_retry(
+    net: &Network,
+    rep: &solver::SolveReport,
+    factor: Real,
+    force_tol: Real,
+) -> Vec<[u32; 2]> {
+    net.held_films
+        .iter()
+        .copied()
+        .filter(|&key| {
+            let before = net.hold_forces.iter().find(|(k, _)| *k == key).map_or(0.0, |(_, f)| *f);
+            floor_force(net, rep, key).is_some_and(|f| f >= factor * before.max(force_tol))
+        })
+        .collect()
 }
 
 /// Undo the merge being tried although it stood (a holds-only attempt: see [`event_loop`])
@@ -832,10 +916,14 @@ fn after_event(
     net: &Network,
     bubble_before: &[Real],
     events: &mut EventCounts,
+    trace: bool,
 ) -> Result<(), TopologyError> {
     net.check_invariants().map_err(|e| TopologyError::Invariant { message: e.to_string() })?;
     let targets: Vec<Real> = net.faces.iter().filter_map(|f| f.target()).collect();
     let err = event_area_change(net, bubble_before, &targets);
+    if trace {
+        eprintln!("  the event moved bubble areas by up to {err:e} of their targets");
+    }
     events.max_event_area_error = events.max_event_area_error.max(err);
     Ok(())
 }

@@ -60,12 +60,22 @@ impl PlacedArc {
     }
 
     /// For a point on the arc's circle (or line): is it on the arc?
+    ///
+    /// On the bulge side of the chord line; for a straight or minor arc (`|alpha| <= pi/2`)
+    /// also over the chord (projection within it), which every point of such an arc is. The
+    /// second test is what rejects a computed point that round-off put beside the circle:
+    /// two circles tangent at a vertex (a side leaving a film at theta = 0) meet in a double
+    /// root found only to `sqrt(eps) R`, `3e-5` for a nearly straight film 2e-4 long (`R`
+    /// about 2000); measured at theta = 0 (100 bubbles, phi = 0.069): such a point 1.1e-6
+    /// behind the film's end, on the bulge side of its chord line, read as a crossing.
     fn contains_circle_point(&self, q: &Vec2) -> bool {
+        let t = (q - self.a).dot(&self.c) / self.c.norm_squared();
+        let over_chord = (0.0..=1.0).contains(&t);
         if self.is_straight() {
-            let t = (q - self.a).dot(&self.c) / self.c.norm_squared();
-            return (0.0..=1.0).contains(&t);
+            return over_chord;
         }
         self.alpha.signum() * cross(&self.c, &(q - self.a)) >= 0.0
+            && (over_chord || self.alpha.abs() > std::f64::consts::FRAC_PI_2)
     }
 
     /// Distance from point `q` to the arc.
@@ -249,5 +259,53 @@ fn line_circle(a: Vec2, c: Vec2, (o, r): (Vec2, Real), out: &mut Vec<Vec2>) {
     }
     for t in ts {
         out.push(a + c * t);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A Plateau-border side leaving a short, nearly straight film at theta = 0 (the two
+    /// tangent at their shared vertex, back to back): the state measured at phi = 0.069 on
+    /// 100 bubbles (edges 71 and 754). The circles' double root is found only to
+    /// `sqrt(eps) R` (`R` about 2000 for the film), and the computed point, 1.1e-6 behind
+    /// the film's start on the bulge side of its chord line, was taken for a crossing.
+    #[test]
+    fn tangent_side_and_short_film_meet_only_at_their_vertex() {
+        let v = Vec2::new(9.524784683361242, 7.267769390240687);
+        let side = PlacedArc {
+            a: Vec2::new(9.086225389041477, 7.197189573865157),
+            c: v - Vec2::new(9.086225389041477, 7.197189573865157),
+            alpha: 0.5220236236341187,
+        };
+        let film = PlacedArc {
+            a: v,
+            c: Vec2::new(0.00018700583257924563, -7.091416347559942e-5),
+            alpha: -5.20953633249198e-8,
+        };
+        // Within round-off of the vertex (the validity check's shared-vertex radius for
+        // these arcs is at least 2e-10), nowhere else.
+        for x in intersections(&side, &film).into_iter().chain(intersections(&film, &side)) {
+            assert!((x - v).norm() < 1e-9, "a crossing {:e} from the vertex", (x - v).norm());
+        }
+    }
+
+    /// Two minor arcs that do cross, away from their ends, are still seen (twice, in both
+    /// orders), and a major arc keeps its points beyond its chord.
+    #[test]
+    fn crossings_of_minor_and_major_arcs_are_found() {
+        let p = PlacedArc { a: Vec2::new(0.0, 0.0), c: Vec2::new(2.0, 0.0), alpha: 0.3 };
+        let q = PlacedArc { a: Vec2::new(1.0, -1.0), c: Vec2::new(0.0, 2.0), alpha: -0.2 };
+        assert_eq!(intersections(&p, &q).len(), 1);
+        assert_eq!(intersections(&q, &p).len(), 1);
+        // A major arc from (0, 0) to (1, 0) bulging to the left of its chord (up): its
+        // circle (centre (0.5, 0.669), radius 0.835) reaches x = 1.335, so a vertical line
+        // through x = 1.2, beyond the chord's end, meets the arc twice (y = 0.214, 1.124).
+        let major = PlacedArc { a: Vec2::new(0.0, 0.0), c: Vec2::new(1.0, 0.0), alpha: 2.5 };
+        let line = PlacedArc { a: Vec2::new(1.2, 2.0), c: Vec2::new(0.0, -10.0), alpha: 0.0 };
+        let xs = intersections(&major, &line);
+        assert_eq!(xs.len(), 2, "{xs:?}");
+        assert!(xs.iter().all(|x| x.x > 1.0));
     }
 }

@@ -225,11 +225,17 @@ impl State {
                 json(&FaceWire { kind, target, loops: f.loops.iter().map(|h| h.0).collect() })
             })
             .collect();
-        let last = net.held_films.is_empty();
+        let no_forces = net.hold_forces.is_empty();
+        let last = net.held_films.is_empty() && no_forces;
         list(&mut s, "faces", &faces, last);
-        if !last {
+        if !net.held_films.is_empty() {
             let held: Vec<String> = net.held_films.iter().map(json).collect();
-            list(&mut s, "held_films", &held, true);
+            list(&mut s, "held_films", &held, no_forces);
+        }
+        if !no_forces {
+            let forces: Vec<String> =
+                net.hold_forces.iter().map(|(pair, f)| json(&(pair, X(*f)))).collect();
+            list(&mut s, "hold_forces", &forces, true);
         }
         let _ = writeln!(s, "}}");
         s
@@ -491,6 +497,9 @@ struct FileWire {
     /// Bubble pairs whose film is held at the critical scale (absent when none).
     #[serde(default)]
     held_films: Vec<[u32; 2]>,
+    /// The floor's force on each held film when its merge was last tried (absent when none).
+    #[serde(default)]
+    hold_forces: Vec<([u32; 2], X)>,
 }
 
 impl FileWire {
@@ -624,8 +633,17 @@ impl FileWire {
         if let Some(p) = self.held_films.iter().find(|p| p.iter().any(|&f| f >= n_faces)) {
             return Err(bad(format!("held film between faces {p:?}: face out of range")));
         }
+        if let Some((p, _)) = self.hold_forces.iter().find(|(p, _)| p.iter().any(|&f| f >= n_faces))
+        {
+            return Err(bad(format!("hold force between faces {p:?}: face out of range")));
+        }
+        if let Some((p, f)) = self.hold_forces.iter().find(|(_, f)| f.0.is_nan()) {
+            return Err(bad(format!("hold force between faces {p:?}: {} is not a number", f.0)));
+        }
         let held_films = self.held_films;
-        let network = Network { lattice, positions, edges, next, face_of, faces, held_films };
+        let hold_forces = self.hold_forces.into_iter().map(|(p, f)| (p, f.0)).collect();
+        let network =
+            Network { lattice, positions, edges, next, face_of, faces, held_films, hold_forces };
         network.check_invariants().map_err(|e| bad(e.to_string()))?;
         let solve = self.solve.map(|s| SolveRecord {
             termination: s.termination,

@@ -27,6 +27,10 @@ pub enum MergeError {
     DryEnd { edge: u32, vertex: u32, degree: usize },
     #[error("film {edge}: degenerate neighbourhood ({what})")]
     Degenerate { edge: u32, what: &'static str },
+    /// No half-angle of a joined arc keeps bubble `bubble`'s area (its two ends too close
+    /// for the arc to go round it): the network is left as it was.
+    #[error("film {edge}: no joined arc keeps the area of bubble {bubble}")]
+    AreaNotKept { edge: u32, bubble: u32 },
 }
 
 /// What a merge did.
@@ -71,6 +75,16 @@ pub(crate) fn prev(net: &Network, h: HalfEdgeId) -> HalfEdgeId {
 /// (which the split rule would undo at once); the areas then move by `O(neck * side length)`
 /// and the next solve restores them.
 pub fn wet_merge(net: &mut Network, e: EdgeId, neck: Real) -> Result<MergeEvent, MergeError> {
+    let before = net.clone();
+    let out = merge_in_place(net, e, neck);
+    if matches!(out, Err(MergeError::AreaNotKept { .. })) {
+        *net = before;
+    }
+    out
+}
+
+/// [`wet_merge`], except that an [`MergeError::AreaNotKept`] leaves the network changed.
+fn merge_in_place(net: &mut Network, e: EdgeId, neck: Real) -> Result<MergeEvent, MergeError> {
     let ed = e.0;
     let f0 = net.face(e.half(0));
     let f1 = net.face(e.half(1));
@@ -106,10 +120,10 @@ pub fn wet_merge(net: &mut Network, e: EdgeId, neck: Real) -> Result<MergeEvent,
         return Err(MergeError::Degenerate { edge: ed, what: "both bubbles would detach" });
     }
     if lone_a {
-        return Ok(detach(net, h_a, neck));
+        return detach(net, h_a, neck);
     }
     if lone_b {
-        return Ok(detach(net, h_b, neck));
+        return detach(net, h_b, neck);
     }
     if [a1_in, a2_out, b2_in, b1_out].iter().any(|h| h.edge() == e) {
         return Err(MergeError::Degenerate { edge: ed, what: "film adjacent to itself" });
@@ -219,8 +233,11 @@ pub fn wet_merge(net: &mut Network, e: EdgeId, neck: Real) -> Result<MergeEvent,
     // difference (all borders share one pressure, nothing is repartitioned). The arcs then
     // differ from the ones through the film's midpoint by O(theta) in half-angle.
     if fa != fb && neck == 0.0 {
-        preserve_area(net, new_a, fa, area_a);
-        preserve_area(net, new_b, fb, area_b);
+        for (edge, f, area) in [(new_a, fa, area_a), (new_b, fb, area_b)] {
+            if !preserve_area(net, edge, f, area) {
+                return Err(MergeError::AreaNotKept { edge: ed, bubble: f.0 });
+            }
+        }
     }
     let n_faces_before = net.faces.len() as u32;
     let swapped_last = !net.faces[net.faces.len() - 1].is_bubble();
@@ -252,7 +269,7 @@ pub fn wet_merge(net: &mut Network, e: EdgeId, neck: Real) -> Result<MergeEvent,
 /// circle through `u` and `v`, which keep degree 2 and float in the border), B's two sides
 /// at `u` and `v` join into one arc through their far ends and the film's midpoint, and the
 /// border gains the circle as a loop. Both areas are kept exactly, as in the merge.
-fn detach(net: &mut Network, h_a: HalfEdgeId, neck: Real) -> MergeEvent {
+fn detach(net: &mut Network, h_a: HalfEdgeId, neck: Real) -> Result<MergeEvent, MergeError> {
     let h_b = h_a.twin();
     let u = net.origin(h_a);
     let (fa, fb) = (net.face(h_a), net.face(h_b));
@@ -311,9 +328,14 @@ fn detach(net: &mut Network, h_a: HalfEdgeId, neck: Real) -> MergeEvent {
     }
     // A's circle: bend the old film so that A keeps its area (h_a is its forward half on A
     // when e runs u -> v; otherwise flip the sign through the reverse half).
-    preserve_area_half(net, h_a, fa, area_a);
+    let film = h_a.edge().0;
+    if !preserve_area_half(net, h_a, fa, area_a) {
+        return Err(MergeError::AreaNotKept { edge: film, bubble: fa.0 });
+    }
     if neck == 0.0 {
-        preserve_area(net, new_b, fb, area_b);
+        if !preserve_area(net, new_b, fb, area_b) {
+            return Err(MergeError::AreaNotKept { edge: film, bubble: fb.0 });
+        }
     } else {
         // B's arc passes `neck` beyond the top of A's circle arc (which bulges towards B).
         let c = vv - xu;
@@ -322,7 +344,7 @@ fn detach(net: &mut Network, h_a: HalfEdgeId, neck: Real) -> MergeEvent {
         net.edges[new_b.idx()].alpha = alpha_through(b2, top - n_a * neck, b1);
     }
     remove_edge(net, dead);
-    MergeEvent { bubbles: [fa, fb], borders: [p, p], new_loop: true, detached: Some(fa) }
+    Ok(MergeEvent { bubbles: [fa, fb], borders: [p, p], new_loop: true, detached: Some(fa) })
 }
 
 /// The half-edge of bubble `f` leaving vertex `u` (A's circle arc that was the film).
@@ -334,11 +356,16 @@ fn film_half(net: &Network, u: VertexId, f: FaceId) -> HalfEdgeId {
 /// [`preserve_area`] for a half-edge on face `f` (either direction of its edge).
 /// A reverse half-edge's edge is flipped first, so that `h` becomes its forward half (the
 /// network does not care which way an edge runs), and left flipped.
-pub(crate) fn preserve_area_half(net: &mut Network, h: HalfEdgeId, f: FaceId, target: Real) {
+pub(crate) fn preserve_area_half(
+    net: &mut Network,
+    h: HalfEdgeId,
+    f: FaceId,
+    target: Real,
+) -> bool {
     if h.dir() == 1 {
         flip_edge(net, h.edge());
     }
-    preserve_area(net, h.edge(), f, target);
+    preserve_area(net, h.edge(), f, target)
 }
 
 /// Reverse edge `e` (tail <-> head, shift and half-angle negated), renaming its two
@@ -369,9 +396,17 @@ fn flip_edge(net: &mut Network, e: EdgeId) {
     }
 }
 
+/// A bent arc's half-angle stays this far inside `(-pi, pi)` (ten times the validity
+/// check's margin). Measured on 300 bubbles (theta = 6.26 deg, phi = 0.243): a merge left a
+/// bubble whose joined arc spans the 2e-4 between the ends of its last other film and
+/// needs `pi - 3.7e-4`; with a margin of 1e-3 no half-angle was found and the bubble's
+/// area moved by 15 %.
+const BEND_PI_MARGIN: Real = 1e-5;
+
 /// Set the half-angle of edge `e` (its forward half-edge lies on face `f`) so that `f` has
-/// area `target`; keeps the current value if no half-angle in `(-pi, pi)` does it.
-fn preserve_area(net: &mut Network, e: EdgeId, f: FaceId, target: Real) {
+/// area `target`; false (the half-angle as it was) if no half-angle within
+/// [`BEND_PI_MARGIN`] of `(-pi, pi)` does it.
+fn preserve_area(net: &mut Network, e: EdgeId, f: FaceId, target: Real) -> bool {
     let keep = net.edges[e.idx()].alpha;
     net.edges[e.idx()].alpha = 0.0;
     let a0 = net.face_area(f);
@@ -379,10 +414,10 @@ fn preserve_area(net: &mut Network, e: EdgeId, f: FaceId, target: Real) {
     // face area = a0 - l^2 g(alpha): g(alpha) = (a0 - target) / l^2, g increasing and odd.
     let want = (a0 - target) / l2;
     let g = |a: Real| crate::geometry::arc::shape(a).g;
-    let lim = std::f64::consts::PI - 1e-3;
+    let lim = std::f64::consts::PI - BEND_PI_MARGIN;
     if !(want > g(-lim) && want < g(lim)) {
         net.edges[e.idx()].alpha = keep;
-        return;
+        return false;
     }
     let (mut lo, mut hi) = (-lim, lim);
     for _ in 0..200 {
@@ -397,6 +432,7 @@ fn preserve_area(net: &mut Network, e: EdgeId, f: FaceId, target: Real) {
         }
     }
     net.edges[e.idx()].alpha = 0.5 * (lo + hi);
+    true
 }
 
 /// Trace the loops of face `f` again from its half-edges.

@@ -131,6 +131,11 @@ pub struct Network {
     /// [`crate::sweep::solve_with_events`]). Empty for every builder's network.
     #[serde(default)]
     pub held_films: Vec<[u32; 2]>,
+    /// How hard each held film pressed on its floor when its merge was last tried
+    /// (the floor's multiplier; pairs not listed count as 0): the merge is tried again once
+    /// the film presses [`crate::sweep::RETRY_FORCE_FACTOR`] times as hard.
+    #[serde(default)]
+    pub hold_forces: Vec<([u32; 2], Real)>,
 }
 
 /// A failed network invariant, with where it failed.
@@ -185,6 +190,7 @@ impl Network {
             face_of: vec![FaceId(u32::MAX); nh],
             faces: Vec::new(),
             held_films: Vec::new(),
+            hold_forces: Vec::new(),
         };
         // Outgoing half-edges per vertex, sorted counter-clockwise by chord angle.
         let mut out: Vec<Vec<(Real, HalfEdgeId)>> = vec![Vec::new(); nv];
@@ -475,10 +481,12 @@ impl Network {
             new_id[i] = k as u32;
         }
         self.faces = order.iter().map(|&i| self.faces[i].clone()).collect();
-        for pair in self.held_films.iter_mut() {
+        let renumber = |pair: &mut [u32; 2]| {
             let (a, b) = (new_id[pair[0] as usize], new_id[pair[1] as usize]);
             *pair = [a.min(b), a.max(b)];
-        }
+        };
+        self.held_films.iter_mut().for_each(renumber);
+        self.hold_forces.iter_mut().for_each(|(pair, _)| renumber(pair));
         for f in self.face_of.iter_mut() {
             if f.0 != u32::MAX {
                 f.0 = new_id[f.idx()];

@@ -49,6 +49,10 @@ pub enum SplitError {
     VertexContact { border: u32, h1: u32, h2: u32 },
     #[error("border {border}: sides {h1} and {h2}: {what}")]
     Degenerate { border: u32, h1: u32, h2: u32, what: &'static str },
+    /// No half-angle of a cut side keeps bubble `bubble`'s area: the network is left as it
+    /// was.
+    #[error("border {border}: sides {h1} and {h2}: no cut side keeps the area of bubble {bubble}")]
+    AreaNotKept { border: u32, h1: u32, h2: u32, bubble: u32 },
 }
 
 /// What a split did.
@@ -169,6 +173,20 @@ fn loop_contains(net: &Network, start: HalfEdgeId, x: Vec2) -> bool {
 
 /// Split the border at contact `c`, inserting a film of length `film_length`.
 pub fn wet_split(
+    net: &mut Network,
+    c: &SideContact,
+    film_length: Real,
+) -> Result<SplitEvent, SplitError> {
+    let before = net.clone();
+    let out = split_in_place(net, c, film_length);
+    if matches!(out, Err(SplitError::AreaNotKept { .. })) {
+        *net = before;
+    }
+    out
+}
+
+/// [`wet_split`], except that an [`SplitError::AreaNotKept`] leaves the network changed.
+fn split_in_place(
     net: &mut Network,
     c: &SideContact,
     film_length: Real,
@@ -362,8 +380,11 @@ pub fn wet_split(
     };
     // h1a/h1b have the border on their left: their reverse halves lie on A (h2a/h2b on B).
     let ea = longer(net, ea1, eb1);
-    preserve_area_half(net, ea.half(1), fa, area_a);
+    let kept_a = preserve_area_half(net, ea.half(1), fa, area_a);
     let eb = longer(net, ea2, eb2);
-    preserve_area_half(net, eb.half(1), fb, area_b);
+    if !(kept_a && preserve_area_half(net, eb.half(1), fb, area_b)) {
+        let bubble = if kept_a { fb.0 } else { fa.0 };
+        return Err(SplitError::AreaNotKept { border, h1: e1, h2: e2, bubble });
+    }
     Ok(SplitEvent { bubbles: [fa, fb], borders: [p, new_border], film: ef })
 }

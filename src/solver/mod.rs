@@ -237,6 +237,10 @@ pub struct SolveReport {
     /// ([`SolverParams::hold_new_films`]).
     #[serde(default)]
     pub new_holds: Vec<u32>,
+    /// `(film, multiplier)` of each film held at its floor where the solve ended: how hard
+    /// it presses on the floor (positive: it would shorten).
+    #[serde(default)]
+    pub floor_forces: Vec<(u32, Real)>,
 }
 
 impl SolveReport {
@@ -255,6 +259,7 @@ impl SolveReport {
             wall_time_s: 0.0,
             history: Vec::new(),
             new_holds: Vec::new(),
+            floor_forces: Vec::new(),
         }
     }
     pub fn converged(&self) -> bool {

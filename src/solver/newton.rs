@@ -1086,6 +1086,16 @@ pub fn minimise_with(
         }
         asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
     }
+    // The floors' multipliers where the solve ended (of a converged solve: how hard each
+    // held film presses on its floor).
+    report.floor_forces = contacts
+        .iter()
+        .zip(p.get(m..).unwrap_or(&[]))
+        .filter_map(|(c, &l)| match c {
+            Contact::FilmFloor { edge, .. } => Some((edge.0, l)),
+            Contact::Tangency { .. } => None,
+        })
+        .collect();
     if params.certify && local.is_none() && report.converged() {
         let cons = constraints(net, &dofs, &asm, &targets, &contacts);
         report.certification = Some(certify::certify(&dofs, &asm.hess, &cons.jac, cons.viol.len()));

@@ -38,9 +38,14 @@ use wetfoam::sweep::{self, SweepParams, SweepStop};
 /// After a re-solve the areas are on target to the solver's area tolerance (1e-13), with
 /// room for the sum of O(10) arc terms.
 const AREA_RTOL: f64 = 1e-12;
-/// Right after an exact-area event (neck 0): the bisection on the joined arc's half-angle
-/// stops at 1e-16 rad; measured worst 1.1e-16 relative (sum of O(10) terms of size O(A)).
-const EVENT_AREA_RTOL: f64 = 1e-13;
+/// Right after an exact-area event (neck 0): the bisection on the bent arc's half-angle
+/// ends at adjacent floats, so the area is kept to `ulp(alpha) l^2 g'(alpha)`: about 1e-16
+/// relative for an ordinary arc (measured worst 1.1e-16 on the merge-then-split cases), but
+/// `g' ~ 2 / (pi - |alpha|)^3` near a full circle. Measured on 300 bubbles (theta = 6.26 deg,
+/// phi = 0.243): a merge left a bubble whose joined arc spans the 2e-4 between the ends of
+/// its last other film at `pi - 3.7e-4`, where one ulp of alpha is 7e-13 of area, and its
+/// area moved by 2.3e-12 of its target. 1e-11 is four times that.
+const EVENT_AREA_RTOL: f64 = 1e-11;
 /// The critical length of the sweeps (DESIGN.md section 6).
 const LC: f64 = 1e-4;
 
@@ -386,7 +391,10 @@ fn perturbed_lattice_cracks_above_phi0() {
 /// (Measured: theta = 6.26 deg to 0.05 makes its first merge at 0.032, at 0.028 before the
 /// solver's blocked film steps; theta = 15.9 deg to 0.15 merges and splits throughout, and
 /// its rows parted from 0.041 on when the bisection stopped locating known holds and the
-/// solver began to hold collapsing films before its step.)
+/// solver began to hold collapsing films before its step. With held merges tried again as
+/// their films press harder, the rows part at 0.048 (6.26 deg) and 0.025 (15.9 deg), where
+/// a retried merge stands; the holds column, which counts every merge trial with no valid
+/// outcome, counts the retries too.)
 #[test]
 fn disordered_sweep_snapshot() {
     faer::set_global_parallelism(faer::Par::Seq);
@@ -539,12 +547,22 @@ fn event_totals(rows: &[sweep::SweepRow]) -> [usize; 4] {
 /// Sweep a decorated foam from 0.001 with the sweep defaults, checking every row and state
 /// (converged, valid, areas on target, exact through events, invariants, targets, liquid).
 fn checked_sweep(n: usize, seed: u64, theta: f64, to: f64, step: f64) -> Vec<sweep::SweepRow> {
-    let mut net = decorated(n, seed, theta, 0.001);
-    let t = Tensions::from_theta(theta.to_radians());
     let params = SweepParams { phi_start: 0.001, phi_end: to, step, ..SweepParams::default() };
+    checked_sweep_with(n, seed, theta, &params).0
+}
+
+/// [`checked_sweep`] with `params`; also returns the final state.
+fn checked_sweep_with(
+    n: usize,
+    seed: u64,
+    theta: f64,
+    params: &SweepParams,
+) -> (Vec<sweep::SweepRow>, Network) {
+    let mut net = decorated(n, seed, theta, params.phi_start);
+    let t = Tensions::from_theta(theta.to_radians());
     let t0 = targets(&net);
     let mut rows = Vec::new();
-    let stop = sweep::sweep(&mut net, &t, &params, |r, n| {
+    let stop = sweep::sweep(&mut net, &t, params, |r, n| {
         check_event(n, &t0, &format!("sweep at phi {}", r.phi));
         assert!(r.converged && r.valid, "row not converged or invalid: {r:?}");
         assert!(r.max_area_error <= AREA_RTOL, "areas after the re-solve: {r:?}");
@@ -552,7 +570,42 @@ fn checked_sweep(n: usize, seed: u64, theta: f64, to: f64, step: f64) -> Vec<swe
         rows.push(r.clone());
     });
     assert_eq!(stop, SweepStop::Completed, "n {n} seed {seed} theta {theta}");
-    rows
+    (rows, net)
+}
+
+/// Held merges are tried again (`SweepParams::retry_force_factor`). At theta = 0 a film's
+/// borders join continuously: a merge tried when the film falls below `L_c` comes before
+/// they touch, the merged border's sides cross, and the film is held. Without a retry it
+/// stayed held while its borders grew into each other: measured on 100 bubbles, 217 of 300
+/// films held at phi = 0.12, the osmotic pressure negative from 0.08 and E/N rising. Here
+/// 80 bubbles (seed 1, theta = 0) are swept 0.001 -> 0.06 with and without retries (in
+/// parallel). Measured: 16 merges against 5, 42 films held at the end against 69, E/N at
+/// the end 1.76847 against 1.77043 (28 s for both). Asserted: with retries at least twice
+/// the merges, fewer films held at the end, and a lower E/N at the end; every row of both
+/// checked as in [`checked_sweep`].
+#[test]
+fn held_merges_are_tried_again_at_theta_0() {
+    let base = SweepParams { phi_start: 0.001, phi_end: 0.06, ..SweepParams::default() };
+    let without = SweepParams { retry_force_factor: f64::INFINITY, ..base.clone() };
+    let [(rows_r, net_r), (rows_n, net_n)] = std::thread::scope(|s| {
+        let a = s.spawn(|| {
+            faer::set_global_parallelism(faer::Par::Seq);
+            checked_sweep_with(80, 1, 0.0, &base)
+        });
+        let b = s.spawn(|| {
+            faer::set_global_parallelism(faer::Par::Seq);
+            checked_sweep_with(80, 1, 0.0, &without)
+        });
+        [a.join().expect("sweep thread"), b.join().expect("sweep thread")]
+    });
+    let (m_r, m_n) = (event_totals(&rows_r)[0], event_totals(&rows_n)[0]);
+    let (h_r, h_n) = (net_r.held_films.len(), net_n.held_films.len());
+    let (e_r, e_n) = (rows_r.last().expect("rows"), rows_n.last().expect("rows"));
+    let (e_r, e_n) = (e_r.energy_per_bubble, e_n.energy_per_bubble);
+    eprintln!("with retries: {m_r} merges, {h_r} held, E/N {e_r}; without: {m_n}, {h_n}, {e_n}");
+    assert!(m_r >= 2 * m_n, "merges {m_r} against {m_n}");
+    assert!(h_r < h_n, "held at the end {h_r} against {h_n}");
+    assert!(e_r < e_n, "E/N at the end {e_r} against {e_n}");
 }
 
 proptest! {
@@ -684,23 +737,29 @@ fn disordered_trends() {
 /// bubbles (seed 1) swept 0.001 -> 0.25 in steps of 0.002 at theta = 6.26 and 15.9 deg
 /// (gamma = 0.503 and 0.52; theta = 2.56 deg takes over 10 minutes at this size, so the
 /// 100-bubble test above keeps it). The two sweeps run in parallel. Measured (prof run of the
-/// same foam, one run; about 280 s and 66 s sharing 2 cores; in brackets, with the local
-/// solves' empty floors dropped and the floors' multipliers warm-started, December 2026):
+/// same foam, one run; about 320 s sharing 2 cores; earlier values in brackets: first
+/// measured, then with the local solves' empty floors dropped and the floors' multipliers
+/// warm-started; the values pinned now are with held merges tried again as their films
+/// press harder, December 2026):
 /// * `A_pb^max/<A_pb>_pred` grows exponentially over 0.03-0.25: fitted rates of `ln`
-///   6.47 (r^2 0.76) and 12.73 (r^2 0.91) (7.24, r^2 0.62, and 14.01, r^2 0.94). Pinned: each rate within `RATE_BAND` (25 %) of
-///   its measured value (a regression band: a change of the events that moves the largest
-///   border's growth by more trips it), with r^2 at least `MIN_R2` = 0.5.
-/// * `<A_pb>/<A_pb>_pred` at the end is 1.558 and 1.271 (1.519 and 1.277): larger at the
-///   smaller angle by at least `MEAN_GAP` = 0.2. (The floors' fix alone, without the warm
-///   start, gave 1.474 and 1.277, a gap of 0.197: this margin follows the event path.)
-/// * `E/N` falls and flattens: slopes -0.587 and -0.515 (-0.591, -0.599) over 0.03-0.08,
-///   -0.092 and -0.068 (-0.018, -0.059) over the last 0.05; asserted: below `-FALL` = -0.3 first, and at most a quarter of that
-///   in size at the end.
+///   8.16 (r^2 0.88) and 14.60 (r^2 0.94) (6.47, r^2 0.76, and 12.73, r^2 0.91; 7.24, r^2
+///   0.62, and 14.01, r^2 0.94). Pinned: each rate within `RATE_BAND` (25 %) of its measured
+///   value (a regression band: a change of the events that moves the largest border's
+///   growth by more trips it; the retries moved the rate at 6.26 deg by 13 %), with r^2 at
+///   least `MIN_R2` = 0.5.
+/// * `<A_pb>/<A_pb>_pred` at the end is 1.500 and 1.277 (1.558 and 1.271; 1.519 and 1.277):
+///   larger at the smaller angle by at least `MEAN_GAP` = 0.2. (The floors' fix alone,
+///   without the warm start, gave 1.474 and 1.277, a gap of 0.197: this margin follows the
+///   event path.)
+/// * `E/N` falls and flattens: slopes -0.741 and -0.579 (-0.587, -0.515; -0.591, -0.599)
+///   over 0.03-0.08, -0.0017 and +0.0098 (-0.092, -0.068; -0.018, -0.059) over the last
+///   0.05; asserted: below `-FALL` = -0.3 first, and at most a quarter of that in size at
+///   the end.
 #[test]
 fn disordered_trends_at_300_bubbles() {
     const RATE_BAND: f64 = 0.25;
     const MIN_R2: f64 = 0.5;
-    const MEASURED_RATE: [f64; 2] = [6.47, 12.73];
+    const MEASURED_RATE: [f64; 2] = [8.16, 14.60];
     let gammas = [0.503f64, 0.52];
     let runs: Vec<Vec<sweep::SweepRow>> = std::thread::scope(|s| {
         let handles: Vec<_> = gammas
@@ -714,17 +773,26 @@ fn disordered_trends_at_300_bubbles() {
             .collect();
         handles.into_iter().map(|h| h.join().expect("sweep thread")).collect()
     });
+    // Every measurement is printed before the first assertion.
+    let measured: Vec<(f64, Trends)> = runs
+        .iter()
+        .zip(gammas)
+        .map(|(rows, g)| {
+            let theta = (0.5 / g).acos().to_degrees();
+            let end = rows.last().expect("rows");
+            let tr = trends(rows, (end.phi - 0.05, end.phi));
+            let Trends { rate, r2, early_slope: first, late_slope: last, mean } = tr;
+            println!(
+                "theta {theta:.2}: rate {rate:.2} (r^2 {r2:.3}), <A>/pred {mean:.3}, dE/dphi {first:.4} then {last:.4}, {} borders",
+                end.n_borders
+            );
+            (theta, tr)
+        })
+        .collect();
     let mut ends = Vec::new();
-    for ((rows, g), measured) in runs.iter().zip(gammas).zip(MEASURED_RATE) {
-        let theta = (0.5 / g).acos().to_degrees();
-        let end = rows.last().expect("rows");
-        let tr = trends(rows, (end.phi - 0.05, end.phi));
-        let Trends { rate, r2, early_slope: first, late_slope: last, mean } = tr;
-        println!(
-            "theta {theta:.2}: rate {rate:.2} (r^2 {r2:.3}), <A>/pred {mean:.3}, dE/dphi {first:.4} then {last:.4}, {} borders",
-            end.n_borders
-        );
-        assert!((rate / measured - 1.0).abs() <= RATE_BAND, "theta {theta}: growth rate {rate}");
+    for ((theta, tr), pinned) in measured.into_iter().zip(MEASURED_RATE) {
+        let Trends { rate, r2, mean, .. } = tr;
+        assert!((rate / pinned - 1.0).abs() <= RATE_BAND, "theta {theta}: growth rate {rate}");
         assert!(r2 >= MIN_R2, "theta {theta}: r^2 {r2} of the exponential fit");
         tr.assert_energy_falls_and_flattens(theta);
         ends.push(mean);

@@ -101,6 +101,9 @@ fn state_round_trip_is_bit_exact() {
     let mut start = wet.clone();
     wetfoam::network::perturb::perturb(&mut start.network, 1e-3, 1e-2, 7);
     start.solve = None;
+    // A held film and the floors' forces of two pairs (one never to be tried again).
+    start.network.held_films = vec![[0, 1]];
+    start.network.hold_forces = vec![([0, 1], 1.234_567_890_123_4e-4), ([1, 2], f64::MAX)];
     let dry_scene = dir.join("dry.toml");
     std::fs::write(&dry_scene, "[foam]\ncells = [3, 2]\n[physics]\ndry = true\n").unwrap();
     let dry = {
