@@ -39,11 +39,12 @@
 //! cross, so the split puts the film back, or the next solve fails), the state before the
 //! merge comes back and the film is held at `HOLD_FACTOR * L_c` by an active-set floor in
 //! the solver ([`SolverParams::hold_films`]): two borders touching at a point. Holds live in
-//! [`Network::held_films`] (saved with the state) and go when the film lengthens; a held
-//! merge is tried again when its film presses on the floor [`RETRY_FORCE_FACTOR`] times as
-//! hard as at its last trial (at theta = 0, where a film's borders join continuously, a
-//! merge tried at `L_c` comes before the borders touch and fails; without the retry every
-//! such film stayed held). A pair that still cycles ends with [`TopologyError::Cycle`],
+//! [`Network::held_films`] (saved with the state) and go when the film lengthens; with
+//! [`SweepParams::retry_force_factor`] (off by default) a held merge is tried again when its
+//! film presses on the floor that many times as hard as at its last trial (at theta = 0,
+//! where a film's borders join continuously, a merge tried at `L_c` comes before the
+//! borders touch and fails, and without the retry every such film stays held). A pair that
+//! still cycles ends with [`TopologyError::Cycle`],
 //! never with a silent wrong state.
 //!
 //! **Merges one at a time.** A film that falls below `L_c` during a solve is held at its
@@ -114,8 +115,11 @@ pub struct SweepParams {
     /// the whole-foam solve also rejected.
     pub trust_local_failure: bool,
     /// A held film's merge is tried again once the film presses on its floor this many
-    /// times as hard as at its last trial (default [`RETRY_FORCE_FACTOR`]; infinite: never,
-    /// as before this parameter).
+    /// times as hard as at its last trial ([`RETRY_FORCE_FACTOR`] is the value measured;
+    /// default infinite: never). Off by default because, on the report's 100-bubble foam,
+    /// the retries end the theta = 2.56 deg sweep at a fold (phi = 0.132420: no equilibrium
+    /// with or without its 24 holds; without retries it completes to 0.25), and theta = 0
+    /// still stops, at 0.065 (a border inverted), while without them every film stays held.
     pub retry_force_factor: Real,
     /// A step whose only events are holds (merges with no valid outcome, undone) makes them
     /// at the end of the step, without locating them: a hold changes no topology, and the
@@ -152,7 +156,7 @@ impl Default for SweepParams {
             split_gap_factor: 0.0,
             local_rings: 2,
             trust_local_failure: true,
-            retry_force_factor: RETRY_FORCE_FACTOR,
+            retry_force_factor: Real::INFINITY,
             holds_at_step_end: true,
             locate_events: true,
             time_limit_s: 0.0,

@@ -397,7 +397,8 @@ fn flip_edge(net: &mut Network, e: EdgeId) {
 }
 
 /// A bent arc's half-angle stays this far inside `(-pi, pi)` (ten times the validity
-/// check's margin). Measured on 300 bubbles (theta = 6.26 deg, phi = 0.243): a merge left a
+/// check's margin). Measured on 300 bubbles (theta = 6.26 deg, phi = 0.243, held merges
+/// tried again: `SweepParams::retry_force_factor` = 2): a merge left a
 /// bubble whose joined arc spans the 2e-4 between the ends of its last other film and
 /// needs `pi - 3.7e-4`; with a margin of 1e-3 no half-angle was found and the bubble's
 /// area moved by 15 %.

@@ -42,7 +42,7 @@ const AREA_RTOL: f64 = 1e-12;
 /// ends at adjacent floats, so the area is kept to `ulp(alpha) l^2 g'(alpha)`: about 1e-16
 /// relative for an ordinary arc (measured worst 1.1e-16 on the merge-then-split cases), but
 /// `g' ~ 2 / (pi - |alpha|)^3` near a full circle. Measured on 300 bubbles (theta = 6.26 deg,
-/// phi = 0.243): a merge left a bubble whose joined arc spans the 2e-4 between the ends of
+/// phi = 0.243, held merges tried again: `SweepParams::retry_force_factor` = 2): a merge left a bubble whose joined arc spans the 2e-4 between the ends of
 /// its last other film at `pi - 3.7e-4`, where one ulp of alpha is 7e-13 of area, and its
 /// area moved by 2.3e-12 of its target. 1e-11 is four times that.
 const EVENT_AREA_RTOL: f64 = 1e-11;
@@ -391,10 +391,9 @@ fn perturbed_lattice_cracks_above_phi0() {
 /// (Measured: theta = 6.26 deg to 0.05 makes its first merge at 0.032, at 0.028 before the
 /// solver's blocked film steps; theta = 15.9 deg to 0.15 merges and splits throughout, and
 /// its rows parted from 0.041 on when the bisection stopped locating known holds and the
-/// solver began to hold collapsing films before its step. With held merges tried again as
-/// their films press harder, the rows part at 0.048 (6.26 deg) and 0.025 (15.9 deg), where
-/// a retried merge stands; the holds column, which counts every merge trial with no valid
-/// outcome, counts the retries too.)
+/// solver began to hold collapsing films before its step. With held merges tried again,
+/// `SweepParams::retry_force_factor` = 2, not the default, the rows part at 0.048 (6.26
+/// deg) and 0.025 (15.9 deg), where a retried merge stands.)
 #[test]
 fn disordered_sweep_snapshot() {
     faer::set_global_parallelism(faer::Par::Seq);
@@ -585,8 +584,9 @@ fn checked_sweep_with(
 /// checked as in [`checked_sweep`].
 #[test]
 fn held_merges_are_tried_again_at_theta_0() {
-    let base = SweepParams { phi_start: 0.001, phi_end: 0.06, ..SweepParams::default() };
-    let without = SweepParams { retry_force_factor: f64::INFINITY, ..base.clone() };
+    let without = SweepParams { phi_start: 0.001, phi_end: 0.06, ..SweepParams::default() };
+    assert_eq!(without.retry_force_factor, f64::INFINITY, "off by default");
+    let base = SweepParams { retry_force_factor: sweep::RETRY_FORCE_FACTOR, ..without.clone() };
     let [(rows_r, net_r), (rows_n, net_n)] = std::thread::scope(|s| {
         let a = s.spawn(|| {
             faer::set_global_parallelism(faer::Par::Seq);
@@ -737,29 +737,23 @@ fn disordered_trends() {
 /// bubbles (seed 1) swept 0.001 -> 0.25 in steps of 0.002 at theta = 6.26 and 15.9 deg
 /// (gamma = 0.503 and 0.52; theta = 2.56 deg takes over 10 minutes at this size, so the
 /// 100-bubble test above keeps it). The two sweeps run in parallel. Measured (prof run of the
-/// same foam, one run; about 320 s sharing 2 cores; earlier values in brackets: first
-/// measured, then with the local solves' empty floors dropped and the floors' multipliers
-/// warm-started; the values pinned now are with held merges tried again as their films
-/// press harder, December 2026):
+/// same foam, one run; about 280 s and 66 s sharing 2 cores; in brackets, with the local
+/// solves' empty floors dropped and the floors' multipliers warm-started, December 2026):
 /// * `A_pb^max/<A_pb>_pred` grows exponentially over 0.03-0.25: fitted rates of `ln`
-///   8.16 (r^2 0.88) and 14.60 (r^2 0.94) (6.47, r^2 0.76, and 12.73, r^2 0.91; 7.24, r^2
-///   0.62, and 14.01, r^2 0.94). Pinned: each rate within `RATE_BAND` (25 %) of its measured
-///   value (a regression band: a change of the events that moves the largest border's
-///   growth by more trips it; the retries moved the rate at 6.26 deg by 13 %), with r^2 at
-///   least `MIN_R2` = 0.5.
-/// * `<A_pb>/<A_pb>_pred` at the end is 1.500 and 1.277 (1.558 and 1.271; 1.519 and 1.277):
-///   larger at the smaller angle by at least `MEAN_GAP` = 0.2. (The floors' fix alone,
-///   without the warm start, gave 1.474 and 1.277, a gap of 0.197: this margin follows the
-///   event path.)
-/// * `E/N` falls and flattens: slopes -0.741 and -0.579 (-0.587, -0.515; -0.591, -0.599)
-///   over 0.03-0.08, -0.0017 and +0.0098 (-0.092, -0.068; -0.018, -0.059) over the last
-///   0.05; asserted: below `-FALL` = -0.3 first, and at most a quarter of that in size at
-///   the end.
+///   6.47 (r^2 0.76) and 12.73 (r^2 0.91) (7.24, r^2 0.62, and 14.01, r^2 0.94). Pinned: each rate within `RATE_BAND` (25 %) of
+///   its measured value (a regression band: a change of the events that moves the largest
+///   border's growth by more trips it), with r^2 at least `MIN_R2` = 0.5.
+/// * `<A_pb>/<A_pb>_pred` at the end is 1.558 and 1.271 (1.519 and 1.277): larger at the
+///   smaller angle by at least `MEAN_GAP` = 0.2. (The floors' fix alone, without the warm
+///   start, gave 1.474 and 1.277, a gap of 0.197: this margin follows the event path.)
+/// * `E/N` falls and flattens: slopes -0.587 and -0.515 (-0.591, -0.599) over 0.03-0.08,
+///   -0.092 and -0.068 (-0.018, -0.059) over the last 0.05; asserted: below `-FALL` = -0.3 first, and at most a quarter of that
+///   in size at the end.
 #[test]
 fn disordered_trends_at_300_bubbles() {
     const RATE_BAND: f64 = 0.25;
     const MIN_R2: f64 = 0.5;
-    const MEASURED_RATE: [f64; 2] = [8.16, 14.60];
+    const MEASURED_RATE: [f64; 2] = [6.47, 12.73];
     let gammas = [0.503f64, 0.52];
     let runs: Vec<Vec<sweep::SweepRow>> = std::thread::scope(|s| {
         let handles: Vec<_> = gammas
