@@ -44,8 +44,7 @@
 //! film presses on the floor that many times as hard as at its last trial (at theta = 0,
 //! where a film's borders join continuously, a merge tried at `L_c` comes before the
 //! borders touch and fails, and without the retry every such film stays held). A pair that
-//! still cycles ends with [`TopologyError::Cycle`],
-//! never with a silent wrong state.
+//! still cycles ends with [`TopologyError::Cycle`], never with a silent wrong state.
 //!
 //! **Merges one at a time.** A film that falls below `L_c` during a solve is held at its
 //! floor and the solve goes on ([`SolverParams::hold_new_films`]); from the converged state
@@ -112,7 +111,10 @@ pub struct SweepParams {
     /// A merge whose local solve fails is undone at once (default true; false: the whole
     /// foam is solved from the state before the local solve, as without local solves).
     /// Measured on those 400 bubbles: 42 of 44 local solves failed, every one a merge that
-    /// the whole-foam solve also rejected.
+    /// the whole-foam solve also rejected. A failed line search counts as a failure too:
+    /// measured at theta = 0 (100 bubbles, phi = 0.06, held merges tried again), 104 of the
+    /// 122 local solves of one step failed their line search (step 1e-12), the whole-foam
+    /// solve after each then turned a border inside out (71 times), and the step took 57 s.
     pub trust_local_failure: bool,
     /// A held film's merge is tried again once the film presses on its floor this many
     /// times as hard as at its last trial ([`RETRY_FORCE_FACTOR`] is the value measured;
@@ -875,6 +877,9 @@ fn holds_to_retry(
     factor: Real,
     force_tol: Real,
 ) -> Vec<[u32; 2]> {
+    if !factor.is_finite() {
+        return Vec::new();
+    }
     net.held_films
         .iter()
         .copied()
