@@ -635,9 +635,7 @@ fn event_loop(
                         if trace {
                             eprintln!("bubbles {key:?}: split {n} times in one solve; held");
                         }
-                        net.held_films.push(key);
-                        set_hold_force(net, key, Real::MAX);
-                        events.holds += 1;
+                        hold(net, &mut events, key, Real::MAX);
                     }
                 }
                 Err(e) => {
@@ -703,9 +701,8 @@ fn event_loop(
                 eprintln!("bubbles {key:?}: no valid merge at the step's end; held");
             }
             candidates.remove(0);
-            net.held_films.push(key);
-            set_hold_force(net, key, floor_force(net, &rep, key).unwrap_or(0.0));
-            events.holds += 1;
+            let force = floor_force(net, &rep, key).unwrap_or(0.0);
+            hold(net, &mut events, key, force);
             resume = Some(rep);
             continue;
         }
@@ -847,9 +844,8 @@ fn undo_merge(
         eprintln!("bubbles {:?}: {why} after their merge; back to their film, held", tried.key);
     }
     let (key, report) = go_back(net, events, candidates, tried);
-    events.holds += 1;
-    net.held_films.push(key);
-    set_hold_force(net, key, floor_force(net, &report, key).unwrap_or(0.0));
+    let force = floor_force(net, &report, key).unwrap_or(0.0);
+    hold(net, events, key, force);
     report
 }
 
@@ -860,8 +856,11 @@ fn floor_force(net: &Network, rep: &solver::SolveReport, key: [u32; 2]) -> Optio
     rep.floor_forces.iter().find(|(f, _)| *f == e.0).map(|(_, l)| *l)
 }
 
-/// Record `force` as the floor's force on the held pair `key` at its last merge trial.
-fn set_hold_force(net: &mut Network, key: [u32; 2], force: Real) {
+/// Hold the film of the bubble pair `key` (count it), with `force` as the floor's force at
+/// its last merge trial.
+fn hold(net: &mut Network, events: &mut EventCounts, key: [u32; 2], force: Real) {
+    net.held_films.push(key);
+    events.holds += 1;
     match net.hold_forces.iter_mut().find(|(k, _)| *k == key) {
         Some((_, f)) => *f = force,
         None => net.hold_forces.push((key, force)),

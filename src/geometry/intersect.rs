@@ -69,13 +69,13 @@ impl PlacedArc {
     /// about 2000); measured at theta = 0 (100 bubbles, phi = 0.069): such a point 1.1e-6
     /// behind the film's end, on the bulge side of its chord line, read as a crossing.
     fn contains_circle_point(&self, q: &Vec2) -> bool {
-        let t = (q - self.a).dot(&self.c) / self.c.norm_squared();
-        let over_chord = (0.0..=1.0).contains(&t);
+        let over_chord =
+            || (0.0..=1.0).contains(&((q - self.a).dot(&self.c) / self.c.norm_squared()));
         if self.is_straight() {
-            return over_chord;
+            return over_chord();
         }
         self.alpha.signum() * cross(&self.c, &(q - self.a)) >= 0.0
-            && (over_chord || self.alpha.abs() > std::f64::consts::FRAC_PI_2)
+            && (self.alpha.abs() > std::f64::consts::FRAC_PI_2 || over_chord())
     }
 
     /// Distance from point `q` to the arc.

@@ -132,8 +132,9 @@ pub struct Network {
     #[serde(default)]
     pub held_films: Vec<[u32; 2]>,
     /// How hard each held film pressed on its floor when its merge was last tried
-    /// (the floor's multiplier; pairs not listed count as 0): the merge is tried again once
-    /// the film presses [`crate::sweep::RETRY_FORCE_FACTOR`] times as hard.
+    /// (the floor's multiplier; pairs not listed count as 0): with
+    /// [`crate::sweep::SweepParams::retry_force_factor`] the merge is tried again once the
+    /// film presses that many times as hard.
     #[serde(default)]
     pub hold_forces: Vec<([u32; 2], Real)>,
 }

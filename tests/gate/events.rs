@@ -588,15 +588,14 @@ fn held_merges_are_tried_again_at_theta_0() {
     assert_eq!(without.retry_force_factor, f64::INFINITY, "off by default");
     let base = SweepParams { retry_force_factor: sweep::RETRY_FORCE_FACTOR, ..without.clone() };
     let [(rows_r, net_r), (rows_n, net_n)] = std::thread::scope(|s| {
-        let a = s.spawn(|| {
-            faer::set_global_parallelism(faer::Par::Seq);
-            checked_sweep_with(80, 1, 0.0, &base)
-        });
-        let b = s.spawn(|| {
-            faer::set_global_parallelism(faer::Par::Seq);
-            checked_sweep_with(80, 1, 0.0, &without)
-        });
-        [a.join().expect("sweep thread"), b.join().expect("sweep thread")]
+        [&base, &without]
+            .map(|p| {
+                s.spawn(move || {
+                    faer::set_global_parallelism(faer::Par::Seq);
+                    checked_sweep_with(80, 1, 0.0, p)
+                })
+            })
+            .map(|h| h.join().expect("sweep thread"))
     });
     let (m_r, m_n) = (event_totals(&rows_r)[0], event_totals(&rows_n)[0]);
     let (h_r, h_n) = (net_r.held_films.len(), net_n.held_films.len());
