@@ -265,12 +265,14 @@ pub fn assemble(net: &Network, dofs: &Dofs, level: Level, p: Option<&[Real]>) ->
         areas: dofs.bubbles.iter().map(|&f| net.face_area(f)).collect(),
         ..Default::default()
     };
+    // (Sized by the moving edges: a local solve's region is a few % of the foam.)
+    let moving = dofs.moving.as_ref().map_or(net.n_edges(), |m| m.len());
     if level >= Level::Gradient {
         out.grad = vec![0.0; dofs.n];
-        out.jac.reserve(20 * net.n_edges());
+        out.jac.reserve(20 * moving);
     }
     if level == Level::Hessian {
-        out.hess.reserve(15 * net.n_edges());
+        out.hess.reserve(15 * moving);
     }
     // A local numbering visits only its moving edges: the held ones add their energy, a
     // constant, and no derivatives.

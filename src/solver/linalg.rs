@@ -411,7 +411,8 @@ impl Pattern {
 /// level), so only a caller that owns the solver for one computation (the dry relaxation)
 /// uses it; [`SymmetricSolver::new`] gives the same result for a pattern whatever came before.
 pub struct SymmetricSolver {
-    cached: Option<Pattern>,
+    /// The analyses of the last [`PATTERN_CACHE`] patterns, the one in use first.
+    cached: Vec<Pattern>,
     l_vals: Vec<Real>,
     /// The scratch memory and the requirement it was made for.
     mem: Option<(StackReq, MemBuffer)>,
@@ -425,7 +426,7 @@ pub struct SymmetricSolver {
 impl Default for SymmetricSolver {
     fn default() -> Self {
         SymmetricSolver {
-            cached: None,
+            cached: Vec::new(),
             l_vals: Vec::new(),
             mem: None,
             kept: None,
@@ -445,6 +446,15 @@ impl Default for SymmetricSolver {
 /// 85 to 90 rounds and cost the same within the noise (32 to 36 s at 10^4, whose T1 paths
 /// differ at round-off level). 0.2: the 11 s of AMD every round down to ~4 s of analysis.
 pub const ORDERING_FILL_SLACK: Real = 0.2;
+
+/// How many patterns' analyses a [`SymmetricSolver::new`] keeps. A sweep's solves go back
+/// and forth between a few patterns (the state before a merge trial and after it, one set of
+/// floors and another; the bisection's solves all start from one state), and each change of
+/// pattern cost a fresh AMD analysis when only the last was kept: 16 % of a 1500-bubble sweep
+/// step (theta = 6.26 deg, phi 0.030 -> 0.031, perf). Measured on that step, one core: 10.3
+/// and 11.1 s with one pattern kept, 9.9 and 10.0 s with 8 (the same row, bit for bit). An
+/// analysis at 1500 bubbles is a few MB.
+pub const PATTERN_CACHE: usize = 8;
 
 /// The fill-reducing permutation of the last AMD analysis, kept for patterns of the same
 /// dimension, and the size of the factor that analysis gave.
@@ -535,10 +545,22 @@ impl SymmetricSolver {
         b: &[Real],
         allow_lu: bool,
     ) -> Result<(Vec<Real>, SolveInfo), LinalgError> {
-        let key = pattern_hash(n, lower);
-        if self.cached.as_ref().map(|c| (c.key, c.n, c.len)) != Some((key, n, lower.len())) {
-            self.cached = None;
-            let pattern = self.analyse(n, lower)?;
+        let key = (pattern_hash(n, lower), n, lower.len());
+        let hit = self.cached.iter().position(|c| (c.key, c.n, c.len) == key);
+        let fresh = hit.is_none();
+        match hit {
+            Some(0) => {}
+            Some(i) => self.cached[..=i].rotate_right(1),
+            None => {
+                let pattern = self.analyse(n, lower)?;
+                self.cached.insert(0, pattern);
+                // (A solver that keeps orderings analyses a pattern anew each time it comes
+                // back: its analyses depend on its history.)
+                self.cached.truncate(if self.kept.is_some() { 1 } else { PATTERN_CACHE });
+            }
+        }
+        let pattern = &self.cached[0];
+        if fresh || hit != Some(0) {
             let par = faer::get_global_parallelism();
             let sym = &pattern.cholesky;
             // The storage of the last pattern is reused when large enough (after a T1 the
@@ -551,9 +573,7 @@ impl SymmetricSolver {
             if self.mem.as_ref().is_none_or(|(have, _)| have.or(req) != *have) {
                 self.mem = Some((req, MemBuffer::new(req)));
             }
-            self.cached = Some(pattern);
         }
-        let pattern = self.cached.as_ref().expect("cached above");
         let a = pattern.numeric(lower)?;
 
         let sym = &pattern.cholesky;
@@ -769,5 +789,38 @@ mod tests {
         let a = [(0, 0, 2.0), (1, 0, 1.0), (1, 1, 2.0)];
         let c = condition_estimate(2, 2, &a).expect("solves");
         assert!((c - 3.0).abs() <= 1e-12 * 3.0, "{c}");
+    }
+
+    /// A tridiagonal KKT-like matrix of size `n` (positive diagonal, one multiplier row `n - 1`
+    /// coupled to the first `k` unknowns): its pattern changes with `k`.
+    fn kkt(n: usize, k: usize) -> Vec<(usize, usize, Real)> {
+        let mut t = Vec::new();
+        for i in 0..n - 1 {
+            t.push((i, i, 4.0 + i as Real * 0.1));
+            if i + 1 < n - 1 {
+                t.push((i + 1, i, -1.0));
+            }
+        }
+        for j in 0..k {
+            t.push((n - 1, j, 1.0 + j as Real));
+        }
+        t
+    }
+
+    /// A pattern that comes back after others is solved from its kept analysis, and the answer
+    /// is the one a fresh solver gives, bit for bit (more patterns than the cache holds too).
+    #[test]
+    fn revisited_patterns_solve_as_fresh_ones() {
+        let n = 40;
+        let b: Vec<Real> = (0..n).map(|i| (i as Real * 0.7).sin()).collect();
+        let fresh = |k: usize| SymmetricSolver::new().solve_kkt(n, n - 1, &kkt(n, k), &b, true);
+        let mut kept = SymmetricSolver::new();
+        let ks: Vec<usize> = (1..=PATTERN_CACHE + 3).chain([2, 1, PATTERN_CACHE + 2, 3]).collect();
+        for k in ks {
+            let (x, _) = kept.solve_kkt(n, n - 1, &kkt(n, k), &b, true).expect("solves");
+            let (y, _) = fresh(k).expect("solves");
+            assert_eq!(x, y, "pattern k = {k}");
+        }
+        assert_eq!(kept.cached.len(), PATTERN_CACHE);
     }
 }
