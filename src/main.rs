@@ -99,9 +99,11 @@ enum Command {
     },
     /// Regenerate REPORT.md and its figures.
     Report {
-        /// Output file.
-        #[arg(long, default_value = "REPORT.md")]
-        out: PathBuf,
+        /// Output file [default: REPORT.md; with --quick or --only, REPORT-quick.md,
+        /// REPORT-<section>.md or REPORT-<section>-quick.md, so that a partial report never
+        /// replaces the whole one].
+        #[arg(long)]
+        out: Option<PathBuf>,
         /// A subset of every section, in well under two minutes.
         #[arg(long)]
         quick: bool,
@@ -329,7 +331,7 @@ fn main() -> ExitCode {
             }
         }
         Command::Report { out, quick, only } => match report::generate(
-            &out,
+            &out.unwrap_or_else(|| report::default_output(only.as_deref(), quick)),
             &report::ReportOptions { quick, only, out_dir: PathBuf::from("validation") },
         ) {
             Ok(()) => ExitCode::from(EXIT_OK),

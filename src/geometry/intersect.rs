@@ -69,13 +69,13 @@ impl PlacedArc {
     /// about 2000); measured at theta = 0 (100 bubbles, phi = 0.069): such a point 1.1e-6
     /// behind the film's end, on the bulge side of its chord line, read as a crossing.
     fn contains_circle_point(&self, q: &Vec2) -> bool {
-        let over_chord =
-            || (0.0..=1.0).contains(&((q - self.a).dot(&self.c) / self.c.norm_squared()));
+        let t = (q - self.a).dot(&self.c) / self.c.norm_squared();
+        let over_chord = (0.0..=1.0).contains(&t);
         if self.is_straight() {
-            return over_chord();
+            return over_chord;
         }
         self.alpha.signum() * cross(&self.c, &(q - self.a)) >= 0.0
-            && (self.alpha.abs() > std::f64::consts::FRAC_PI_2 || over_chord())
+            && (over_chord || self.alpha.abs() > std::f64::consts::FRAC_PI_2)
     }
 
     /// Distance from point `q` to the arc.
@@ -237,6 +237,35 @@ pub fn intersections(p: &PlacedArc, q: &PlacedArc) -> Vec<Vec2> {
     cands
 }
 
+/// The other point where two arcs through a common point `v` meet, if it lies on both: the
+/// reflection of `v` across their line of centres (for a segment, the circle's second
+/// point on its line). Unlike [`intersections`], whose double root at a tangency is found
+/// only to `sqrt(eps) R`, this is accurate to about `eps R^2 / |o1 - o2|`: two arcs tangent
+/// at `v` give `v` itself.
+pub fn second_intersection(p: &PlacedArc, q: &PlacedArc, v: Vec2) -> Option<Vec2> {
+    let w = match (p.is_straight(), q.is_straight()) {
+        (true, true) => return None,
+        (true, false) | (false, true) => {
+            let (line, arc) = if p.is_straight() { (p, q) } else { (q, p) };
+            let (o, _) = arc.circle();
+            let c = line.c;
+            v - c * (2.0 * c.dot(&(v - o)) / c.norm_squared())
+        }
+        (false, false) => {
+            let (o1, _) = p.circle();
+            let (o2, _) = q.circle();
+            let d = o2 - o1;
+            let dd = d.norm();
+            if dd == 0.0 {
+                return None;
+            }
+            let n = Vec2::new(-d.y, d.x) / dd;
+            v - n * (2.0 * (v - o1).dot(&n))
+        }
+    };
+    (p.contains_circle_point(&w) && q.contains_circle_point(&w)).then_some(w)
+}
+
 fn line_circle(a: Vec2, c: Vec2, (o, r): (Vec2, Real), out: &mut Vec<Vec2>) {
     // |a + t c - o|^2 = r^2
     let f = a - o;
@@ -293,6 +322,37 @@ mod tests {
 
     /// Two minor arcs that do cross, away from their ends, are still seen (twice, in both
     /// orders), and a major arc keeps its points beyond its chord.
+    /// Through a shared vertex, the reflection gives the other meeting point that the general
+    /// formula finds where it is well conditioned, and at a tangency the vertex itself.
+    #[test]
+    fn second_intersection_through_a_shared_vertex() {
+        let v = Vec2::new(0.3, -0.2);
+        let p = PlacedArc { a: v, c: Vec2::new(2.0, 0.0), alpha: 0.3 };
+        let mut found = 0;
+        for k in 0..24 {
+            let turn = k as Real * std::f64::consts::PI / 12.0;
+            for alpha in [-1.2, -0.4, 0.0, 0.5, 2.0] {
+                let q = PlacedArc { a: v, c: 1.7 * Vec2::new(turn.cos(), turn.sin()), alpha };
+                let general: Vec<Vec2> =
+                    intersections(&p, &q).into_iter().filter(|x| (x - v).norm() > 1e-6).collect();
+                let w = second_intersection(&p, &q, v).filter(|x| (x - v).norm() > 1e-6);
+                match (general.as_slice(), w) {
+                    ([], None) => {}
+                    ([x], Some(w)) => {
+                        assert!((x - w).norm() < 1e-12, "turn {turn} alpha {alpha}: {x} {w}");
+                        found += 1;
+                    }
+                    (g, w) => panic!("turn {turn} alpha {alpha}: {g:?} against {w:?}"),
+                }
+            }
+        }
+        assert!(found >= 10, "{found} second points");
+        // Tangent at v (equal angles to collinear chords): the circles meet only there.
+        let q = PlacedArc { a: v, c: Vec2::new(1.0, 0.0), alpha: 0.3 };
+        let w = second_intersection(&p, &q, v);
+        assert!(w.is_none_or(|w| (w - v).norm() < 1e-14), "{w:?}");
+    }
+
     #[test]
     fn crossings_of_minor_and_major_arcs_are_found() {
         let p = PlacedArc { a: Vec2::new(0.0, 0.0), c: Vec2::new(2.0, 0.0), alpha: 0.3 };

@@ -461,8 +461,8 @@ fn hot_paths(quick: bool) -> String {
     faer::set_global_parallelism(faer::Par::Seq);
     let reps = if quick { 3 } else { 11 };
     let mut out = format!(
-        "\nThe hot paths of the criterion benches, timed in this run (median of {reps}; the \
-sweep steps and relaxations median of 3, one core):\n\n| what | size | median |\n|---|---|---|\n"
+        "\nThe hot paths of the criterion benches, timed in this run (median of {reps}, one \
+core):\n\n| what | size | median |\n|---|---|---|\n"
     );
     let net = perturbed_start(16, 6.26, 0.05);
     let t = Tensions::from_theta(6.26_f64.to_radians());
@@ -486,30 +486,61 @@ sweep steps and relaxations median of 3, one core):\n\n| what | size | median |\
         std::hint::black_box(solver.solve_kkt(n + m, n, &kkt, &rhs, true).is_ok());
     });
     let _ = writeln!(out, "| KKT factorisation + solve | 16 x 16 lattice | {:.3} ms |", 1e3 * tk);
-    let sizes: &[usize] = if quick { &[100] } else { &[100, 400, 1500] };
+    out.push_str(&step_scaling(quick));
+    out
+}
+
+/// Sizes of the cost-per-step table (the last one run once: its relaxation, first solve and
+/// step take about 30, 55 and 75 s on one core).
+const SCALING_SIZES: [usize; 4] = [100, 400, 1500, 10_000];
+
+/// How the cost of a sweep step grows with the number of bubbles: a table for the timing
+/// section (medians of 3, one run at 10^4).
+fn step_scaling(quick: bool) -> String {
+    let sizes: &[usize] = if quick { &SCALING_SIZES[..1] } else { &SCALING_SIZES };
+    let mut out = String::from(
+        "\nCost of one sweep step against the number of bubbles (a seed-1 Poisson-Voronoi foam \
+relaxed dry, decorated at phi = 0.001 and solved there with its events, then stepped to 0.002; \
+theta = 6.26 deg, one core; medians of 3, one run at 10^4). The exponent is \
+`log(t / t_prev) / log(N / N_prev)` of the step's time. At this liquid fraction the events \
+are holds; the steps past phi = 0.03 make merges and splits and cost more (README, speed).\n\n\
+| bubbles | dry relaxation (s) | first solve at 0.001 (s) | step 0.001 -> 0.002 (s) | holds in the step | exponent |\n|---|---|---|---|---|---|\n",
+    );
+    let mut prev: Option<(usize, Real)> = None;
     for &nb in sizes {
-        match sweep_step_time(nb) {
-            Ok((relax, step)) => {
+        let reps = if nb > 2000 { 1 } else { 3 };
+        match sweep_step_time(nb, reps) {
+            Ok(m) => {
+                let exponent = prev.map_or("–".to_string(), |(n0, t0)| {
+                    format!("{:.2}", (m.step / t0).ln() / (nb as Real / n0 as Real).ln())
+                });
                 let _ = writeln!(
                     out,
-                    "| dry relaxation (Poisson-Voronoi, seed 1) | {nb} bubbles | {relax:.2} s |"
+                    "| {nb} | {:.2} | {:.2} | {:.2} | {} | {exponent} |",
+                    m.relax, m.first, m.step, m.holds
                 );
-                let _ = writeln!(
-                    out,
-                    "| one sweep step (theta = 6.26 deg, phi 0.001 -> 0.002, with its events) | {nb} bubbles | {step:.2} s |"
-                );
+                prev = Some((nb, m.step));
             }
             Err(e) => {
-                let _ = writeln!(out, "| one sweep step | {nb} bubbles | not measured: {e} |");
+                let _ = writeln!(out, "| {nb} | not measured: {e} | | | | |");
             }
         }
     }
     out
 }
 
-/// Medians of 3 of the dry relaxation of a seed-1 Poisson-Voronoi foam of `nb` bubbles and of
-/// one sweep step from its decoration solved at 0.001 (as `benches/disordered.rs`).
-fn sweep_step_time(nb: usize) -> Result<(Real, Real), String> {
+/// The times of [`sweep_step_time`] (seconds) and the holds of the step.
+struct StepTimes {
+    relax: Real,
+    first: Real,
+    step: Real,
+    holds: usize,
+}
+
+/// Medians of `reps` of the dry relaxation of a seed-1 Poisson-Voronoi foam of `nb` bubbles,
+/// of the solve of its decoration at 0.001 and of one sweep step from there (as
+/// `benches/disordered.rs`).
+fn sweep_step_time(nb: usize, reps: usize) -> Result<StepTimes, String> {
     use crate::network::disorder::{voronoi_dry, AreaDistribution, DisorderSpec, PointProcess};
     use crate::sweep::{self, SweepParams, SweepStop};
     let spec = DisorderSpec {
@@ -522,32 +553,37 @@ fn sweep_step_time(nb: usize) -> Result<(Real, Real), String> {
     let dry_t = Tensions::from_theta(0.0);
     let topo = crate::topology::TopologyParams::default();
     let mut dry = foam.clone();
-    let relax = median_time(3, || {
+    let relax = median_time(reps, || {
         dry = foam.clone();
         let _ = crate::topology::relax_dry(&mut dry, &dry_t, &SolverParams::default(), &topo);
     });
     let theta = 6.26_f64.to_radians();
     let t = Tensions::from_theta(theta);
     let alpha = super::run::decoration_alpha(theta);
-    let mut start =
+    let decorated =
         crate::network::decorate::wet_from_dry(&dry, 0.001, alpha).ok_or("the decoration fails")?;
     let params =
         SweepParams { phi_start: 0.001, phi_end: 0.002, step: 0.001, ..SweepParams::default() };
     let first = SweepParams { phi_end: 0.001, ..params.clone() };
-    let stop = sweep::sweep(&mut start, &t, &first, |_, _| {});
+    let mut start = decorated.clone();
+    let mut stop = SweepStop::Completed;
+    let first_t = median_time(reps, || {
+        start = decorated.clone();
+        stop = sweep::sweep(&mut start, &t, &first, |_, _| {});
+    });
     if stop != SweepStop::Completed {
         return Err(format!("the start at 0.001 does not solve: {stop:?}"));
     }
-    let mut stop = SweepStop::Completed;
-    let step = median_time(3, || {
+    let mut holds = 0;
+    let step = median_time(reps, || {
         let mut net = start.clone();
         let p = SweepParams { start_index: 1, ..params.clone() };
-        stop = sweep::sweep(&mut net, &t, &p, |_, _| {});
+        stop = sweep::sweep(&mut net, &t, &p, |row, _| holds = row.holds);
     });
     if stop != SweepStop::Completed {
         return Err(format!("the step stops: {stop:?}"));
     }
-    Ok((relax, step))
+    Ok(StepTimes { relax, first: first_t, step, holds })
 }
 
 /// One measured Surface Evolver point: `(method, iterations, cpu_s, |rel_error|)`.
@@ -833,6 +869,18 @@ fn sections() -> Vec<(&'static str, SectionFn)> {
         ("wet-polydisperse", super::wet_report::polydisperse),
         ("stiff-disordered", super::wet_report::stiff),
     ]
+}
+
+/// Where a report goes when no file is named: `REPORT.md` for the whole report, else
+/// `REPORT-quick.md`, `REPORT-<section>.md` or `REPORT-<section>-quick.md` (a partial report
+/// never replaces the whole one).
+pub fn default_output(only: Option<&str>, quick: bool) -> PathBuf {
+    let quick = if quick { "-quick" } else { "" };
+    match only {
+        None if quick.is_empty() => PathBuf::from("REPORT.md"),
+        None => PathBuf::from("REPORT-quick.md"),
+        Some(name) => PathBuf::from(format!("REPORT-{name}{quick}.md")),
+    }
 }
 
 /// Names accepted by `--only`.

@@ -4,7 +4,7 @@
 //! the trends of its section 5; sweeps in parallel with rayon), the (1+p) collapse at
 //! phi > 0, and stiff disordered cases.
 
-use super::report::{put_figure, ReportOptions, Section, Verdict};
+use super::report::{e, put_figure, ReportOptions, Section, Verdict};
 use super::{run, scene, svg, theory};
 use crate::energy::Tensions;
 use crate::math::Real;
@@ -294,6 +294,25 @@ fn row_at(rows: &[SweepRow], phi: Real) -> Option<&SweepRow> {
     rows.iter().find(|r| (r.phi - phi).abs() < 1e-6)
 }
 
+/// A rise of `E/N` along a theta = 0 sweep larger than this fails the wet-disordered section.
+/// The solves converge `E/N` to ~1e-10 (relative force tolerance 1e-10), and a split at
+/// theta = 0 replaces two touching sides of tension `gamma = 1/2` by a film of tension 1:
+/// no energy at first order. Measured: the rises the held films make are 1e-2 (100 bubbles,
+/// E/N 1.7687 at 0.079 to 1.7908 at 0.157).
+pub const THETA0_ENERGY_RISE_TOL: Real = 1e-6;
+
+/// The largest rise of `E/N` along `rows`: the largest `E_k - min_(j <= k) E_j` (0 if it
+/// never rises).
+fn energy_rise(rows: &[SweepRow]) -> Real {
+    let mut lowest = Real::INFINITY;
+    let mut rise: Real = 0.0;
+    for r in rows {
+        lowest = lowest.min(r.energy_per_bubble);
+        rise = rise.max(r.energy_per_bubble - lowest);
+    }
+    rise
+}
+
 /// Slope of `E/N` against phi over rows in `[lo, hi]` (least squares).
 fn energy_slope(rows: &[SweepRow], lo: Real, hi: Real) -> Real {
     let pts: Vec<(Real, Real)> = rows
@@ -323,7 +342,7 @@ phi = 0.001) swept to {to} in steps of 0.001 at the paper's contact angles (gamm
 starts from the same foam, so differences are due to theta alone. The paper's 1500 bubbles \
 are **not run here**: see the speed line below.\n\n| theta (deg) | gamma | rows | last phi | \
 merges | splits | detachments | holds | borders at the end | E/N at 0.03 | E/N at the end | \
-s | stop |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+largest rise of E/N | s | stop |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     let cases: Vec<(Real, Result<WithStates, String>)> = gammas
         .par_iter()
@@ -339,6 +358,8 @@ s | stop |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
         })
         .collect();
     let mut all_ok = true;
+    // The rise of E/N at theta = 0 when it is over its tolerance.
+    let mut theta0_rise: Option<Real> = None;
     let mut growth =
         svg::Plot::new("Largest Plateau border over the predicted mean (paper figure 9)")
             .x_label("liquid fraction phi")
@@ -369,17 +390,23 @@ s | stop |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
                     o.rows.iter().filter(|r| r.converged && r.valid).cloned().collect();
                 let done = o.stop == SweepStop::Completed;
                 all_ok &= done;
+                let rise = energy_rise(&good);
+                if theta == 0.0 && rise > THETA0_ENERGY_RISE_TOL {
+                    all_ok = false;
+                    theta0_rise = Some(rise);
+                }
                 let last = good.last();
                 let at03 = row_at(&good, 0.03)
                     .map_or("not reached".to_string(), |r| format!("{:.6}", r.energy_per_bubble));
                 let _ = writeln!(
                     body,
                     "| {theta:.2} | {g} | {} | {:.3} | {m} | {s} | {d} | {h} | {} | {at03} | {:.6} | \
-{:.1} | {} |",
+{} | {:.1} | {} |",
                     o.rows.len(),
                     last.map_or(Real::NAN, |r| r.phi),
                     last.map_or(0, |r| r.n_borders),
                     last.map_or(Real::NAN, |r| r.energy_per_bubble),
+                    e(rise),
                     o.seconds,
                     stop_text(&o.stop)
                 );
@@ -427,10 +454,23 @@ s | stop |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
             }
             Err(e) => {
                 all_ok = false;
-                let _ = writeln!(body, "| {theta:.2} | {g} | failed: {e} | | | | | | | | | | |");
+                let _ = writeln!(body, "| {theta:.2} | {g} | failed: {e} | | | | | | | | | | | |");
             }
         }
     }
+    let _ = writeln!(
+        body,
+        "\n*Largest rise of E/N*: the largest `E_k - min_(j <= k) E_j` over the converged rows. At \
+theta = 0 the bubbles do not adhere, so E/N must fall all the way (the osmotic pressure \
+`-dE/dA_box` is positive up to the wet limit): a rise above {THETA0_ENERGY_RISE_TOL:e} fails the \
+section{}. At a finite angle the bubbles adhere and the energy may rise (a crack costs border \
+surface), so the column is shown only.",
+        theta0_rise.map_or(String::new(), |r| format!(
+            " (theta = 0 rises by {}: films held at their floors, where merges failed, hold the \
+borders apart)",
+            e(r)
+        ))
+    );
     body.push_str(&trends);
     if !opts.quick {
         all_ok &= step_dependence(n, &mut body);
@@ -477,10 +517,12 @@ s | stop |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
         verdict: if all_ok { Verdict::Pass } else { Verdict::Fail },
         headline: if all_ok {
             format!("{} sweeps of {n} bubbles reach phi = {to}", gammas.len())
+        } else if let Some(r) = theta0_rise {
+            format!("some sweeps stop early or rise (see table); theta = 0: E/N rises by {}", e(r))
         } else {
             "some sweeps stop early (see table)".into()
         },
-        tolerance: "–".into(),
+        tolerance: format!("theta = 0: E/N rise <= {THETA0_ENERGY_RISE_TOL:e}"),
         body,
         seconds: t0.elapsed().as_secs_f64(),
     }
