@@ -607,6 +607,20 @@ fn held_merges_are_tried_again_at_theta_0() {
     assert!(e_r < e_n, "E/N at the end {e_r} against {e_n}");
 }
 
+/// Small theta = 0 foams start: the first solve of a sweep (no merge tried) does not stop at
+/// a border that one Newton step turns inside out. Measured: 40 and 60 bubbles (seed 1)
+/// stopped with `BorderInverted` at phi = 0.001 when every solve of a sweep stopped there;
+/// now both reach 0.05. Asserted: both sweep 0.001 -> 0.01, every row checked as in
+/// [`checked_sweep`].
+#[test]
+fn small_theta_0_foams_start() {
+    faer::set_global_parallelism(faer::Par::Seq);
+    for n in [40, 60] {
+        let rows = checked_sweep(n, 1, 0.0, 0.01, 0.001);
+        assert_eq!(rows.len(), 10, "n {n}");
+    }
+}
+
 proptest! {
     // A fixed seed: the gate is deterministic (the cases are drawn once, the same every run).
     #![proptest_config(ProptestConfig {
