@@ -40,7 +40,7 @@
 //! merge comes back and the film is held at `HOLD_FACTOR * L_c` by an active-set floor in
 //! the solver ([`SolverParams::hold_films`]): two borders touching at a point. Holds live in
 //! [`Network::held_films`] (saved with the state) and go when the film lengthens; with
-//! [`SweepParams::retry_force_factor`] (off by default) a held merge is tried again when its
+//! [`SweepParams::retry_force_factor`] (2 by default) a held merge is tried again when its
 //! film presses on the floor that many times as hard as at its last trial (at theta = 0,
 //! where a film's borders join continuously, a merge tried at `L_c` comes before the
 //! borders touch and fails, and without the retry every such film stays held). A pair that
@@ -117,11 +117,14 @@ pub struct SweepParams {
     /// solve after each then turned a border inside out (71 times), and the step took 57 s.
     pub trust_local_failure: bool,
     /// A held film's merge is tried again once the film presses on its floor this many
-    /// times as hard as at its last trial ([`RETRY_FORCE_FACTOR`] is the value measured;
-    /// default infinite: never). Off by default because, on the report's 100-bubble foam,
-    /// the retries end the theta = 2.56 deg sweep at a fold (phi = 0.132420: no equilibrium
-    /// with or without its 24 holds; without retries it completes to 0.25), and theta = 0
-    /// still stops, at 0.065 (a border inverted), while without them every film stays held.
+    /// times as hard as at its last trial (default [`RETRY_FORCE_FACTOR`]; infinite: never).
+    /// Measured on the report's 100-bubble foam (seed 1) to 0.25: without retries theta = 0
+    /// keeps nearly every film held (all 200 borders to the end), its E/N rises from 0.08
+    /// and its osmotic pressure is negative from 0.08 (-0.45 at 0.185, where it stopped);
+    /// with them E/N falls to 0.141 and the pressure stays positive to 0.145 (150 borders
+    /// there, 128 at 0.25), and 2.56 deg ends at E/N 1.721735 against 1.736935. (Off until
+    /// the solves outside merge trials stopped at an inverted border: the retries then
+    /// ended theta = 0 at 0.065 and 2.56 deg at 0.132.)
     pub retry_force_factor: Real,
     /// A step whose only events are holds (merges with no valid outcome, undone) makes them
     /// at the end of the step, without locating them: a hold changes no topology, and the
@@ -158,7 +161,7 @@ impl Default for SweepParams {
             split_gap_factor: 0.0,
             local_rings: 2,
             trust_local_failure: true,
-            retry_force_factor: Real::INFINITY,
+            retry_force_factor: RETRY_FORCE_FACTOR,
             holds_at_step_end: true,
             locate_events: true,
             time_limit_s: 0.0,

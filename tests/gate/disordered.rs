@@ -475,11 +475,11 @@ fn hundredfold_areas_relax_to_a_certified_minimum() {
 
 /// Measured spreads `(max - min) / mean` of `(1 + p) E/N` in
 /// `wet_scaling_collapse_is_measured`, at phi = 0.03, 0.06, 0.09.
-const WET_SCALED_SPREAD: [f64; 3] = [0.0287, 0.0262, 0.0234];
+const WET_SCALED_SPREAD: [f64; 3] = [0.0287, 0.0231, 0.0159];
 /// ... and of `E/N` without the factor.
-const WET_RAW_SPREAD: [f64; 3] = [0.0697, 0.0716, 0.0785];
-/// The factor narrows the spread at least this much at each phi (measured 2.4, 2.7, 3.4;
-/// with held merges tried again, `SweepParams::retry_force_factor` = 2: 2.4, 3.4, 5.3; dry
+const WET_RAW_SPREAD: [f64; 3] = [0.0703, 0.0778, 0.0842];
+/// The factor narrows the spread at least this much at each phi (measured 2.4, 3.4, 5.3
+/// with held merges tried again, the default since December 2026; 2.4, 2.7, 3.4 before; dry
 /// at 400 bubbles: 2.8).
 const WET_MIN_REDUCTION: f64 = 2.0;
 
@@ -487,8 +487,8 @@ const WET_MIN_REDUCTION: f64 = 2.0;
 /// with sweeps through the wet topological changes: three 40-bubble foams (hexagons 4 x 4,
 /// p = 0; Poisson cells, p = 0.032; lognormal 1.0, p = 0.094) at theta = 6.26 deg swept from
 /// 0.001 to 0.09 (`harness::wet_report::wet_collapse`, which the report runs at 100 bubbles
-/// with five foams, p up to 0.14). Measured here: spreads of E/N 0.0697, 0.0716, 0.0785 at
-/// 0.03, 0.06, 0.09 become 0.0287, 0.0262, 0.0234 with the factor: it works at phi > 0 about
+/// with five foams, p up to 0.14). Measured here: spreads of E/N 0.0703, 0.0778, 0.0842 at
+/// 0.03, 0.06, 0.09 become 0.0287, 0.0231, 0.0159 with the factor: it works at phi > 0 about
 /// as well as dry, and better as phi grows; what is left is mostly the hexagons sitting ~3 %
 /// below the disordered foams (as dry). Pinned: each spread within `SPREAD_TOL` (the dry
 /// gate's band) of its measured value, and the reduction at least `WET_MIN_REDUCTION`. The
@@ -499,9 +499,10 @@ const WET_MIN_REDUCTION: f64 = 2.0;
 /// 0.09 by 0.0003 and 0.0085 (from 0.0785, 0.0234) and the scaled one at 0.06 by 0.0010 (from
 /// 0.0262): the lognormal foam's events between 0.06 and 0.09 changed; dropping the local
 /// solves' empty floors and warm-starting the floors' multipliers (December 2026) moved
-/// those three back to 0.0785, 0.0234 and 0.0262. (Trying held merges again as their films
-/// press harder, `retry_force_factor` = 2, not the default, gives 0.0703, 0.0778, 0.0842 and
-/// 0.0287, 0.0231, 0.0159.)
+/// those three back to 0.0785, 0.0234 and 0.0262; trying held merges again as their films
+/// press harder (`retry_force_factor` = 2, the default since December 2026) moved the raw
+/// spreads from 0.0697, 0.0716, 0.0785 and the scaled ones at 0.06 and 0.09 from 0.0262,
+/// 0.0234 to the values pinned now.
 #[test]
 fn wet_scaling_collapse_is_measured() {
     faer::set_global_parallelism(faer::Par::Seq);

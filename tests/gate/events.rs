@@ -392,8 +392,9 @@ fn perturbed_lattice_cracks_above_phi0() {
 /// solver's blocked film steps; theta = 15.9 deg to 0.15 merges and splits throughout, and
 /// its rows parted from 0.041 on when the bisection stopped locating known holds and the
 /// solver began to hold collapsing films before its step. With held merges tried again,
-/// `SweepParams::retry_force_factor` = 2, not the default, the rows part at 0.048 (6.26
-/// deg) and 0.025 (15.9 deg), where a retried merge stands.)
+/// `SweepParams::retry_force_factor` = 2, the default since December 2026, the rows parted
+/// at 0.048 (6.26 deg) and 0.025 (15.9 deg), where a retried merge stands, and the holds
+/// column from 0.003.)
 #[test]
 fn disordered_sweep_snapshot() {
     faer::set_global_parallelism(faer::Par::Seq);
@@ -584,9 +585,9 @@ fn checked_sweep_with(
 /// checked as in [`checked_sweep`].
 #[test]
 fn held_merges_are_tried_again_at_theta_0() {
-    let without = SweepParams { phi_start: 0.001, phi_end: 0.06, ..SweepParams::default() };
-    assert_eq!(without.retry_force_factor, f64::INFINITY, "off by default");
-    let base = SweepParams { retry_force_factor: sweep::RETRY_FORCE_FACTOR, ..without.clone() };
+    let base = SweepParams { phi_start: 0.001, phi_end: 0.06, ..SweepParams::default() };
+    assert_eq!(base.retry_force_factor, sweep::RETRY_FORCE_FACTOR, "on by default");
+    let without = SweepParams { retry_force_factor: f64::INFINITY, ..base.clone() };
     let [(rows_r, net_r), (rows_n, net_n)] = std::thread::scope(|s| {
         [&base, &without]
             .map(|p| {
@@ -751,22 +752,26 @@ fn disordered_trends() {
 /// (gamma = 0.503 and 0.52; theta = 2.56 deg takes over 10 minutes at this size, so the
 /// 100-bubble test above keeps it). The two sweeps run in parallel. Measured (prof run of the
 /// same foam, one run; about 280 s and 66 s sharing 2 cores; in brackets, with the local
-/// solves' empty floors dropped and the floors' multipliers warm-started, December 2026):
+/// solves' empty floors dropped and the floors' multipliers warm-started, December 2026; in
+/// braces, with held merges tried again by default, `RETRY_FORCE_FACTOR` = 2, December 2026):
 /// * `A_pb^max/<A_pb>_pred` grows exponentially over 0.03-0.25: fitted rates of `ln`
-///   6.47 (r^2 0.76) and 12.73 (r^2 0.91) (7.24, r^2 0.62, and 14.01, r^2 0.94). Pinned: each rate within `RATE_BAND` (25 %) of
+///   6.47 (r^2 0.76) and 12.73 (r^2 0.91) (7.24, r^2 0.62, and 14.01, r^2 0.94) {8.16, r^2
+///   0.880, and 14.60, r^2 0.935}. Pinned: each rate within `RATE_BAND` (25 %) of
 ///   its measured value (a regression band: a change of the events that moves the largest
 ///   border's growth by more trips it), with r^2 at least `MIN_R2` = 0.5.
-/// * `<A_pb>/<A_pb>_pred` at the end is 1.558 and 1.271 (1.519 and 1.277): larger at the
+/// * `<A_pb>/<A_pb>_pred` at the end is 1.558 and 1.271 (1.519 and 1.277) {1.500 and 1.277}:
+///   larger at the
 ///   smaller angle by at least `MEAN_GAP` = 0.2. (The floors' fix alone, without the warm
 ///   start, gave 1.474 and 1.277, a gap of 0.197: this margin follows the event path.)
 /// * `E/N` falls and flattens: slopes -0.587 and -0.515 (-0.591, -0.599) over 0.03-0.08,
-///   -0.092 and -0.068 (-0.018, -0.059) over the last 0.05; asserted: below `-FALL` = -0.3 first, and at most a quarter of that
+///   -0.092 and -0.068 (-0.018, -0.059) {-0.741, -0.579; then -0.0017, +0.0098} over the last
+///   0.05; asserted: below `-FALL` = -0.3 first, and at most a quarter of that
 ///   in size at the end.
 #[test]
 fn disordered_trends_at_300_bubbles() {
     const RATE_BAND: f64 = 0.25;
     const MIN_R2: f64 = 0.5;
-    const MEASURED_RATE: [f64; 2] = [6.47, 12.73];
+    const MEASURED_RATE: [f64; 2] = [8.16, 14.60];
     let gammas = [0.503f64, 0.52];
     let runs: Vec<Vec<sweep::SweepRow>> = std::thread::scope(|s| {
         let handles: Vec<_> = gammas
