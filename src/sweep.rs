@@ -75,6 +75,20 @@ fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -> so
 /// Force tolerance of a sweep's solves (relative to `E / N`, see [`SweepParams::default`]).
 pub const SWEEP_TOLERANCE: Real = 1e-10;
 
+/// Iteration cap of a sweep's whole-foam solves (a single solve's default is 200). Where the
+/// quasi-static path meets a fold (the state it follows ceases to exist), the foam snaps to
+/// a state some way off, and Newton with its line search walks there like a descent, for
+/// hundreds of steps. Measured on the report's 100-bubble foam at theta = 2.56 deg (held
+/// merges tried again): with 200 the sweep ended at phi = 0.13242 (`MaxIterations`, with and
+/// without its 24 holds; 2000 steps from there did not converge either); with 1000 its
+/// longest converged solves took 261-529 steps earlier on, a different path, and it
+/// completed to 0.25 (101 s).
+pub const SWEEP_MAX_ITERATIONS: usize = 1000;
+
+/// Iteration cap of the local solve after an event: it is only a start for the whole-foam
+/// solve, which follows whatever it ends with.
+pub const LOCAL_MAX_ITERATIONS: usize = 200;
+
 /// Sweep settings.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SweepParams {
@@ -171,6 +185,7 @@ impl Default for SweepParams {
             solver: SolverParams {
                 certify: false,
                 tolerance: SWEEP_TOLERANCE,
+                max_iterations: SWEEP_MAX_ITERATIONS,
                 ..SolverParams::default()
             },
             start_index: 0,
@@ -525,6 +540,7 @@ fn event_loop(
                 let lp = SolverParams {
                     free_vertices: Some(local_region(net, &seeds, ev.local_rings)),
                     certify: false,
+                    max_iterations: p.max_iterations.min(LOCAL_MAX_ITERATIONS),
                     ..with_holds(net, &p, lc, &[&candidates[..], &stood].concat())
                 };
                 let before = net.clone();
