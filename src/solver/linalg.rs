@@ -547,7 +547,6 @@ impl SymmetricSolver {
     ) -> Result<(Vec<Real>, SolveInfo), LinalgError> {
         let key = (pattern_hash(n, lower), n, lower.len());
         let hit = self.cached.iter().position(|c| (c.key, c.n, c.len) == key);
-        let fresh = hit.is_none();
         match hit {
             Some(0) => {}
             Some(i) => self.cached[..=i].rotate_right(1),
@@ -560,7 +559,8 @@ impl SymmetricSolver {
             }
         }
         let pattern = &self.cached[0];
-        if fresh || hit != Some(0) {
+        if hit != Some(0) {
+            // A pattern that is new or comes back: size the factor's storage for it.
             let par = faer::get_global_parallelism();
             let sym = &pattern.cholesky;
             // The storage of the last pattern is reused when large enough (after a T1 the
