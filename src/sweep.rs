@@ -577,13 +577,15 @@ fn event_loop(
                     *net = before;
                 }
             }
-            let mut sp = with_holds(net, &p, lc, &[&candidates[..], &stood].concat());
             // A border turned inside out on the way ends the solve only when a merge is being
             // tried (the mark of one with no valid outcome): elsewhere it is a Newton step's
             // overshoot that the next steps undo. Measured at theta = 0 on 40 and 60 bubbles:
             // the first solve at phi = 0.001 inverted a small border at its first step and
             // stopped the sweep there; without the stop it converges, valid, in 12 steps.
-            sp.border_inversion_stop = trying.is_some();
+            let sp = SolverParams {
+                border_inversion_stop: trying.is_some(),
+                ..with_holds(net, &p, lc, &[&candidates[..], &stood].concat())
+            };
             let rep = minimise(net, tensions, &sp);
             add_candidates(net, &rep.new_holds, &stood, &mut candidates);
             release_grown(net, lc);

@@ -69,13 +69,13 @@ impl PlacedArc {
     /// about 2000); measured at theta = 0 (100 bubbles, phi = 0.069): such a point 1.1e-6
     /// behind the film's end, on the bulge side of its chord line, read as a crossing.
     fn contains_circle_point(&self, q: &Vec2) -> bool {
-        let t = (q - self.a).dot(&self.c) / self.c.norm_squared();
-        let over_chord = (0.0..=1.0).contains(&t);
+        let over_chord =
+            || (0.0..=1.0).contains(&((q - self.a).dot(&self.c) / self.c.norm_squared()));
         if self.is_straight() {
-            return over_chord;
+            return over_chord();
         }
         self.alpha.signum() * cross(&self.c, &(q - self.a)) >= 0.0
-            && (over_chord || self.alpha.abs() > std::f64::consts::FRAC_PI_2)
+            && (self.alpha.abs() > std::f64::consts::FRAC_PI_2 || over_chord())
     }
 
     /// Distance from point `q` to the arc.
@@ -320,8 +320,6 @@ mod tests {
         }
     }
 
-    /// Two minor arcs that do cross, away from their ends, are still seen (twice, in both
-    /// orders), and a major arc keeps its points beyond its chord.
     /// Through a shared vertex, the reflection gives the other meeting point that the general
     /// formula finds where it is well conditioned, and at a tangency the vertex itself.
     #[test]
@@ -353,6 +351,8 @@ mod tests {
         assert!(w.is_none_or(|w| (w - v).norm() < 1e-14), "{w:?}");
     }
 
+    /// Two minor arcs that do cross, away from their ends, are still seen (twice, in both
+    /// orders), and a major arc keeps its points beyond its chord.
     #[test]
     fn crossings_of_minor_and_major_arcs_are_found() {
         let p = PlacedArc { a: Vec2::new(0.0, 0.0), c: Vec2::new(2.0, 0.0), alpha: 0.3 };

@@ -145,50 +145,30 @@ fn find_crossings(net: &Network, defects: &mut Vec<Defect>, max_report: usize) {
             };
             let cond = Real::EPSILON.sqrt() * radius(&p).max(radius(&q));
             let tol = (SHARED_VERTEX_RTOL * l_min).max(cond.min(SHARED_VERTEX_MAX_RTOL * l_min));
-            let ends = [p.a, p.end()];
             let qends = [q.a, q.end()];
             let could_share = shared(e1, e2);
-            // Arcs through a shared vertex: their only other meeting point, computed from the
-            // vertex (well conditioned where the two are tangent, as at a theta = 0 cusp).
-            // Measured at theta = 0 (100 bubbles, phi = 0.158): the two sides of a cusp met,
-            // by the general formula, 5.8e-7 from their vertex, outside its radius of 4.8e-7.
-            if could_share {
-                let common: Vec<Vec2> = ends
-                    .iter()
-                    .filter(|a| qends.iter().any(|b| (*a - b).norm() <= tol))
-                    .copied()
-                    .collect();
-                if common.len() == 2 {
-                    continue;
+            // The ends of `p` at an end of `q` (within `tol`), for arcs that may share a vertex.
+            let mut common = [p.a, p.end()]
+                .into_iter()
+                .filter(|a| could_share && qends.iter().any(|b| (a - b).norm() <= tol));
+            let crossing = match (common.next(), common.next()) {
+                // Two circles through both ends meet nowhere else.
+                (Some(_), Some(_)) => None,
+                // Arcs through a shared vertex: their only other meeting point, computed from
+                // the vertex (well conditioned where the two are tangent, as at a theta = 0
+                // cusp). Measured at theta = 0 (100 bubbles, phi = 0.158): the two sides of a
+                // cusp met, by the general formula, 5.8e-7 from their vertex, outside its
+                // radius of 4.8e-7.
+                (Some(v), None) => crate::geometry::intersect::second_intersection(&p, &q, v)
+                    .filter(|x| (x - v).norm() > SHARED_VERTEX_RTOL * l_min),
+                (None, _) => intersections(&p, &q).into_iter().next(),
+            };
+            if let Some(x) = crossing {
+                if defects.len() < max_report {
+                    defects
+                        .push(Defect::Crossing { edges: [e1 as u32, e2 as u32], at: [x.x, x.y] });
                 }
-                if let [v] = common[..] {
-                    let w = crate::geometry::intersect::second_intersection(&p, &q, v);
-                    if let Some(x) = w.filter(|x| (x - v).norm() > SHARED_VERTEX_RTOL * l_min) {
-                        if defects.len() < max_report {
-                            defects.push(Defect::Crossing {
-                                edges: [e1 as u32, e2 as u32],
-                                at: [x.x, x.y],
-                            });
-                        }
-                        return;
-                    }
-                    continue;
-                }
-            }
-            for x in intersections(&p, &q) {
-                let near_shared = could_share
-                    && ends.iter().any(|a| {
-                        qends.iter().any(|b| (a - b).norm() <= tol && (x - a).norm() <= tol)
-                    });
-                if !near_shared {
-                    if defects.len() < max_report {
-                        defects.push(Defect::Crossing {
-                            edges: [e1 as u32, e2 as u32],
-                            at: [x.x, x.y],
-                        });
-                    }
-                    return;
-                }
+                return;
             }
         }
     };
