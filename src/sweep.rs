@@ -894,11 +894,18 @@ fn hold(net: &mut Network, events: &mut EventCounts, key: [u32; 2], force: Real)
     }
 }
 
-/// The held pairs whose films press on their floors at least `factor` times
-/// as hard as at their last merge trial (and more than `force_tol`), in the order they were
-/// held: their merges are due to be tried again.
+/// The held pairs whose films press on their floors at least `factor` times as hard as at
+/// their last merge trial, in the order they were held: their merges are due to be tried
+/// again.
+///
+/// A pair held with no force known (its film was not at its floor when its merge was tried,
+/// or the state was saved before forces were kept: a force below `force_tol`) is not retried
+/// at once: the force it presses with now becomes its baseline. That is the force the floor
+/// would have had at the trial (the film is pushed up to the floor from where it was tried).
+/// Measured on 1500 bubbles (theta = 6.26 deg) from a state saved at phi = 0.03 without
+/// forces: retrying such pairs as soon as they pressed made 394 holds in the first step.
 fn holds_to_retry(
-    net: &Network,
+    net: &mut Network,
     rep: &solver::SolveReport,
     factor: Real,
     force_tol: Real,
@@ -906,14 +913,21 @@ fn holds_to_retry(
     if !factor.is_finite() {
         return Vec::new();
     }
-    net.held_films
-        .iter()
-        .copied()
-        .filter(|&key| {
-            let before = net.hold_forces.iter().find(|(k, _)| *k == key).map_or(0.0, |(_, f)| *f);
-            floor_force(net, rep, key).is_some_and(|f| f >= factor * before.max(force_tol))
-        })
-        .collect()
+    let mut retry = Vec::new();
+    for i in 0..net.held_films.len() {
+        let key = net.held_films[i];
+        let Some(now) = floor_force(net, rep, key) else { continue };
+        match net.hold_forces.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, before)) if *before >= force_tol => {
+                if now >= factor * *before {
+                    retry.push(key);
+                }
+            }
+            Some((_, before)) => *before = now,
+            None => net.hold_forces.push((key, now)),
+        }
+    }
+    retry
 }
 
 /// Undo the merge being tried although it stood (a holds-only attempt: see [`event_loop`])
@@ -1086,6 +1100,7 @@ fn advance(
                     ev.known_holds.push(*key);
                 }
             }
+            remember_failed_retries(net, &trial);
         } else {
             let (clean, report) = solve_clean(
                 &mut trial,
@@ -1146,6 +1161,24 @@ fn advance(
     let report = minimise(net, tensions, &params.solver);
     let error = Some(TopologyError::TooMany { max: ev.max_events });
     EventSolve { report, events: total, error, event_due: false }
+}
+
+/// Give the pairs that `net` holds the larger force `trial` recorded for them: a held pair
+/// whose merge the trial at a step's end tried again, and which failed there, is then not
+/// tried again at the step's earlier events, where it presses less (the trial itself is
+/// discarded when the step is bisected). Measured on 1500 bubbles (theta = 6.26 deg, the
+/// step to phi = 0.017): without this, 212 merge trials and 109 holds in 47.6 s, such pairs
+/// being tried again at each located event of the step.
+fn remember_failed_retries(net: &mut Network, trial: &Network) {
+    for (key, f) in &trial.hold_forces {
+        if !net.held_films.contains(key) || !trial.held_films.contains(key) {
+            continue;
+        }
+        match net.hold_forces.iter_mut().find(|(k, _)| k == key) {
+            Some((_, force)) => *force = force.max(*f),
+            None => net.hold_forces.push((*key, *f)),
+        }
+    }
 }
 
 /// Run a sweep on `net` (already solved at or below `phi_start`), calling `on_row` after
