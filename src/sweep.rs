@@ -85,6 +85,15 @@ pub const SWEEP_TOLERANCE: Real = 1e-10;
 /// completed to 0.25 (101 s).
 pub const SWEEP_MAX_ITERATIONS: usize = 1000;
 
+/// Iteration cap of the solves that bisect a step to locate its event. A solve there that
+/// needs more has crossed a fold between the bracket's ends (the state it starts from has
+/// ceased to exist) and counts as unclean: the bracket closes on the fold, and the located
+/// event's solve, with the full [`SWEEP_MAX_ITERATIONS`], follows the snap from there.
+/// Measured on the report's 100-bubble foam at theta = 0 (0.001 to 0.08): of 482 bisection
+/// solves, 456 converged, 443 of them within 5 steps and 13 in 466-894; the 26 others ran to
+/// the cap of 1000 (5 s each), and the step to 0.077 took 118 s.
+pub const BISECTION_MAX_ITERATIONS: usize = 200;
+
 /// Iteration cap of the local solve after an event: it is only a start for the whole-foam
 /// solve, which follows whatever it ends with.
 pub const LOCAL_MAX_ITERATIONS: usize = 200;
@@ -1119,12 +1128,16 @@ fn advance(
         // Halve down to `step / 2^event_bisections` (not a count of halvings: a step's later
         // events start from a narrower bracket, the rest of the step).
         let width = params.step / Real::from(1u32 << params.event_bisections.min(30));
+        let bisect = SolverParams {
+            max_iterations: params.solver.max_iterations.min(BISECTION_MAX_ITERATIONS),
+            ..params.solver.clone()
+        };
         while hi - phi_lo > width * (1.0 + 1e-9) {
             let mid = 0.5 * (phi_lo + hi);
             let mut t = net.clone();
             set_liquid_fraction(&mut t, mid);
             let gap = ev.split_gap_factor * lc;
-            if solve_clean(&mut t, tensions, &params.solver, lc, gap, &ev.known_holds).0 {
+            if solve_clean(&mut t, tensions, &bisect, lc, gap, &ev.known_holds).0 {
                 *net = t;
                 phi_lo = mid;
             } else {
