@@ -1003,6 +1003,44 @@ pub fn minimise_with(
         if !accepted {
             z.copy_from_slice(&z0);
             dofs.scatter(&z, net);
+            // Contacts whose multipliers say the arcs want to open may be what blocks every
+            // step (the review above comes only at convergence or after a stall of
+            // STALL_WINDOW iterations): release those tangencies, each at most REHOLD_LIMIT
+            // times, and go on. Measured on the report's 100-bubble foam at theta = 0 (0.001
+            // to 0.25), where most merge trials ended in a failed line search: E/N falls to
+            // 1.754574 at 0.164 and rises by 7.2e-4 to 0.204, against 1.756780 at 0.159 and
+            // 5.0e-3 to 0.25 before; the sweep then stops at 0.204, where no equilibrium is
+            // found next to the converged state. At 2.56 and 6.26 deg the sweeps end within
+            // 2e-6 and exactly at the E/N of before.
+            let open: Vec<bool> = p[m..]
+                .iter()
+                .zip(&contacts)
+                .map(|(&l, c)| {
+                    l < -force_tol
+                        && matches!(c, Contact::Tangency { .. })
+                        && released.get(&contact_key(c)).is_none_or(|&n| n < REHOLD_LIMIT)
+                })
+                .collect();
+            if open.iter().any(|o| *o) {
+                last_release = report.iterations;
+                last_change = report.iterations;
+                let mut q = p[..m].to_vec();
+                let mut kept = Vec::new();
+                for (k, c) in contacts.clone().iter().enumerate() {
+                    if open[k] {
+                        *released.entry(contact_key(c)).or_insert(0) += 1;
+                        c.open(net, RELEASE_KICK);
+                    } else {
+                        kept.push(*c);
+                        q.push(p[m + k]);
+                    }
+                }
+                contacts = kept;
+                p = q;
+                z = dofs.gather(net);
+                asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
+                continue;
+            }
             report.termination = Termination::LineSearchFailed { step: t };
             break;
         }
