@@ -1179,9 +1179,10 @@ fn advance(
 /// Give the pairs that `net` holds the larger force `trial` recorded for them: a held pair
 /// whose merge the trial at a step's end tried again, and which failed there, is then not
 /// tried again at the step's earlier events, where it presses less (the trial itself is
-/// discarded when the step is bisected). Measured on 1500 bubbles (theta = 6.26 deg, the
-/// step to phi = 0.017): without this, 212 merge trials and 109 holds in 47.6 s, such pairs
-/// being tried again at each located event of the step.
+/// discarded when the step is bisected). Measured on 1500 bubbles (theta = 6.26 deg) from
+/// a state saved at phi = 0.016: the step to 0.017 made 63 holds in 24.3 s without this, such
+/// pairs being tried again at each located event of the step, and 16 in 16.9 s with it, the
+/// same E/N to the last digit.
 fn remember_failed_retries(net: &mut Network, trial: &Network) {
     for (key, f) in &trial.hold_forces {
         if !net.held_films.contains(key) || !trial.held_films.contains(key) {

@@ -1008,7 +1008,7 @@ pub fn minimise_with(
             // STALL_WINDOW iterations): release those tangencies, each at most REHOLD_LIMIT
             // times, and go on. Measured on the report's 100-bubble foam at theta = 0 (0.001
             // to 0.25), where most merge trials ended in a failed line search: E/N falls to
-            // 1.754574 at 0.164 and rises by 7.2e-4 to 0.204, against 1.756780 at 0.159 and
+            // 1.754574 at 0.164 and rises by 6.8e-4 to 0.203, against 1.756780 at 0.159 and
             // 5.0e-3 to 0.25 before; the sweep then stops at 0.204, where no equilibrium is
             // found next to the converged state. At 2.56 and 6.26 deg the sweeps end within
             // 2e-6 and exactly at the E/N of before.

@@ -395,7 +395,8 @@ fn perturbed_lattice_cracks_above_phi0() {
 /// `SweepParams::retry_force_factor` = 2, the default since December 2026, the rows parted
 /// at 0.048 (6.26 deg) and 0.025 (15.9 deg), where a retried merge stands, and the holds
 /// column from 0.003. When a retry that failed at a step's end was remembered through the
-/// step's bisection, only the holds column changed, at 9 steps, each with fewer holds.)
+/// step's bisection, only the holds column changed, at 9 steps: 56 holds there became 41,
+/// fewer at 8 of them and one more at 0.046.)
 #[test]
 fn disordered_sweep_snapshot() {
     faer::set_global_parallelism(faer::Par::Seq);
