@@ -75,6 +75,33 @@ fn contact_key(c: &Contact) -> (u32, u32) {
     }
 }
 
+/// Release the contacts marked in `open` (counted in `released`): each is dropped with its
+/// multiplier (`p[m + k]`) and its pair opened by [`RELEASE_KICK`]: at the contact the energy
+/// is nearly flat along the opening mode (an inflection at small theta), so Newton from there
+/// is poor.
+fn release_contacts(
+    net: &mut Network,
+    contacts: &mut Vec<Contact>,
+    p: &mut Vec<Real>,
+    m: usize,
+    open: &[bool],
+    released: &mut std::collections::BTreeMap<(u32, u32), usize>,
+) {
+    let mut kept_p = p[..m].to_vec();
+    let mut kept = Vec::new();
+    for (k, c) in contacts.iter().enumerate() {
+        if open[k] {
+            *released.entry(contact_key(c)).or_insert(0) += 1;
+            c.open(net, RELEASE_KICK);
+        } else {
+            kept.push(*c);
+            kept_p.push(p[m + k]);
+        }
+    }
+    *contacts = kept;
+    *p = kept_p;
+}
+
 /// Opening given to a released contact, radians.
 const RELEASE_KICK: Real = 1e-2;
 /// An accepted step shorter than this fraction of the guarded step marks the Newton model as
@@ -754,11 +781,6 @@ pub fn minimise_with(
                             && released.get(&contact_key(c)).is_some_and(|&n| n >= REHOLD_LIMIT))
                 })
                 .collect();
-            for (k, c) in contacts.iter().enumerate() {
-                if !keep[k] {
-                    *released.entry(contact_key(c)).or_insert(0) += 1;
-                }
-            }
             if keep.iter().all(|k| *k) {
                 if converged_on_set {
                     report.termination = Termination::Converged;
@@ -767,21 +789,8 @@ pub fn minimise_with(
             } else {
                 last_release = report.iterations;
                 last_change = report.iterations;
-                let mut q = p[..m].to_vec();
-                let mut kept = Vec::new();
-                for (k, c) in contacts.clone().iter().enumerate() {
-                    if keep[k] {
-                        kept.push(*c);
-                        q.push(p[m + k]);
-                    } else {
-                        // Open the released pair a little: at the contact the energy is nearly
-                        // flat along the opening mode (an inflection at small theta), so Newton
-                        // from there is poor.
-                        c.open(net, RELEASE_KICK);
-                    }
-                }
-                contacts = kept;
-                p = q;
+                let open: Vec<bool> = keep.iter().map(|k| !k).collect();
+                release_contacts(net, &mut contacts, &mut p, m, &open, &mut released);
                 z = dofs.gather(net);
                 asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
                 continue;
@@ -1024,19 +1033,7 @@ pub fn minimise_with(
             if open.iter().any(|o| *o) {
                 last_release = report.iterations;
                 last_change = report.iterations;
-                let mut q = p[..m].to_vec();
-                let mut kept = Vec::new();
-                for (k, c) in contacts.clone().iter().enumerate() {
-                    if open[k] {
-                        *released.entry(contact_key(c)).or_insert(0) += 1;
-                        c.open(net, RELEASE_KICK);
-                    } else {
-                        kept.push(*c);
-                        q.push(p[m + k]);
-                    }
-                }
-                contacts = kept;
-                p = q;
+                release_contacts(net, &mut contacts, &mut p, m, &open, &mut released);
                 z = dofs.gather(net);
                 asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
                 continue;
