@@ -897,10 +897,7 @@ fn floor_force(net: &Network, rep: &solver::SolveReport, key: [u32; 2]) -> Optio
 fn hold(net: &mut Network, events: &mut EventCounts, key: [u32; 2], force: Real) {
     net.held_films.push(key);
     events.holds += 1;
-    match net.hold_forces.iter_mut().find(|(k, _)| *k == key) {
-        Some((_, f)) => *f = force,
-        None => net.hold_forces.push((key, force)),
-    }
+    net.update_hold_force(key, |_| force);
 }
 
 /// The held pairs whose films press on their floors at least `factor` times as hard as at
@@ -926,15 +923,15 @@ fn holds_to_retry(
     for i in 0..net.held_films.len() {
         let key = net.held_films[i];
         let Some(now) = floor_force(net, rep, key) else { continue };
-        match net.hold_forces.iter_mut().find(|(k, _)| *k == key) {
-            Some((_, before)) if *before >= force_tol => {
-                if now >= factor * *before {
+        net.update_hold_force(key, |before| match before {
+            Some(b) if b >= force_tol => {
+                if now >= factor * b {
                     retry.push(key);
                 }
+                b
             }
-            Some((_, before)) => *before = now,
-            None => net.hold_forces.push((key, now)),
-        }
+            _ => now,
+        });
     }
     retry
 }
@@ -1077,6 +1074,10 @@ fn advance(
     let lc = params.critical_length;
     let mut total = EventCounts::default();
     let mut phi_lo = liquid_fraction(net);
+    let bisect = SolverParams {
+        max_iterations: params.solver.max_iterations.min(BISECTION_MAX_ITERATIONS),
+        ..params.solver.clone()
+    };
     if !params.locate_events {
         // Events at the end of the step; a step that does not end clean is bisected.
         let mut trial = net.clone();
@@ -1128,10 +1129,6 @@ fn advance(
         // Halve down to `step / 2^event_bisections` (not a count of halvings: a step's later
         // events start from a narrower bracket, the rest of the step).
         let width = params.step / Real::from(1u32 << params.event_bisections.min(30));
-        let bisect = SolverParams {
-            max_iterations: params.solver.max_iterations.min(BISECTION_MAX_ITERATIONS),
-            ..params.solver.clone()
-        };
         while hi - phi_lo > width * (1.0 + 1e-9) {
             let mid = 0.5 * (phi_lo + hi);
             let mut t = net.clone();
@@ -1184,13 +1181,9 @@ fn advance(
 /// pairs being tried again at each located event of the step, and 16 in 16.9 s with it, the
 /// same E/N to the last digit.
 fn remember_failed_retries(net: &mut Network, trial: &Network) {
-    for (key, f) in &trial.hold_forces {
-        if !net.held_films.contains(key) || !trial.held_films.contains(key) {
-            continue;
-        }
-        match net.hold_forces.iter_mut().find(|(k, _)| k == key) {
-            Some((_, force)) => *force = force.max(*f),
-            None => net.hold_forces.push((*key, *f)),
+    for &(key, f) in &trial.hold_forces {
+        if net.held_films.contains(&key) && trial.held_films.contains(&key) {
+            net.update_hold_force(key, |old| old.map_or(f, |o| o.max(f)));
         }
     }
 }

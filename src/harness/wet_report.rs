@@ -298,8 +298,10 @@ fn row_at(rows: &[SweepRow], phi: Real) -> Option<&SweepRow> {
 /// The solves converge `E/N` to ~1e-10 (relative force tolerance 1e-10), and a split at
 /// theta = 0 replaces two touching sides of tension `gamma = 1/2` by a film of tension 1:
 /// no energy at first order. Measured on the report's 100 bubbles: the held films made
-/// E/N rise by 2.2e-2 without retries (1.7687 at 0.079 to 1.7908 at 0.157) and by 5.7e-3
-/// with them (from its lowest, 1.75578 at 0.141).
+/// E/N rise by 2.2e-2 without retries (1.7687 at 0.079 to 1.7908 at 0.157), by 5.7e-3
+/// with them (from its lowest, 1.75578 at 0.141), and by 6.8e-4 once a failed line search
+/// released the contacts that want to open (from 1.754574 at 0.164; the sweep stops at
+/// 0.204).
 pub const THETA0_ENERGY_RISE_TOL: Real = 1e-6;
 
 /// The largest rise of `E/N` along `rows`: the largest `E_k - min_(j <= k) E_j` (0 if it

@@ -132,9 +132,10 @@ pub struct Network {
     #[serde(default)]
     pub held_films: Vec<[u32; 2]>,
     /// How hard each held film pressed on its floor when its merge was last tried
-    /// (the floor's multiplier; pairs not listed count as 0): with
+    /// (the floor's multiplier; a pair not listed has no known force, and takes the force it
+    /// presses with next as its baseline): with
     /// [`crate::sweep::SweepParams::retry_force_factor`] the merge is tried again once the
-    /// film presses that many times as hard.
+    /// film presses that many times as hard. See [`Network::update_hold_force`].
     #[serde(default)]
     pub hold_forces: Vec<([u32; 2], Real)>,
 }
@@ -467,6 +468,15 @@ impl Network {
 }
 
 impl Network {
+    /// Set the recorded force of the held pair `key` to `f(old)` (`old` none when the pair
+    /// has no entry in [`Network::hold_forces`]; a new entry goes at the end).
+    pub fn update_hold_force(&mut self, key: [u32; 2], f: impl FnOnce(Option<Real>) -> Real) {
+        match self.hold_forces.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, force)) => *force = f(Some(*force)),
+            None => self.hold_forces.push((key, f(None))),
+        }
+    }
+
     /// Renumber the faces so that all bubbles come first (in their present order), then the
     /// borders. Events then add and remove only borders at the end, and bubble ids (and
     /// constraint rows) stay fixed through any sequence of events.
