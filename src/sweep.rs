@@ -52,6 +52,19 @@
 //! solve, and a merge with no valid outcome is undone and held. Measured on a 100-bubble
 //! decorated foam (theta = 6.26 deg, seed 1): merging mid-solve, at the first stop, stopped
 //! the sweep at phi = 0.027; one at a time it runs from 0.026 to 0.25 (200 to 130 borders).
+//!
+//! **The wet T1.** A merge makes a four-sided border A, C, B, D (A and B the bubbles of the
+//! film). Where the foam wants a T1, that border's C and D sides come together and cross,
+//! and the border goes on through zero area: its local solve stops at
+//! [`Termination::BorderInverted`]. The solve is then run again from the merge, one Newton
+//! step short, and if two sides of that border other than A's and B's cross there, the
+//! border is split across them ([`crate::network::split::wet_split`]): a film C | D, two
+//! three-sided borders (a merge and a split in the counts). If only A's and B's cross, the
+//! film comes back and is held, as before. Measured on 1500 bubbles (theta = 6.26 deg, the
+//! two steps 0.015 -> 0.017 from a state saved at 0.015 with 150 films held): before this,
+//! 109 of 111 merge trials ended inverted and every one was held (retried as it pressed
+//! harder, failing the same way); now 139 trials found C's and D's sides crossed, 46 T1s
+//! stood, and E/N at 0.017 is 1.792422 against 1.797710.
 
 use crate::energy::Tensions;
 use crate::math::Real;
@@ -578,6 +591,49 @@ fn event_loop(
                             | Termination::LineSearchFailed { .. }
                     )
                 {
+                    if let Termination::BorderInverted { face, .. } = local.termination {
+                        // The merged border went through zero area: its other two sides
+                        // crossed on the way (a T1: split there), or its first two (no
+                        // valid merge: held below).
+                        let key = trying.as_ref().expect("checked").key;
+                        let (at, crossing) =
+                            before_inversion(&before, tensions, &lp, local.iterations, face);
+                        if let Some(c) = crossing.iter().find(|c| pair_of_sides(&at, c) != key) {
+                            if trace {
+                                eprintln!(
+                                    "bubbles {key:?}: the merged border's sides {:?} crossed before it inverted",
+                                    pair_of_sides(&at, c)
+                                );
+                            }
+                            if holds_only {
+                                let t = trying.take().expect("checked");
+                                resume = Some(set_aside(
+                                    net,
+                                    &mut events,
+                                    &mut candidates,
+                                    &mut stood,
+                                    t,
+                                ));
+                                continue;
+                            }
+                            *net = at;
+                            let bubble_before = net.bubble_areas();
+                            if let Ok(sp) = split::wet_split(net, c, ev.split_film_factor * lc) {
+                                around = Some(vec![
+                                    sp.bubbles[0],
+                                    sp.bubbles[1],
+                                    sp.borders[0],
+                                    sp.borders[1],
+                                ]);
+                                events.splits += 1;
+                                if let Err(e) = after_event(net, &bubble_before, &mut events, trace)
+                                {
+                                    return done(local, events, Some(e));
+                                }
+                                continue;
+                            }
+                        }
+                    }
                     let t = trying.take().expect("checked");
                     let why = "the local solve failed";
                     resume = Some(undo_merge(net, &mut events, &mut candidates, t, trace, why));
@@ -934,6 +990,33 @@ fn holds_to_retry(
         });
     }
     retry
+}
+
+/// The state of a local solve from `before` with params `lp` one Newton step before it
+/// inverted border `face` at its iteration `iterations` (the solve again, stopped there),
+/// and the pairs of that border's sides that cross there, nearest first.
+fn before_inversion(
+    before: &Network,
+    tensions: &Tensions,
+    lp: &SolverParams,
+    iterations: usize,
+    face: u32,
+) -> (Network, Vec<split::SideContact>) {
+    let mut at = before.clone();
+    let again = SolverParams { max_iterations: iterations.saturating_sub(1), ..lp.clone() };
+    minimise(&mut at, tensions, &again);
+    let crossing = split::side_contacts(&at, Real::MIN_POSITIVE)
+        .into_iter()
+        .filter(|c| c.border.0 == face)
+        .collect();
+    (at, crossing)
+}
+
+/// The bubble pair on the far sides of the two border sides of `c`.
+fn pair_of_sides(net: &Network, c: &split::SideContact) -> [u32; 2] {
+    let a = net.face(c.sides[0].twin()).0;
+    let b = net.face(c.sides[1].twin()).0;
+    [a.min(b), a.max(b)]
 }
 
 /// Undo the merge being tried although it stood (a holds-only attempt: see [`event_loop`])

@@ -475,12 +475,12 @@ fn hundredfold_areas_relax_to_a_certified_minimum() {
 
 /// Measured spreads `(max - min) / mean` of `(1 + p) E/N` in
 /// `wet_scaling_collapse_is_measured`, at phi = 0.03, 0.06, 0.09.
-const WET_SCALED_SPREAD: [f64; 3] = [0.0287, 0.0231, 0.0159];
+const WET_SCALED_SPREAD: [f64; 3] = [0.0125, 0.0098, 0.0061];
 /// ... and of `E/N` without the factor.
-const WET_RAW_SPREAD: [f64; 3] = [0.0703, 0.0778, 0.0842];
-/// The factor narrows the spread at least this much at each phi (measured 2.4, 3.4, 5.3
-/// with held merges tried again, the default since December 2026; 2.4, 2.7, 3.4 before; dry
-/// at 400 bubbles: 2.8).
+const WET_RAW_SPREAD: [f64; 3] = [0.0788, 0.0825, 0.0857];
+/// The factor narrows the spread at least this much at each phi (measured 6.3, 8.4, 14.0
+/// with the wet T1 of stop 11; 2.4, 3.4, 5.3 with held merges tried again, the default since
+/// December 2026; 2.4, 2.7, 3.4 before; dry at 400 bubbles: 2.8).
 const WET_MIN_REDUCTION: f64 = 2.0;
 
 /// The (1 + p) scaling at phi > 0, which the paper assumes without test (issue 3), measured
@@ -502,7 +502,11 @@ const WET_MIN_REDUCTION: f64 = 2.0;
 /// those three back to 0.0785, 0.0234 and 0.0262; trying held merges again as their films
 /// press harder (`retry_force_factor` = 2, the default since December 2026) moved the raw
 /// spreads from 0.0697, 0.0716, 0.0785 and the scaled ones at 0.06 and 0.09 from 0.0262,
-/// 0.0234 to the values pinned now.
+/// 0.0234 to 0.0703, 0.0778, 0.0842 and 0.0287, 0.0231, 0.0159; the wet T1 (a merged border
+/// whose other two sides cross before it turns inside out is split there, stop 11) moved
+/// them to the values pinned now: the raw spreads by up to 0.0085, and the scaled ones down
+/// to 0.0125, 0.0098, 0.0061 (2-3 times narrower: the foams no longer keep films held that
+/// wanted a T1).
 #[test]
 fn wet_scaling_collapse_is_measured() {
     faer::set_global_parallelism(faer::Par::Seq);

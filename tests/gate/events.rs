@@ -396,7 +396,10 @@ fn perturbed_lattice_cracks_above_phi0() {
 /// at 0.048 (6.26 deg) and 0.025 (15.9 deg), where a retried merge stands, and the holds
 /// column from 0.003. When a retry that failed at a step's end was remembered through the
 /// step's bisection, only the holds column changed, at 9 steps: 56 holds there became 41,
-/// fewer at 8 of them and one more at 0.046.)
+/// fewer at 8 of them and one more at 0.046. With the wet T1 of stop 11, a merged border
+/// split across its other sides where they cross before it turns inside out, the 6.26 deg
+/// rows part from 0.007 (a merge and a split in one step, the border count unchanged) and
+/// E/N is lower from there: 1.81239 against 1.81389 at 0.007.)
 #[test]
 fn disordered_sweep_snapshot() {
     faer::set_global_parallelism(faer::Par::Seq);
@@ -679,9 +682,12 @@ struct Trends {
 
 impl Trends {
     /// `E/N` falls (slope at most `-FALL` over 0.03-0.08) and flattens (the late slope at
-    /// most a quarter of that in size).
+    /// most a quarter of that in size). `FALL` was 0.3 until the wet T1 of stop 11, which
+    /// made the 100-bubble foam at 15.9 deg fall by -0.192 there (its T1s below 0.03 had been
+    /// held before: E/N at 0.03 is now 1.7961 against 1.8109); 0.15 is below every slope
+    /// measured since (-0.192 to -0.539).
     fn assert_energy_falls_and_flattens(&self, theta: f64) {
-        const FALL: f64 = 0.3;
+        const FALL: f64 = 0.15;
         let (first, last) = (self.early_slope, self.late_slope);
         assert!(first <= -FALL, "theta {theta}: E/N slope {first} over 0.03-0.08");
         assert!(last.abs() <= 0.25 * first.abs(), "theta {theta}: E/N slope {last} at the end");
@@ -724,8 +730,11 @@ fn trends(rows: &[sweep::SweepRow], late: (f64, f64)) -> Trends {
 /// * `A_pb^max/<A_pb>_pred` grows roughly exponentially over 0.03-0.25: the fitted rate of
 ///   `ln` is 5.95 (4.34) and 5.56 (5.56); asserted: at least `MIN_RATE` = 3.
 /// * `E/N` falls and flattens: slope -0.449 (-0.475) and -0.468 (-0.468) over 0.03-0.08,
-///   -0.041 (-0.025) and -0.035 (-0.035) over 0.20-0.25; asserted: below `-FALL` = -0.3
-///   first, and at most a quarter of that in size over the last 0.05.
+///   -0.041 (-0.025) and -0.035 (-0.035) over 0.20-0.25; asserted: below `-FALL` first, and
+///   at most a quarter of that in size over the last 0.05. With the wet T1 of stop 11: the
+///   means 1.709 and 1.290, the rates 10.54 and 13.95, the slopes -0.386 and -0.192 over
+///   0.03-0.08 and -0.0016 and +0.0059 at the end (at 15.9 deg the T1s below 0.03 lower E/N
+///   there from 1.8109 to 1.7961, and it then falls less).
 ///
 /// It was a 40-bubble foam, too small for these trends: there the late slope at 2.56 deg
 /// followed single avalanches (with the solver change above, 31 merges and 24 splits in the
@@ -758,22 +767,24 @@ fn disordered_trends() {
 /// braces, with held merges tried again by default, `RETRY_FORCE_FACTOR` = 2, December 2026):
 /// * `A_pb^max/<A_pb>_pred` grows exponentially over 0.03-0.25: fitted rates of `ln`
 ///   6.47 (r^2 0.76) and 12.73 (r^2 0.91) (7.24, r^2 0.62, and 14.01, r^2 0.94) {8.16, r^2
-///   0.880, and 14.60, r^2 0.935}. Pinned: each rate within `RATE_BAND` (25 %) of
+///   0.880, and 14.60, r^2 0.935} [11.06, r^2 0.875, and 15.90, r^2 0.945, with the wet T1 of
+///   stop 11]. Pinned: each rate within `RATE_BAND` (25 %) of
 ///   its measured value (a regression band: a change of the events that moves the largest
 ///   border's growth by more trips it), with r^2 at least `MIN_R2` = 0.5.
-/// * `<A_pb>/<A_pb>_pred` at the end is 1.558 and 1.271 (1.519 and 1.277) {1.500 and 1.277}:
+/// * `<A_pb>/<A_pb>_pred` at the end is 1.558 and 1.271 (1.519 and 1.277) {1.500 and 1.277}
+///   [1.463 and 1.230]:
 ///   larger at the
 ///   smaller angle by at least `MEAN_GAP` = 0.2. (The floors' fix alone, without the warm
 ///   start, gave 1.474 and 1.277, a gap of 0.197: this margin follows the event path.)
 /// * `E/N` falls and flattens: slopes -0.587 and -0.515 (-0.591, -0.599) over 0.03-0.08,
-///   -0.092 and -0.068 (-0.018, -0.059) {-0.741, -0.579; then -0.0017, +0.0098} over the last
-///   0.05; asserted: below `-FALL` = -0.3 first, and at most a quarter of that
-///   in size at the end.
+///   -0.092 and -0.068 (-0.018, -0.059) {-0.741, -0.579; then -0.0017, +0.0098} [-0.539,
+///   -0.307; then +0.0051, -0.0297] over the last 0.05; asserted: below `-FALL` first, and at
+///   most a quarter of that in size at the end.
 #[test]
 fn disordered_trends_at_300_bubbles() {
     const RATE_BAND: f64 = 0.25;
     const MIN_R2: f64 = 0.5;
-    const MEASURED_RATE: [f64; 2] = [8.16, 14.60];
+    const MEASURED_RATE: [f64; 2] = [11.06, 15.90];
     let gammas = [0.503f64, 0.52];
     let runs: Vec<Vec<sweep::SweepRow>> = std::thread::scope(|s| {
         let handles: Vec<_> = gammas
