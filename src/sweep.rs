@@ -56,9 +56,8 @@
 //! **The wet T1.** A merge makes a four-sided border A, C, B, D (A and B the bubbles of the
 //! film). Where the foam wants a T1, that border's C and D sides come together and cross,
 //! and the border goes on through zero area: its local solve stops at
-//! [`Termination::BorderInverted`]. The solve is then run again from the merge, one Newton
-//! step short, and if two sides of that border other than A's and B's cross there, the
-//! border is split across them ([`crate::network::split::wet_split`]): a film C | D, two
+//! [`Termination::BorderInverted`], which leaves the state of one Newton step before. If two
+//! sides of that border other than A's and B's cross there, the border is split across them ([`crate::network::split::wet_split`]): a film C | D, two
 //! three-sided borders (a merge and a split in the counts). If only A's and B's cross, the
 //! film comes back and is held, as before. Measured on 1500 bubbles (theta = 6.26 deg, the
 //! two steps 0.015 -> 0.017 from a state saved at 0.015 with 150 films held): before this,
@@ -596,13 +595,12 @@ fn event_loop(
                         // crossed on the way (a T1: split there), or its first two (no
                         // valid merge: held below).
                         let key = trying.as_ref().expect("checked").key;
-                        let (at, crossing) =
-                            before_inversion(&before, tensions, &lp, local.iterations, face);
-                        if let Some(c) = crossing.iter().find(|c| pair_of_sides(&at, c) != key) {
+                        let crossing = crossing_sides(net, face);
+                        if let Some(c) = crossing.iter().find(|c| pair_of_sides(net, c) != key) {
                             if trace {
                                 eprintln!(
                                     "bubbles {key:?}: the merged border's sides {:?} crossed before it inverted",
-                                    pair_of_sides(&at, c)
+                                    pair_of_sides(net, c)
                                 );
                             }
                             if holds_only {
@@ -616,7 +614,6 @@ fn event_loop(
                                 ));
                                 continue;
                             }
-                            *net = at;
                             let bubble_before = net.bubble_areas();
                             if let Ok(sp) = split::wet_split(net, c, ev.split_film_factor * lc) {
                                 around = Some(vec![
@@ -992,24 +989,12 @@ fn holds_to_retry(
     retry
 }
 
-/// The state of a local solve from `before` with params `lp` one Newton step before it
-/// inverted border `face` at its iteration `iterations` (the solve again, stopped there),
-/// and the pairs of that border's sides that cross there, nearest first.
-fn before_inversion(
-    before: &Network,
-    tensions: &Tensions,
-    lp: &SolverParams,
-    iterations: usize,
-    face: u32,
-) -> (Network, Vec<split::SideContact>) {
-    let mut at = before.clone();
-    let again = SolverParams { max_iterations: iterations.saturating_sub(1), ..lp.clone() };
-    minimise(&mut at, tensions, &again);
-    let crossing = split::side_contacts(&at, Real::MIN_POSITIVE)
+/// The pairs of sides of border `face` that cross, nearest first.
+fn crossing_sides(net: &Network, face: u32) -> Vec<split::SideContact> {
+    split::side_contacts(net, Real::MIN_POSITIVE)
         .into_iter()
         .filter(|c| c.border.0 == face)
-        .collect();
-    (at, crossing)
+        .collect()
 }
 
 /// The bubble pair on the far sides of the two border sides of `c`.

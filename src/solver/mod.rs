@@ -197,8 +197,9 @@ pub enum Termination {
     /// step.
     SidesCollapsing { edges: Vec<u32> },
     /// A step left this Plateau border with a non-positive area (see
-    /// [`SolverParams::border_inversion_stop`]). Not converged; the state is the one after
-    /// that step.
+    /// [`SolverParams::border_inversion_stop`]; `area` is its area after the step). Not
+    /// converged; the state is the one before that step (where a merged border's sides that
+    /// cross on its way to zero area can be split: [`crate::sweep`], the wet T1).
     BorderInverted { face: u32, area: Real },
 }
 

@@ -1060,6 +1060,8 @@ pub fn minimise_with(
                 .find(|&(_, a)| a <= 0.0 || a.is_nan())
             {
                 report.termination = Termination::BorderInverted { face, area };
+                z.copy_from_slice(&z0);
+                dofs.scatter(&z, net);
                 report.energy = assemble(net, &dofs, Level::Value, None).energy;
                 break;
             }
