@@ -57,9 +57,10 @@
 //! film). Where the foam wants a T1, that border's C and D sides come together and cross,
 //! and the border goes on through zero area: its local solve stops at
 //! [`Termination::BorderInverted`], which leaves the state of one Newton step before. If two
-//! sides of that border other than A's and B's cross there, the border is split across them ([`crate::network::split::wet_split`]): a film C | D, two
-//! three-sided borders (a merge and a split in the counts). If only A's and B's cross, the
-//! film comes back and is held, as before. Measured on 1500 bubbles (theta = 6.26 deg, the
+//! sides of that border other than A's and B's cross there, the border is split across them
+//! ([`crate::network::split::wet_split`]): a film C | D, two three-sided borders (a merge
+//! and a split in the counts; the split counts towards [`MAX_CYCLES`] as any other). If
+//! only A's and B's cross, the film comes back and is held, as before. Measured on 1500 bubbles (theta = 6.26 deg, the
 //! two steps 0.015 -> 0.017 from a state saved at 0.015 with 150 films held): before this,
 //! 109 of 111 merge trials ended inverted and every one was held (retried as it pressed
 //! harder, failing the same way); now 139 trials found C's and D's sides crossed, 46 T1s
@@ -622,7 +623,13 @@ fn event_loop(
                                     sp.borders[0],
                                     sp.borders[1],
                                 ]);
-                                events.splits += 1;
+                                let [a, b] = sp.bubbles;
+                                let pair = [a.0.min(b.0), a.0.max(b.0)];
+                                if let Some(e) =
+                                    count_split(net, &mut events, &mut split_pairs, pair, trace)
+                                {
+                                    return done(local, events, Some(e));
+                                }
                                 if let Err(e) = after_event(net, &bubble_before, &mut events, trace)
                                 {
                                     return done(local, events, Some(e));
@@ -711,20 +718,8 @@ fn event_loop(
                     if holds_only {
                         return due(rep, events);
                     }
-                    events.splits += 1;
-                    let n = split_pairs.entry(key).or_insert(0);
-                    *n += 1;
-                    if *n > MAX_CYCLES {
-                        if net.held_films.contains(&key) {
-                            let error = TopologyError::Cycle { a: key[0], b: key[1], times: *n };
-                            return done(rep, events, Some(error));
-                        }
-                        // The pair goes on splitting apart and merging again: hold the film
-                        // the split just made (two borders touching at a point).
-                        if trace {
-                            eprintln!("bubbles {key:?}: split {n} times in one solve; held");
-                        }
-                        hold(net, &mut events, key, Real::MAX);
+                    if let Some(e) = count_split(net, &mut events, &mut split_pairs, key, trace) {
+                        return done(rep, events, Some(e));
                     }
                 }
                 Err(e) => {
@@ -987,6 +982,32 @@ fn holds_to_retry(
         });
     }
     retry
+}
+
+/// Count a split that made a film between the bubble pair `key` in this solve. A pair split
+/// apart more than [`MAX_CYCLES`] times goes on splitting apart and merging again: the film
+/// the split just made is held (two borders touching at a point); a held pair that still
+/// does is a [`TopologyError::Cycle`].
+fn count_split(
+    net: &mut Network,
+    events: &mut EventCounts,
+    split_pairs: &mut std::collections::BTreeMap<[u32; 2], usize>,
+    key: [u32; 2],
+    trace: bool,
+) -> Option<TopologyError> {
+    events.splits += 1;
+    let n = split_pairs.entry(key).or_insert(0);
+    *n += 1;
+    if *n > MAX_CYCLES {
+        if net.held_films.contains(&key) {
+            return Some(TopologyError::Cycle { a: key[0], b: key[1], times: *n });
+        }
+        if trace {
+            eprintln!("bubbles {key:?}: split {n} times in one solve; held");
+        }
+        hold(net, events, key, Real::MAX);
+    }
+    None
 }
 
 /// The pairs of sides of border `face` that cross, nearest first.
