@@ -438,10 +438,21 @@ fn event_area_change(net: &Network, before: &[Real], targets_before: &[Real]) ->
         .fold(0.0, Real::max)
 }
 
-/// The bubble pair of film `e`, smaller id first.
+/// The bubble pair of faces `a` and `b`, smaller id first (the key of `held_films` and the
+/// event loop's maps).
+fn ordered_pair(a: FaceId, b: FaceId) -> [u32; 2] {
+    [a.0.min(b.0), a.0.max(b.0)]
+}
+
+/// The bubble pair of film `e`.
 fn pair_of(net: &Network, e: EdgeId) -> [u32; 2] {
-    let (a, b) = (net.face(e.half(0)).0, net.face(e.half(1)).0);
-    [a.min(b), a.max(b)]
+    ordered_pair(net.face(e.half(0)), net.face(e.half(1)))
+}
+
+/// The faces whose neighbourhood is solved first after the split `sp`, and its bubble pair.
+fn split_around(sp: &split::SplitEvent) -> (Vec<FaceId>, [u32; 2]) {
+    let [a, b] = sp.bubbles;
+    (vec![a, b, sp.borders[0], sp.borders[1]], ordered_pair(a, b))
 }
 
 /// `params` with the held films of `net` (films whose bubble pair is in
@@ -591,51 +602,35 @@ fn event_loop(
                             | Termination::LineSearchFailed { .. }
                     )
                 {
-                    if let Termination::BorderInverted { face, .. } = local.termination {
-                        // The merged border went through zero area: its other two sides
-                        // crossed on the way (a T1: split there), or its first two (no
-                        // valid merge: held below).
-                        let key = trying.as_ref().expect("checked").key;
-                        let crossing = crossing_sides(net, face);
-                        if let Some(c) = crossing.iter().find(|c| pair_of_sides(net, c) != key) {
-                            if trace {
-                                eprintln!(
-                                    "bubbles {key:?}: the merged border's sides {:?} crossed before it inverted",
-                                    pair_of_sides(net, c)
-                                );
+                    // A merged border that went through zero area: its other two sides
+                    // crossed on the way (a T1: split there), or only its first two (no valid
+                    // merge: held below).
+                    let key = trying.as_ref().expect("checked").key;
+                    if let Some((c, pair)) = t1_sides(net, &local, key) {
+                        if trace {
+                            eprintln!(
+                                "bubbles {key:?}: the merged border's sides {pair:?} crossed before it inverted"
+                            );
+                        }
+                        if holds_only {
+                            let t = trying.take().expect("checked");
+                            resume =
+                                Some(set_aside(net, &mut events, &mut candidates, &mut stood, t));
+                            continue;
+                        }
+                        let bubble_before = net.bubble_areas();
+                        if let Ok(sp) = split::wet_split(net, &c, ev.split_film_factor * lc) {
+                            let (faces, pair) = split_around(&sp);
+                            around = Some(faces);
+                            if let Some(e) =
+                                count_split(net, &mut events, &mut split_pairs, pair, trace)
+                            {
+                                return done(local, events, Some(e));
                             }
-                            if holds_only {
-                                let t = trying.take().expect("checked");
-                                resume = Some(set_aside(
-                                    net,
-                                    &mut events,
-                                    &mut candidates,
-                                    &mut stood,
-                                    t,
-                                ));
-                                continue;
+                            if let Err(e) = after_event(net, &bubble_before, &mut events, trace) {
+                                return done(local, events, Some(e));
                             }
-                            let bubble_before = net.bubble_areas();
-                            if let Ok(sp) = split::wet_split(net, c, ev.split_film_factor * lc) {
-                                around = Some(vec![
-                                    sp.bubbles[0],
-                                    sp.bubbles[1],
-                                    sp.borders[0],
-                                    sp.borders[1],
-                                ]);
-                                let [a, b] = sp.bubbles;
-                                let pair = [a.0.min(b.0), a.0.max(b.0)];
-                                if let Some(e) =
-                                    count_split(net, &mut events, &mut split_pairs, pair, trace)
-                                {
-                                    return done(local, events, Some(e));
-                                }
-                                if let Err(e) = after_event(net, &bubble_before, &mut events, trace)
-                                {
-                                    return done(local, events, Some(e));
-                                }
-                                continue;
-                            }
+                            continue;
                         }
                     }
                     let t = trying.take().expect("checked");
@@ -703,9 +698,8 @@ fn event_loop(
             let bubble_before = net.bubble_areas();
             match split::wet_split(net, c, ev.split_film_factor * lc) {
                 Ok(sp) => {
-                    around = Some(vec![sp.bubbles[0], sp.bubbles[1], sp.borders[0], sp.borders[1]]);
-                    let [a, b] = sp.bubbles;
-                    let key = [a.0.min(b.0), a.0.max(b.0)];
+                    let (faces, key) = split_around(&sp);
+                    around = Some(faces);
                     if trying.as_ref().is_some_and(|t| t.key == key) {
                         // Merged, then split back: the merged border has no valid
                         // equilibrium (its new sides cross) and the film had none either:
@@ -1010,19 +1004,24 @@ fn count_split(
     None
 }
 
-/// The pairs of sides of border `face` that cross, nearest first.
-fn crossing_sides(net: &Network, face: u32) -> Vec<split::SideContact> {
+/// The wet T1 of the merge of the pair `key` whose local solve ended as `local` (see the
+/// module doc): when it stopped at a border turned inside out, the nearest pair of that
+/// border's sides that cross in `net` (the state one step before) other than the sides of
+/// `key`'s bubbles, and the bubble pair across them.
+fn t1_sides(
+    net: &Network,
+    local: &solver::SolveReport,
+    key: [u32; 2],
+) -> Option<(split::SideContact, [u32; 2])> {
+    let Termination::BorderInverted { face, .. } = local.termination else { return None };
     split::side_contacts(net, Real::MIN_POSITIVE)
         .into_iter()
         .filter(|c| c.border.0 == face)
-        .collect()
-}
-
-/// The bubble pair on the far sides of the two border sides of `c`.
-fn pair_of_sides(net: &Network, c: &split::SideContact) -> [u32; 2] {
-    let a = net.face(c.sides[0].twin()).0;
-    let b = net.face(c.sides[1].twin()).0;
-    [a.min(b), a.max(b)]
+        .map(|c| {
+            let pair = ordered_pair(net.face(c.sides[0].twin()), net.face(c.sides[1].twin()));
+            (c, pair)
+        })
+        .find(|&(_, pair)| pair != key)
 }
 
 /// Undo the merge being tried although it stood (a holds-only attempt: see [`event_loop`])
@@ -1163,10 +1162,6 @@ fn advance(
     let lc = params.critical_length;
     let mut total = EventCounts::default();
     let mut phi_lo = liquid_fraction(net);
-    let bisect = SolverParams {
-        max_iterations: params.solver.max_iterations.min(BISECTION_MAX_ITERATIONS),
-        ..params.solver.clone()
-    };
     if !params.locate_events {
         // Events at the end of the step; a step that does not end clean is bisected.
         let mut trial = net.clone();
@@ -1177,6 +1172,10 @@ fn advance(
             return out;
         }
     }
+    let bisect = SolverParams {
+        max_iterations: params.solver.max_iterations.min(BISECTION_MAX_ITERATIONS),
+        ..params.solver.clone()
+    };
     for _ in 0..ev.max_events {
         if let Some(out) = time_up(deadline, net, tensions, &params.solver, total) {
             return out;

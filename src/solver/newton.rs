@@ -1050,21 +1050,22 @@ pub fn minimise_with(
             // film shrinking by half) do not count.
             delta_floor = (10.0 * delta_floor).max(BLOCKED_DELTA);
         }
-        for (pi, pn) in p.iter_mut().zip(&p_new) {
-            *pi += t * (pn - *pi);
-        }
         if params.border_inversion_stop {
             if let Some((face, area)) = borders
                 .iter()
                 .map(|&f| (f.0, net.face_area(f)))
                 .find(|&(_, a)| a <= 0.0 || a.is_nan())
             {
+                // Back to the state before the step, whose energy, residuals and multipliers
+                // the report and `p` already hold.
                 report.termination = Termination::BorderInverted { face, area };
                 z.copy_from_slice(&z0);
                 dofs.scatter(&z, net);
-                report.energy = assemble(net, &dofs, Level::Value, None).energy;
                 break;
             }
+        }
+        for (pi, pn) in p.iter_mut().zip(&p_new) {
+            *pi += t * (pn - *pi);
         }
         if trace {
             eprintln!(
