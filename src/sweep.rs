@@ -60,11 +60,11 @@
 //! sides of that border other than A's and B's cross there, the border is split across them
 //! ([`crate::network::split::wet_split`]): a film C | D, two three-sided borders (a merge
 //! and a split in the counts; the split counts towards [`MAX_CYCLES`] as any other). If
-//! only A's and B's cross, the film comes back and is held, as before. Measured on 1500 bubbles (theta = 6.26 deg, the
-//! two steps 0.015 -> 0.017 from a state saved at 0.015 with 150 films held): before this,
-//! 109 of 111 merge trials ended inverted and every one was held (retried as it pressed
-//! harder, failing the same way); now 139 trials found C's and D's sides crossed, 46 T1s
-//! stood, and E/N at 0.017 is 1.792422 against 1.797710.
+//! only A's and B's cross, the film comes back and is held, as before. Measured on 1500
+//! bubbles (theta = 6.26 deg, the two steps 0.015 -> 0.017 from a state saved at 0.015 with
+//! 150 films held): before this, 109 of 111 merge trials ended inverted and every one was
+//! held (retried as it pressed harder, failing the same way); now 139 trials found C's and
+//! D's sides crossed, 46 T1s stood, and E/N at 0.017 is 1.792422 against 1.797710.
 
 use crate::energy::Tensions;
 use crate::math::Real;
@@ -622,12 +622,10 @@ fn event_loop(
                         if let Ok(sp) = split::wet_split(net, &c, ev.split_film_factor * lc) {
                             let (faces, pair) = split_around(&sp);
                             around = Some(faces);
-                            if let Some(e) =
-                                count_split(net, &mut events, &mut split_pairs, pair, trace)
+                            let areas = &bubble_before;
+                            if let Err(e) =
+                                split_made(net, &mut events, &mut split_pairs, pair, areas, trace)
                             {
-                                return done(local, events, Some(e));
-                            }
-                            if let Err(e) = after_event(net, &bubble_before, &mut events, trace) {
                                 return done(local, events, Some(e));
                             }
                             continue;
@@ -712,9 +710,13 @@ fn event_loop(
                     if holds_only {
                         return due(rep, events);
                     }
-                    if let Some(e) = count_split(net, &mut events, &mut split_pairs, key, trace) {
+                    let areas = &bubble_before;
+                    if let Err(e) =
+                        split_made(net, &mut events, &mut split_pairs, key, areas, trace)
+                    {
                         return done(rep, events, Some(e));
                     }
+                    continue;
                 }
                 Err(e) => {
                     if let Some(t) = trying.take() {
@@ -728,10 +730,6 @@ fn event_loop(
                     return done(rep, events, Some(error));
                 }
             }
-            if let Err(e) = after_event(net, &bubble_before, &mut events, trace) {
-                return done(rep, events, Some(e));
-            }
-            continue;
         }
         // A clean converged state: the merge being tried stands if the state is valid (a
         // corner of the merged border turned inside out is not).
@@ -978,30 +976,32 @@ fn holds_to_retry(
     retry
 }
 
-/// Count a split that made a film between the bubble pair `key` in this solve. A pair split
-/// apart more than [`MAX_CYCLES`] times goes on splitting apart and merging again: the film
-/// the split just made is held (two borders touching at a point); a held pair that still
-/// does is a [`TopologyError::Cycle`].
-fn count_split(
+/// Count a split that made a film between the bubble pair `key` in this solve, then check
+/// the invariants and record its area change against `bubble_before` ([`after_event`]). A
+/// pair split apart more than [`MAX_CYCLES`] times goes on splitting apart and merging
+/// again: the film the split just made is held (two borders touching at a point); a held
+/// pair that still does is a [`TopologyError::Cycle`].
+fn split_made(
     net: &mut Network,
     events: &mut EventCounts,
     split_pairs: &mut std::collections::BTreeMap<[u32; 2], usize>,
     key: [u32; 2],
+    bubble_before: &[Real],
     trace: bool,
-) -> Option<TopologyError> {
+) -> Result<(), TopologyError> {
     events.splits += 1;
     let n = split_pairs.entry(key).or_insert(0);
     *n += 1;
     if *n > MAX_CYCLES {
         if net.held_films.contains(&key) {
-            return Some(TopologyError::Cycle { a: key[0], b: key[1], times: *n });
+            return Err(TopologyError::Cycle { a: key[0], b: key[1], times: *n });
         }
         if trace {
             eprintln!("bubbles {key:?}: split {n} times in one solve; held");
         }
         hold(net, events, key, Real::MAX);
     }
-    None
+    after_event(net, bubble_before, events, trace)
 }
 
 /// The wet T1 of the merge of the pair `key` whose local solve ended as `local` (see the
@@ -1014,9 +1014,8 @@ fn t1_sides(
     key: [u32; 2],
 ) -> Option<(split::SideContact, [u32; 2])> {
     let Termination::BorderInverted { face, .. } = local.termination else { return None };
-    split::side_contacts(net, Real::MIN_POSITIVE)
+    split::border_side_contacts(net, FaceId(face), Real::MIN_POSITIVE)
         .into_iter()
-        .filter(|c| c.border.0 == face)
         .map(|c| {
             let pair = ordered_pair(net.face(c.sides[0].twin()), net.face(c.sides[1].twin()));
             (c, pair)

@@ -75,67 +75,86 @@ pub fn side_contacts(net: &Network, lc: Real) -> Vec<SideContact> {
     let mut out = Vec::new();
     let mut sides: Vec<HalfEdgeId> = Vec::new();
     for (f, face) in net.faces.iter().enumerate() {
-        if face.is_bubble() {
-            continue;
+        if !face.is_bubble() {
+            push_contacts(net, FaceId(f as u32), lc, &mut sides, &mut out);
         }
-        sides.clear();
-        for &l in &face.loops {
-            sides.extend(net.loop_iter(l));
-        }
-        let arcs: Vec<(PlacedArc, (Vec2, Vec2))> = sides
-            .iter()
-            .map(|&h| {
-                let a = placed(net, h, net.positions[net.origin(h).idx()]);
-                let bb = a.bbox();
-                (a, bb)
-            })
-            .collect();
-        for i in 0..sides.len() {
-            for j in i + 1..sides.len() {
-                let (h1, h2) = (sides[i], sides[j]);
-                let (v1, v2) = ([net.origin(h1), net.target(h1)], [net.origin(h2), net.target(h2)]);
-                if v1.iter().any(|v| v2.contains(v)) {
-                    continue;
-                }
-                let (p, (lo1, hi1)) = arcs[i];
-                let (q0, (lo2, hi2)) = arcs[j];
-                // Nearest image of the second side by bounding-box centres.
-                let d = 0.5 * (lo1 + hi1) - 0.5 * (lo2 + hi2);
-                let (u, w) = net.lattice.to_fractional(&d);
-                let (ku, kw) = (u.round() as i32, w.round() as i32);
-                for di in -1..=1 {
-                    for dj in -1..=1 {
-                        let s = Shift::new(ku + di, kw + dj);
-                        let off = net.lattice.shift(s);
-                        let (lo, hi) = (lo2 + off, hi2 + off);
-                        if lo.x > hi1.x + lc
-                            || lo1.x > hi.x + lc
-                            || lo.y > hi1.y + lc
-                            || lo1.y > hi.y + lc
-                        {
-                            continue;
-                        }
-                        let q = PlacedArc { a: q0.a + off, ..q0 };
-                        let (gap, x, y) = closest_points(&p, &q);
-                        if gap < lc {
-                            let xs = if gap == 0.0 { intersections(&p, &q) } else { Vec::new() };
-                            let span = (xs.len() == 2).then(|| [xs[0], xs[1]]);
-                            out.push(SideContact {
-                                border: FaceId(f as u32),
-                                sides: [h1, h2],
-                                gap,
-                                points: [x, y],
-                                shift: s,
-                                span,
-                            });
-                        }
+    }
+    out.sort_by(|a, b| a.gap.total_cmp(&b.gap));
+    out
+}
+
+/// [`side_contacts`] of the one border `border`, nearest first (the same contacts, in the
+/// same order, as those of `border` in [`side_contacts`]).
+pub fn border_side_contacts(net: &Network, border: FaceId, lc: Real) -> Vec<SideContact> {
+    let mut out = Vec::new();
+    push_contacts(net, border, lc, &mut Vec::new(), &mut out);
+    out.sort_by(|a, b| a.gap.total_cmp(&b.gap));
+    out
+}
+
+/// Append the contacts of border `f` closer than `lc` to `out` (`sides`: scratch).
+fn push_contacts(
+    net: &Network,
+    f: FaceId,
+    lc: Real,
+    sides: &mut Vec<HalfEdgeId>,
+    out: &mut Vec<SideContact>,
+) {
+    sides.clear();
+    for &l in &net.faces[f.idx()].loops {
+        sides.extend(net.loop_iter(l));
+    }
+    let arcs: Vec<(PlacedArc, (Vec2, Vec2))> = sides
+        .iter()
+        .map(|&h| {
+            let a = placed(net, h, net.positions[net.origin(h).idx()]);
+            let bb = a.bbox();
+            (a, bb)
+        })
+        .collect();
+    for i in 0..sides.len() {
+        for j in i + 1..sides.len() {
+            let (h1, h2) = (sides[i], sides[j]);
+            let (v1, v2) = ([net.origin(h1), net.target(h1)], [net.origin(h2), net.target(h2)]);
+            if v1.iter().any(|v| v2.contains(v)) {
+                continue;
+            }
+            let (p, (lo1, hi1)) = arcs[i];
+            let (q0, (lo2, hi2)) = arcs[j];
+            // Nearest image of the second side by bounding-box centres.
+            let d = 0.5 * (lo1 + hi1) - 0.5 * (lo2 + hi2);
+            let (u, w) = net.lattice.to_fractional(&d);
+            let (ku, kw) = (u.round() as i32, w.round() as i32);
+            for di in -1..=1 {
+                for dj in -1..=1 {
+                    let s = Shift::new(ku + di, kw + dj);
+                    let off = net.lattice.shift(s);
+                    let (lo, hi) = (lo2 + off, hi2 + off);
+                    if lo.x > hi1.x + lc
+                        || lo1.x > hi.x + lc
+                        || lo.y > hi1.y + lc
+                        || lo1.y > hi.y + lc
+                    {
+                        continue;
+                    }
+                    let q = PlacedArc { a: q0.a + off, ..q0 };
+                    let (gap, x, y) = closest_points(&p, &q);
+                    if gap < lc {
+                        let xs = if gap == 0.0 { intersections(&p, &q) } else { Vec::new() };
+                        let span = (xs.len() == 2).then(|| [xs[0], xs[1]]);
+                        out.push(SideContact {
+                            border: f,
+                            sides: [h1, h2],
+                            gap,
+                            points: [x, y],
+                            shift: s,
+                            span,
+                        });
                     }
                 }
             }
         }
     }
-    out.sort_by(|a, b| a.gap.total_cmp(&b.gap));
-    out
 }
 
 /// Point-in-loop test on the chord polygon of a contractible loop (lifted by its chords

@@ -132,6 +132,10 @@ proptest! {
                 pair == [a, b] || pair == [b, a]
             })
             .unwrap_or_else(|| panic!("no contact between bubbles {a:?} and {b:?}: {contacts:?}"));
+        // One border's contacts are those of the whole scan, in its order.
+        let of_merged: Vec<_> =
+            contacts.iter().filter(|c| c.border == ev.borders[0]).cloned().collect();
+        prop_assert_eq!(split::border_side_contacts(&net, ev.borders[0], 1.0), of_merged);
         let before = net.bubble_areas();
         split::wet_split(&mut net, c, 3.0 * LC).expect("splits");
         check_event(&net, &t0, "split");
