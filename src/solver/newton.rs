@@ -612,7 +612,7 @@ pub fn minimise_with(
     let nb = if local.is_some() { net.n_bubbles() } else { m }.max(1) as Real;
     let mut z = dofs.gather(net);
     let mut report = SolveReport::start();
-    let asm0 = assemble(net, &dofs, Level::Gradient, None);
+    let mut asm0 = assemble(net, &dofs, Level::Gradient, None);
     let trace = std::env::var_os("WETFOAM_TRACE").is_some();
     let solver = if local.is_some() { &mut workspace.local_kkt } else { &mut workspace.kkt };
     let mut mu: Real = 0.0;
@@ -629,6 +629,25 @@ pub fn minimise_with(
         .collect();
     let count_inverted =
         |net: &Network| rotations.iter().filter(|r| !net.vertex_order_ok(r)).count();
+    // At theta = 0 a start with arcs swapped at a vertex is first projected onto the valid
+    // side, those pairs held in contact. There a border's sides leave its corners
+    // tangentially, and a merge joins tangent arcs: its border starts with swapped pairs
+    // (4 in the first merge of the report's 100-bubble foam). Left swapped, every trial step
+    // was projected, and the projection turned those pairs back too, a jump the size of
+    // their swap at any step length: the line search failed (steps of 1e-12), and the merge
+    // was undone and its film held. (At theta > 0 the corners open at 2 theta, and a swapped
+    // start is left to the solve as before: measured at 6.26 deg, projecting it there too
+    // moved the 100-bubble sweep to another path, E/N 1.759011 against 1.756648 at 0.03.)
+    let mut start_contacts: Vec<Contact> = Vec::new();
+    if 2.0 * tensions.side <= tensions.film && count_inverted(net) > 0 {
+        start_contacts = rotations.iter().filter_map(|r| swapped_pair(net, r)).collect();
+        repair_rotations(net, &rotations, PROJECTION_GAP);
+        z = dofs.gather(net);
+        asm0 = assemble(net, &dofs, Level::Gradient, None);
+        if trace {
+            eprintln!("start: {} swapped pairs projected and held", start_contacts.len());
+        }
+    }
     let mut inverted = count_inverted(net);
     // The borders that can move (all of them but in a local solve).
     let borders: Vec<crate::network::FaceId> = {
@@ -667,6 +686,7 @@ pub fn minimise_with(
     let mut contacts: Vec<Contact> = holds
         .iter()
         .map(|&(edge, length)| Contact::FilmFloor { edge: crate::network::EdgeId(edge), length })
+        .chain(start_contacts.iter().copied().filter(|c| !c.gradient(net, &dofs).is_empty()))
         .collect();
     // The pressures and the floors' multipliers from one least squares: the floors' curvature
     // terms enter the first Newton matrix with them. Started at zero, each solve of a foam

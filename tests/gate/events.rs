@@ -631,6 +631,31 @@ fn small_theta_0_foams_start() {
     }
 }
 
+/// At theta = 0 a merge joins tangent arcs, and its border starts with arcs swapped at a
+/// vertex; the solver projects such a start onto the valid side before its first step.
+/// Without that every trial step's projection turned those arcs back too, the line search
+/// failed at once (steps of 1e-12) and every merge was undone and held. Measured on 100
+/// bubbles (seed 1) swept 0.001 -> 0.01: 0 merges and 22 holds without the projection, 8
+/// merges (8 splits) and 32 holds with it, the same E/N at 0.01 (1.8050314: T1s at theta =
+/// 0 cost no energy at first). Asserted: a merge stands, and E/N never rises by more than
+/// `RISE_TOL` (the bubbles do not adhere; measured: it never rises, 0.001 -> 0.168 on
+/// this foam). 1e-9 E/N: the solves stop at a force residual of 1e-10 E/N, far above the
+/// energy's error, which is second order in it.
+#[test]
+fn theta_0_merges_stand() {
+    const RISE_TOL: f64 = 1e-9;
+    faer::set_global_parallelism(faer::Par::Seq);
+    let rows = checked_sweep(100, 1, 0.0, 0.01, 0.001);
+    let [merges, splits, ..] = event_totals(&rows);
+    eprintln!("theta = 0: {merges} merges, {splits} splits");
+    assert!(merges >= 1, "no merge stood");
+    let mut lowest = f64::INFINITY;
+    for r in &rows {
+        assert!(r.energy_per_bubble <= lowest + RISE_TOL, "E/N rose at phi {}: {r:?}", r.phi);
+        lowest = lowest.min(r.energy_per_bubble);
+    }
+}
+
 proptest! {
     // A fixed seed: the gate is deterministic (the cases are drawn once, the same every run).
     #![proptest_config(ProptestConfig {
