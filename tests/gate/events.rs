@@ -589,7 +589,10 @@ fn checked_sweep_with(
 /// films held at phi = 0.12, the osmotic pressure negative from 0.08 and E/N rising. Here
 /// 80 bubbles (seed 1, theta = 0) are swept 0.001 -> 0.06 with and without retries (in
 /// parallel). Measured: 16 merges against 5, 42 films held at the end against 69, E/N at
-/// the end 1.76847 against 1.77043 (28 s for both). Asserted: with retries at least twice
+/// the end 1.76847 against 1.77043 (28 s for both); since a merge's swapped start is
+/// projected ([`theta_0_merges_stand`]), 58 merges against 25, 40 films held against 69,
+/// E/N 1.76624 against 1.77043 (112 s with that test, sharing 2 cores with a report run).
+/// Asserted: with retries at least twice
 /// the merges, fewer films held at the end, and a lower E/N at the end; every row of both
 /// checked as in [`checked_sweep`].
 #[test]
