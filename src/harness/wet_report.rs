@@ -309,7 +309,7 @@ pub const THETA0_ENERGY_RISE_TOL: Real = 1e-6;
 
 /// The largest rise of `E/N` along `rows`: the largest `E_k - min_(j <= k) E_j` (0 if it
 /// never rises).
-fn energy_rise(rows: &[SweepRow]) -> Real {
+pub fn energy_rise(rows: &[SweepRow]) -> Real {
     let mut lowest = Real::INFINITY;
     let mut rise: Real = 0.0;
     for r in rows {

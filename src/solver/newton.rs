@@ -530,6 +530,17 @@ fn swapped_pair(net: &Network, rot: &[HalfEdgeId]) -> Option<Contact> {
     })
 }
 
+/// Turn the arcs swapped at the vertices of `rotations` back onto the valid side, a
+/// [`PROJECTION_GAP`] apart ([`repair_rotations`]); returns the pairs that were swapped, to
+/// be held in contact.
+fn project_swapped(net: &mut Network, rotations: &[Vec<HalfEdgeId>]) -> Vec<Contact> {
+    let swapped: Vec<Contact> = rotations.iter().filter_map(|r| swapped_pair(net, r)).collect();
+    if !swapped.is_empty() {
+        repair_rotations(net, rotations, PROJECTION_GAP);
+    }
+    swapped
+}
+
 /// The consecutive pair at a vertex whose clockwise tangent gap is below [`CONTACT_CLOSE`]
 /// (but still in order), if any.
 fn closing_pair(net: &Network, rot: &[HalfEdgeId]) -> Option<Contact> {
@@ -610,14 +621,7 @@ pub fn minimise_with(
     let m = dofs.m();
     // The force scale E / N counts every bubble, also in a local solve.
     let nb = if local.is_some() { net.n_bubbles() } else { m }.max(1) as Real;
-    let mut z = dofs.gather(net);
-    let mut report = SolveReport::start();
-    let mut asm0 = assemble(net, &dofs, Level::Gradient, None);
     let trace = std::env::var_os("WETFOAM_TRACE").is_some();
-    let solver = if local.is_some() { &mut workspace.local_kkt } else { &mut workspace.kkt };
-    let mut mu: Real = 0.0;
-    let mut delta_prev: Real = 0.0;
-    let mut delta_floor: Real = 0.0;
     // Rotation order at every vertex: a step may not swap the arcs at a vertex (they would
     // cross next to it), the local half of the validity check, cheap enough for every trial.
     // (Only where an arc can move: the order of held arcs cannot change.)
@@ -629,25 +633,31 @@ pub fn minimise_with(
         .collect();
     let count_inverted =
         |net: &Network| rotations.iter().filter(|r| !net.vertex_order_ok(r)).count();
-    // At theta = 0 a start with arcs swapped at a vertex is first projected onto the valid
-    // side, those pairs held in contact. There a border's sides leave its corners
-    // tangentially, and a merge joins tangent arcs: its border starts with swapped pairs
-    // (4 in the first merge of the report's 100-bubble foam). Left swapped, every trial step
-    // was projected, and the projection turned those pairs back too, a jump the size of
-    // their swap at any step length: the line search failed (steps of 1e-12), and the merge
-    // was undone and its film held. (At theta > 0 the corners open at 2 theta, and a swapped
-    // start is left to the solve as before: measured at 6.26 deg, projecting it there too
-    // moved the 100-bubble sweep to another path, E/N 1.759011 against 1.756648 at 0.03.)
-    let mut start_contacts: Vec<Contact> = Vec::new();
-    if 2.0 * tensions.side <= tensions.film && count_inverted(net) > 0 {
-        start_contacts = rotations.iter().filter_map(|r| swapped_pair(net, r)).collect();
-        repair_rotations(net, &rotations, PROJECTION_GAP);
-        z = dofs.gather(net);
-        asm0 = assemble(net, &dofs, Level::Gradient, None);
-        if trace {
-            eprintln!("start: {} swapped pairs projected and held", start_contacts.len());
-        }
+    // At theta = 0 (`2 gamma = 2 gamma_f`) a start with arcs swapped at a vertex is first
+    // projected onto the valid side, those pairs held in contact. There a border's sides
+    // leave its corners tangentially, and a merge joins tangent arcs: its border starts with
+    // swapped pairs (4 in the first merge of the report's 100-bubble foam). Left swapped,
+    // every trial step was projected, and the projection turned those pairs back too, a jump
+    // the size of their swap at any step length: the line search failed (steps of 1e-12),
+    // and the merge was undone and its film held. (At theta > 0 the corners open at 2 theta,
+    // and a swapped start is left to the solve as before: measured at 6.26 deg, projecting
+    // it there too moved the 100-bubble sweep to another path, E/N 1.759011 against 1.756648
+    // at 0.03.)
+    let start_contacts = if 2.0 * tensions.side <= tensions.film {
+        project_swapped(net, &rotations)
+    } else {
+        vec![]
+    };
+    if trace && !start_contacts.is_empty() {
+        eprintln!("start: {} swapped pairs projected and held", start_contacts.len());
     }
+    let mut z = dofs.gather(net);
+    let mut report = SolveReport::start();
+    let asm0 = assemble(net, &dofs, Level::Gradient, None);
+    let solver = if local.is_some() { &mut workspace.local_kkt } else { &mut workspace.kkt };
+    let mut mu: Real = 0.0;
+    let mut delta_prev: Real = 0.0;
+    let mut delta_floor: Real = 0.0;
     let mut inverted = count_inverted(net);
     // The borders that can move (all of them but in a local solve).
     let borders: Vec<crate::network::FaceId> = {
@@ -983,14 +993,8 @@ pub fn minimise_with(
             if now > inverted {
                 // Project back onto the valid side (swapped tangents turned apart) and hold
                 // those pairs in contact from now on.
-                for rot in &rotations {
-                    if let Some(c) = swapped_pair(net, rot) {
-                        if !contacts.contains(&c) {
-                            new_contacts.push(c);
-                        }
-                    }
-                }
-                repair_rotations(net, &rotations, PROJECTION_GAP);
+                let swapped = project_swapped(net, &rotations);
+                new_contacts.extend(swapped.into_iter().filter(|c| !contacts.contains(c)));
                 z = dofs.gather(net);
                 now = count_inverted(net);
             }

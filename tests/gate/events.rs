@@ -652,11 +652,8 @@ fn theta_0_merges_stand() {
     let [merges, splits, ..] = event_totals(&rows);
     eprintln!("theta = 0: {merges} merges, {splits} splits");
     assert!(merges >= 1, "no merge stood");
-    let mut lowest = f64::INFINITY;
-    for r in &rows {
-        assert!(r.energy_per_bubble <= lowest + RISE_TOL, "E/N rose at phi {}: {r:?}", r.phi);
-        lowest = lowest.min(r.energy_per_bubble);
-    }
+    let rise = wetfoam::harness::wet_report::energy_rise(&rows);
+    assert!(rise <= RISE_TOL, "E/N rose by {rise:e}");
 }
 
 proptest! {
