@@ -1228,11 +1228,14 @@ fn advance(
                 hi = mid;
             }
         }
-        // The state to go back to if `hi` has no equilibrium with its holds (below).
-        let before = (!net.held_films.is_empty()).then(|| net.clone());
+        // The state to go back to if `hi` has no equilibrium with its holds, or none that the
+        // solves find (below).
+        let start = net.clone();
         set_liquid_fraction(net, hi);
         let mut out = solve_with_events(net, tensions, &params.solver, &ev);
-        if let Some(mut retry) = before.filter(|_| out.error.is_none() && !out.report.converged()) {
+        let failed = |out: &EventSolve| out.error.is_none() && !out.report.converged();
+        if failed(&out) && !start.held_films.is_empty() {
+            let mut retry = start.clone();
             // No equilibrium at `hi` with the films held where their merges had no valid
             // outcome (a fold of the held state): try those merges again there.
             if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() {
@@ -1247,6 +1250,38 @@ fn advance(
             if again.clean() {
                 *net = retry;
                 out = again;
+            }
+        }
+        if failed(&out) && !params.solver.second_order_correction {
+            // The sweep would end here: a last try with second-order corrections, from the
+            // start with its holds, then without them. Measured on the report's 100-bubble
+            // foam at theta = 0, where the sweep stopped at 0.041: the whole-foam solve from
+            // the start without holds ran to the cap of 1000 steps (residual 2.4e-3, the
+            // line search taking an eighth of nearly every step while 547 corner tangencies
+            // were held), and converged in 522 steps with the corrections (2158 without).
+            // (On for every solve, they change the paths: 3 of the gate's sweeps then differ,
+            // one at theta = 0 ending unconverged at 0.059.)
+            let soc = SolverParams { second_order_correction: true, ..params.solver.clone() };
+            let tries = if start.held_films.is_empty() { 1 } else { 2 };
+            for k in 0..tries {
+                let mut t = start.clone();
+                if k == 1 {
+                    t.held_films.clear();
+                }
+                set_liquid_fraction(&mut t, hi);
+                let again = solve_with_events(&mut t, tensions, &soc, &ev);
+                if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() {
+                    eprintln!(
+                        "no equilibrium found at phi {hi:.6}: with second-order corrections{}, {:?}",
+                        if k == 1 { " and no holds" } else { "" },
+                        again.report.termination
+                    );
+                }
+                if again.clean() {
+                    *net = t;
+                    out = again;
+                    break;
+                }
             }
         }
         total.add(&out.events);

@@ -142,6 +142,14 @@ pub struct SolverParams {
     /// ended with a border of negative area. Ends the solve with
     /// [`Termination::BorderInverted`] (default false).
     pub border_inversion_stop: bool,
+    /// When a full Newton step fails the merit test, try it with a second-order correction
+    /// first (the least-norm step back onto the linearised constraints at the trial point,
+    /// with the same KKT matrix; Nocedal and Wright, section 18.3) before halving it: the
+    /// remedy for the Maratos effect, where the curvature of the constraints along a long
+    /// step rejects a good one. Default false; the sweep turns it on only for a last try
+    /// where its whole-foam solve would otherwise end a sweep (see
+    /// [`crate::sweep::SweepParams`]).
+    pub second_order_correction: bool,
 }
 
 /// See [`SolverParams::collapse_stop`].
@@ -164,6 +172,7 @@ impl Default for SolverParams {
             side_collapse_stop: 0.0,
             free_vertices: None,
             border_inversion_stop: false,
+            second_order_correction: false,
         }
     }
 }

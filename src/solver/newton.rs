@@ -1011,6 +1011,53 @@ pub fn minimise_with(
                 inverted = now;
                 break true;
             }
+            if params.second_order_correction
+                && t == t_guard
+                && now <= inverted
+                && merit.is_finite()
+                && new_contacts.is_empty()
+            {
+                // Second-order correction (`SolverParams::second_order_correction`): back onto
+                // the constraints at the trial point, `[W J^T; J 0] (dc, q) = (0, -c)`, a
+                // correction no longer than the step. Pairs it swaps at a vertex are
+                // projected and held, as for the step itself.
+                let mut rhs_soc = vec![0.0; n];
+                rhs_soc.extend(viol.iter().map(|v| -v));
+                let tri = kkt_triplets(hess, &cons.jac, n, nc, delta);
+                if let Ok((x, _)) = solver.solve_kkt(n + nc, n, &tri, &rhs_soc, delta >= LU_DELTA) {
+                    let zt = z.clone();
+                    let ok_size = max_abs(&x[..n]) <= t * max_abs(&dz);
+                    if ok_size {
+                        for i in 0..n {
+                            z[i] = zt[i] + x[i];
+                        }
+                        dofs.scatter(&z, net);
+                        let mut now2 = count_inverted(net);
+                        let mut soc_new: Vec<Contact> = Vec::new();
+                        if now2 > inverted {
+                            let swapped = project_swapped(net, &rotations);
+                            soc_new.extend(swapped.into_iter().filter(|c| !contacts.contains(c)));
+                            z = dofs.gather(net);
+                            now2 = count_inverted(net);
+                        }
+                        let tr2 = assemble(net, &dofs, Level::Value, None);
+                        let mut v2: Vec<Real> =
+                            tr2.areas.iter().zip(&targets).map(|(a, t)| a - t).collect();
+                        v2.extend(contacts.iter().map(|c| c.value(net)));
+                        let merit2 = tr2.energy + mu * l1(&v2);
+                        if merit2.is_finite()
+                            && merit2 <= merit0 + ARMIJO * t * slope.min(0.0) + noise
+                            && now2 <= inverted
+                        {
+                            inverted = now2;
+                            new_contacts = soc_new;
+                            break true;
+                        }
+                        z.copy_from_slice(&zt);
+                        dofs.scatter(&z, net);
+                    }
+                }
+            }
             if t == t_guard && now <= inverted && merit.is_finite() {
                 // The full (guarded) Newton step failed the merit test. Near a nearly
                 // degenerate minimum (small contact angles: the opening of a border corner has

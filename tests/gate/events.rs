@@ -925,3 +925,57 @@ fn paper_sweep_scenes_have_their_contact_angles() {
         }
     }
 }
+
+/// The last try of a sweep's located event (`SweepParams`, in `advance`): second-order
+/// corrections in the line search. `reference-data/states/theta0-fold-phi0.040008.json` is
+/// the start at which the report's theta = 0 foam (voronoi-wet, 100 bubbles, seed 1) used
+/// to stop: the state at phi = 0.040004 with its holds cleared, moved to 0.040008, where the
+/// solve with its holds had failed. Measured, with the event loop's settings: without the
+/// corrections the solve runs to the cap of 1000 Newton steps (residual 2.4e-3, the line
+/// search taking an eighth of nearly every step while up to 547 corner tangencies are held;
+/// 2158 steps to converge); with them it converges in 522. Asserted: it converges with the
+/// corrections, valid, with every area on target, in fewer steps than without (where it
+/// does not converge within the cap at all).
+#[test]
+fn second_order_corrections_find_the_theta_0_state_past_a_fold() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/reference-data/states/theta0-fold-phi0.040008.json"
+    );
+    let state = wetfoam::io::state::load(std::path::Path::new(path)).expect("fixture loads");
+    let t = state.physics.tensions();
+    let base = SolverParams {
+        film_stop: LC,
+        hold_new_films: sweep::HOLD_FACTOR * LC,
+        side_collapse_stop: LC,
+        ..SweepParams::default().solver
+    };
+    let soc = SolverParams { second_order_correction: true, ..base.clone() };
+    let [plain, corrected] = std::thread::scope(|s| {
+        [&base, &soc]
+            .map(|p| {
+                let mut net = state.network.clone();
+                s.spawn(move || {
+                    faer::set_global_parallelism(faer::Par::Seq);
+                    net.bubbles_first();
+                    let rep = solver::minimise(&mut net, &t, p);
+                    (rep, net)
+                })
+            })
+            .map(|h| h.join().expect("solve thread"))
+    });
+    let (rep, net) = &corrected;
+    eprintln!(
+        "without corrections: {:?} after {} steps; with: {:?} after {}",
+        plain.0.termination, plain.0.iterations, rep.termination, rep.iterations
+    );
+    assert!(rep.converged(), "{:?} residual {}", rep.termination, rep.max_force_residual);
+    assert!(validity::check(net).is_valid(), "valid state");
+    assert!(rep.max_area_error <= AREA_RTOL, "areas {}", rep.max_area_error);
+    assert!(
+        !plain.0.converged() || plain.0.iterations > rep.iterations,
+        "corrections cost steps: {} against {}",
+        rep.iterations,
+        plain.0.iterations
+    );
+}
