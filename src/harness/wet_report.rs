@@ -302,9 +302,10 @@ fn row_at(rows: &[SweepRow], phi: Real) -> Option<&SweepRow> {
 /// with them (from its lowest, 1.75578 at 0.141), and by 6.8e-4 once a failed line search
 /// released the contacts that want to open (from 1.754574 at 0.164; the sweep stops at
 /// 0.204), and by 3.2e-3 with the wet T1 (the sweep completes to 0.25 again). Since a
-/// merge's swapped start is projected (the merges stand), it never rises, but the sweep
-/// stops at 0.041 (`MaxIterations`: whole-foam solves of 520-1000 steps while hundreds of
-/// tangencies are held and released in turn).
+/// merge's swapped start is projected (the merges stand), it never rises; the sweep
+/// stopped at 0.041 (`MaxIterations`: whole-foam solves of 520-1000 steps while hundreds of
+/// tangencies are held), and with the last try of second-order corrections it goes on to
+/// 0.164 (stopping at 0.165, near the wet limit), still never rising.
 pub const THETA0_ENERGY_RISE_TOL: Real = 1e-6;
 
 /// The largest rise of `E/N` along `rows`: the largest `E_k - min_(j <= k) E_j` (0 if it
