@@ -938,10 +938,8 @@ fn paper_sweep_scenes_have_their_contact_angles() {
 /// does not converge within the cap at all).
 #[test]
 fn second_order_corrections_find_the_theta_0_state_past_a_fold() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/reference-data/states/theta0-fold-phi0.040008.json"
-    );
+    let path =
+        concat!(env!("CARGO_MANIFEST_DIR"), "/reference-data/states/theta0-fold-phi0.040008.json");
     let state = wetfoam::io::state::load(std::path::Path::new(path)).expect("fixture loads");
     let t = state.physics.tensions();
     let base = SolverParams {
