@@ -1233,55 +1233,47 @@ fn advance(
         let start = net.clone();
         set_liquid_fraction(net, hi);
         let mut out = solve_with_events(net, tensions, &params.solver, &ev);
-        let failed = |out: &EventSolve| out.error.is_none() && !out.report.converged();
-        if failed(&out) && !start.held_films.is_empty() {
-            let mut retry = start.clone();
-            // No equilibrium at `hi` with the films held where their merges had no valid
-            // outcome (a fold of the held state): try those merges again there.
+        // Where that solve fails, the tries from `start`, in order (holds cleared, second-order
+        // corrections), while none ends clean:
+        // * no equilibrium at `hi` with the films held where their merges had no valid
+        //   outcome (a fold of the held state): try those merges again there;
+        // * the sweep would end here: a last try with second-order corrections, with the
+        //   holds, then without them. Measured on the report's 100-bubble foam at theta = 0,
+        //   where the sweep stopped at 0.041: the whole-foam solve from the start without
+        //   holds ran to the cap of 1000 steps (residual 2.4e-3, the line search taking an
+        //   eighth of nearly every step while 547 corner tangencies were held), and converged
+        //   in 522 steps with the corrections (2158 without). (On for every solve, they change
+        //   the paths: 3 of the gate's sweeps then differ, one at theta = 0 ending unconverged
+        //   at 0.059.)
+        let held = !start.held_films.is_empty();
+        let soc = !params.solver.second_order_correction;
+        let tries = [(true, false), (false, true), (true, true)];
+        for (clear, corrections) in tries.into_iter().filter(|&(c, k)| (held || !c) && (soc || !k))
+        {
+            if out.error.is_some() || out.report.converged() {
+                break;
+            }
             if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() {
                 eprintln!(
-                    "no equilibrium at phi {hi:.6} with {} holds: their merges tried again",
-                    retry.held_films.len()
+                    "no equilibrium found at phi {hi:.6} with {} holds: tried again{}{}",
+                    start.held_films.len(),
+                    if clear { ", their merges too" } else { "" },
+                    if corrections { ", with second-order corrections" } else { "" },
                 );
             }
-            retry.held_films.clear();
+            let mut retry = start.clone();
+            if clear {
+                retry.held_films.clear();
+            }
             set_liquid_fraction(&mut retry, hi);
-            let again = solve_with_events(&mut retry, tensions, &params.solver, &ev);
+            let sp = SolverParams {
+                second_order_correction: corrections || params.solver.second_order_correction,
+                ..params.solver.clone()
+            };
+            let again = solve_with_events(&mut retry, tensions, &sp, &ev);
             if again.clean() {
                 *net = retry;
                 out = again;
-            }
-        }
-        if failed(&out) && !params.solver.second_order_correction {
-            // The sweep would end here: a last try with second-order corrections, from the
-            // start with its holds, then without them. Measured on the report's 100-bubble
-            // foam at theta = 0, where the sweep stopped at 0.041: the whole-foam solve from
-            // the start without holds ran to the cap of 1000 steps (residual 2.4e-3, the
-            // line search taking an eighth of nearly every step while 547 corner tangencies
-            // were held), and converged in 522 steps with the corrections (2158 without).
-            // (On for every solve, they change the paths: 3 of the gate's sweeps then differ,
-            // one at theta = 0 ending unconverged at 0.059.)
-            let soc = SolverParams { second_order_correction: true, ..params.solver.clone() };
-            let tries = if start.held_films.is_empty() { 1 } else { 2 };
-            for k in 0..tries {
-                let mut t = start.clone();
-                if k == 1 {
-                    t.held_films.clear();
-                }
-                set_liquid_fraction(&mut t, hi);
-                let again = solve_with_events(&mut t, tensions, &soc, &ev);
-                if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() {
-                    eprintln!(
-                        "no equilibrium found at phi {hi:.6}: with second-order corrections{}, {:?}",
-                        if k == 1 { " and no holds" } else { "" },
-                        again.report.termination
-                    );
-                }
-                if again.clean() {
-                    *net = t;
-                    out = again;
-                    break;
-                }
             }
         }
         total.add(&out.events);

@@ -983,31 +983,38 @@ pub fn minimise_with(
         let mut t = t_guard;
         let z0 = z.clone();
         let mut new_contacts: Vec<Contact> = Vec::new();
-        let accepted = loop {
-            for i in 0..n {
-                z[i] = z0[i] + t * dz[i];
-            }
-            dofs.scatter(&z, net);
-            new_contacts.clear();
+        // The state at `z`, put into `net` and projected back onto the valid side where its
+        // arcs swapped at a vertex (swapped tangents turned apart; the pairs new to
+        // `contacts` go to `held`, to be held in contact from now on): its merit, count of
+        // swapped vertices and constraint values.
+        let evaluate = |net: &mut Network,
+                        z: &mut Vec<Real>,
+                        held: &mut Vec<Contact>,
+                        inverted: usize|
+         -> (Real, usize, Vec<Real>) {
+            dofs.scatter(z, net);
+            held.clear();
             let mut now = count_inverted(net);
             if now > inverted {
-                // Project back onto the valid side (swapped tangents turned apart) and hold
-                // those pairs in contact from now on.
                 let swapped = project_swapped(net, &rotations);
-                new_contacts.extend(swapped.into_iter().filter(|c| !contacts.contains(c)));
-                z = dofs.gather(net);
+                held.extend(swapped.into_iter().filter(|c| !contacts.contains(c)));
+                *z = dofs.gather(net);
                 now = count_inverted(net);
             }
             let trial = assemble(net, &dofs, Level::Value, None);
             let mut viol: Vec<Real> =
                 trial.areas.iter().zip(&targets).map(|(a, t)| a - t).collect();
             viol.extend(contacts.iter().map(|c| c.value(net)));
-            let merit = trial.energy + mu * l1(&viol);
+            (trial.energy + mu * l1(&viol), now, viol)
+        };
+        let accepted = loop {
+            for i in 0..n {
+                z[i] = z0[i] + t * dz[i];
+            }
+            let (merit, now, viol) = evaluate(net, &mut z, &mut new_contacts, inverted);
             let noise = MERIT_NOISE * merit0.abs();
-            if merit.is_finite()
-                && merit <= merit0 + ARMIJO * t * slope.min(0.0) + noise
-                && now <= inverted
-            {
+            let enough = |merit: Real| merit <= merit0 + ARMIJO * t * slope.min(0.0) + noise;
+            if merit.is_finite() && enough(merit) && now <= inverted {
                 inverted = now;
                 break true;
             }
@@ -1019,42 +1026,26 @@ pub fn minimise_with(
             {
                 // Second-order correction (`SolverParams::second_order_correction`): back onto
                 // the constraints at the trial point, `[W J^T; J 0] (dc, q) = (0, -c)`, a
-                // correction no longer than the step. Pairs it swaps at a vertex are
-                // projected and held, as for the step itself.
+                // correction no longer than the step. (No pair was projected at the trial
+                // point, so `z` is `z0 + t dz` to go back to.)
                 let mut rhs_soc = vec![0.0; n];
                 rhs_soc.extend(viol.iter().map(|v| -v));
                 let tri = kkt_triplets(hess, &cons.jac, n, nc, delta);
                 if let Ok((x, _)) = solver.solve_kkt(n + nc, n, &tri, &rhs_soc, delta >= LU_DELTA) {
-                    let zt = z.clone();
-                    let ok_size = max_abs(&x[..n]) <= t * max_abs(&dz);
-                    if ok_size {
-                        for i in 0..n {
-                            z[i] = zt[i] + x[i];
+                    if max_abs(&x[..n]) <= t * max_abs(&dz) {
+                        for (zi, xi) in z.iter_mut().zip(&x[..n]) {
+                            *zi += xi;
                         }
-                        dofs.scatter(&z, net);
-                        let mut now2 = count_inverted(net);
-                        let mut soc_new: Vec<Contact> = Vec::new();
-                        if now2 > inverted {
-                            let swapped = project_swapped(net, &rotations);
-                            soc_new.extend(swapped.into_iter().filter(|c| !contacts.contains(c)));
-                            z = dofs.gather(net);
-                            now2 = count_inverted(net);
-                        }
-                        let tr2 = assemble(net, &dofs, Level::Value, None);
-                        let mut v2: Vec<Real> =
-                            tr2.areas.iter().zip(&targets).map(|(a, t)| a - t).collect();
-                        v2.extend(contacts.iter().map(|c| c.value(net)));
-                        let merit2 = tr2.energy + mu * l1(&v2);
-                        if merit2.is_finite()
-                            && merit2 <= merit0 + ARMIJO * t * slope.min(0.0) + noise
-                            && now2 <= inverted
-                        {
+                        let (merit2, now2, _) = evaluate(net, &mut z, &mut new_contacts, inverted);
+                        if merit2.is_finite() && enough(merit2) && now2 <= inverted {
                             inverted = now2;
-                            new_contacts = soc_new;
                             break true;
                         }
-                        z.copy_from_slice(&zt);
+                        for i in 0..n {
+                            z[i] = z0[i] + t * dz[i];
+                        }
                         dofs.scatter(&z, net);
+                        new_contacts.clear();
                     }
                 }
             }
