@@ -231,6 +231,13 @@ fn main() -> ExitCode {
             events_at_step_end,
         } => {
             let user_sets = sets.clone();
+            if let Some(key) = sets.iter().find(|s| s.trim_start().starts_with("solver.")) {
+                let d = wetfoam::sweep::SweepParams::default().solver;
+                eprintln!(
+                    "note: --set {key}: the scene's solver keys set the dry relaxation of a Voronoi foam only; the sweep's own solves use tolerance {:e} and at most {} iterations",
+                    d.tolerance, d.max_iterations
+                );
+            }
             let mut sets = sets;
             // The scene's own phi is replaced by the sweep's start.
             sets.push(format!("physics.phi={from}"));
@@ -261,9 +268,9 @@ fn main() -> ExitCode {
             };
             let csv = out.join(sweep_cmd::CSV_NAME);
             match sweep_cmd::run_sweep(&job, resume) {
-                Ok(sweep_cmd::SweepEnd::Ran(wetfoam::sweep::SweepStop::Completed)) => {
-                    ExitCode::from(EXIT_OK)
-                }
+                Ok(sweep_cmd::SweepEnd::Ran {
+                    stop: wetfoam::sweep::SweepStop::Completed, ..
+                }) => ExitCode::from(EXIT_OK),
                 Ok(sweep_cmd::SweepEnd::AlreadyComplete { last_step }) => {
                     eprintln!(
                         "{}: the sweep is already complete (last step {}), nothing to resume",
@@ -272,12 +279,22 @@ fn main() -> ExitCode {
                     );
                     ExitCode::from(EXIT_OK)
                 }
-                Ok(sweep_cmd::SweepEnd::Ran(stop)) => {
+                Ok(sweep_cmd::SweepEnd::Ran { stop, stopped_state, wet_limit }) => {
                     eprintln!(
-                        "error: {}: sweep stopped: {stop:?} (rows so far in {})",
+                        "error: {}: sweep stopped: {stop:?} (rows so far in {}{})",
                         job.scene.file,
-                        csv.display()
+                        csv.display(),
+                        stopped_state.map_or_else(String::new, |p| format!(
+                            ", the state it stopped in: {}",
+                            p.display()
+                        ))
                     );
+                    if let Some((phi, pi)) = wet_limit {
+                        eprintln!(
+                            "note: at theta = 0 this is the wet limit: the last converged row (phi = {phi:.4}) has osmotic pressure Pi sqrt(<A>) / (2 gamma_f) = {pi:.2e}, below {:e}; the bubbles no longer press on each other and there is no unique equilibrium to follow",
+                            wetfoam::harness::wet_report::WET_LIMIT_PRESSURE
+                        );
+                    }
                     ExitCode::from(EXIT_FAILED)
                 }
                 Err(e @ sweep_cmd::SweepError::Input(_)) => {

@@ -237,6 +237,9 @@ pub struct SweepRow {
     pub iterations: usize,
     pub converged: bool,
     pub valid: bool,
+    /// `|grad E - J^T p|_inf` where the step's last solve ended
+    /// ([`solver::SolveReport::max_force_residual`]).
+    pub max_force_residual: Real,
     pub max_area_error: Real,
     /// Worst relative bubble-area error right after an event of this step, before the
     /// re-solve (0 without events).
@@ -1354,6 +1357,7 @@ pub fn sweep(
             iterations: rep.iterations,
             converged: rep.converged(),
             valid: val.is_valid(),
+            max_force_residual: rep.max_force_residual,
             max_area_error: rep.max_area_error,
             max_event_area_error: out.events.max_event_area_error,
             wall_time_s: t0.elapsed().as_secs_f64(),

@@ -35,6 +35,11 @@ use std::path::{Path, PathBuf};
 
 /// The CSV file's name in the output directory.
 pub const CSV_NAME: &str = "sweep.csv";
+/// The state a sweep stopped in (failed solve, invalid state, topological error: the
+/// network after the step of the CSV's last row) and its picture; the resume file keeps the
+/// step before, the last one that finished.
+pub const STOPPED_STATE: &str = "stopped-state.json";
+pub const STOPPED_PICTURE: &str = "stopped-foam.svg";
 
 /// A sweep to run: the scene, where it came from (the identity a resume must match) and the
 /// output directory.
@@ -57,7 +62,14 @@ pub struct SweepJob {
 #[derive(Clone, Debug, PartialEq)]
 pub enum SweepEnd {
     /// The sweep ran (or went on from its resume point) and ended so.
-    Ran(SweepStop),
+    Ran {
+        stop: SweepStop,
+        /// Where the state a stopped sweep ended in was written ([`STOPPED_STATE`]).
+        stopped_state: Option<PathBuf>,
+        /// At theta = 0, a stop at the wet limit: the reduced osmotic pressure of the last
+        /// converged row ([`super::wet_report::wet_limit`]).
+        wet_limit: Option<(Real, Real)>,
+    },
     /// `--resume` of a sweep that had already reached `--to`: nothing was done.
     AlreadyComplete { last_step: Option<usize> },
 }
@@ -141,11 +153,17 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
                     })
                 }
                 Status::Stopped => {
+                    let state = out_dir.join(STOPPED_STATE);
                     return Err(SweepError::Failed(format!(
-                        "{rfile}: nothing to resume: the sweep stopped at step {}: {} (rerun without --resume to start over)",
+                        "{rfile}: nothing to resume: after step {} the sweep stopped: {}{} (rerun without --resume to start over)",
                         saved.last.as_ref().map_or_else(|| "none".into(), |(k, _)| k.to_string()),
-                        saved.stop.as_deref().unwrap_or("")
-                    )))
+                        saved.stop.as_deref().unwrap_or(""),
+                        if state.exists() {
+                            format!("; the state it stopped in is {}", state.display())
+                        } else {
+                            String::new()
+                        }
+                    )));
                 }
             }
             let last = saved.last.as_ref().map(|(k, _)| *k);
@@ -155,6 +173,15 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
         }
     };
 
+    // A stopped sweep's state left in DIR by an earlier run is not this run's.
+    for name in [STOPPED_STATE, STOPPED_PICTURE] {
+        let path = out_dir.join(name);
+        if path.exists() {
+            std::fs::remove_file(&path).map_err(|e| {
+                SweepError::Failed(format!("{}: cannot remove: {e}", path.display()))
+            })?;
+        }
+    }
     let start_index = prev.as_ref().map_or(0, |(k, _, _)| k + 1);
     let offset = prev.as_ref().map_or(0.0, |(_, _, t)| *t);
     let mut net = match &prev {
@@ -192,7 +219,14 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
         .map_err(SweepError::Failed)
     };
     let mut write_err: Option<SweepError> = None;
+    // The step before `prev` (where a sweep that stops at `prev` can be resumed from), and the
+    // last converged, valid row.
+    let mut before: Option<(usize, Network, Real)> = None;
+    let mut last_good: Option<SweepRow> = None;
     let stop = sweep::sweep(&mut net, &tensions, &params, |row, net| {
+        if row.converged && row.valid {
+            last_good = Some(row.clone());
+        }
         if write_err.is_none() {
             let mut row = row.clone();
             row.wall_time_s += offset;
@@ -201,7 +235,7 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
                 if prev.is_some() {
                     save_point(Status::Running, None, &prev)?;
                 }
-                prev = Some((row.step, net.clone(), row.wall_time_s));
+                before = prev.replace((row.step, net.clone(), row.wall_time_s));
                 Ok(())
             });
             write_err = r.err();
@@ -225,11 +259,27 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
     if let Some(e) = write_err {
         return Err(e);
     }
+    let mut stopped_state = None;
     match &stop {
         SweepStop::Completed => save_point(Status::Completed, None, &prev)?,
-        s => save_point(Status::Stopped, Some(format!("{s:?}")), &prev)?,
+        // The last step finished; only the time ran out.
+        s @ SweepStop::TimeLimit { .. } => {
+            save_point(Status::Stopped, Some(format!("{s:?}")), &prev)?
+        }
+        s => {
+            if let Some((_, net, _)) = &prev {
+                let path = out_dir.join(STOPPED_STATE);
+                save_state(&path, &out_dir.join(STOPPED_PICTURE), net, &physics, &provenance)?;
+                stopped_state = Some(path);
+            }
+            save_point(Status::Stopped, Some(format!("{s:?}")), &before)?
+        }
     }
-    Ok(SweepEnd::Ran(stop))
+    let wet_limit = last_good.as_ref().and_then(|r| {
+        super::wet_report::wet_limit(job.scene.theta(), &stop, std::slice::from_ref(r), &net)
+            .map(|pi| (r.phi, pi))
+    });
+    Ok(SweepEnd::Ran { stop, stopped_state, wet_limit })
 }
 
 /// Write the state at `phi` and its picture (see [`SweepJob::save_at`]).
@@ -240,17 +290,32 @@ fn save_snapshot(
     physics: &state::Physics,
     provenance: &state::Provenance,
 ) -> Result<(), SweepError> {
+    save_state(
+        &dir.join(format!("state-phi{phi:.4}.json")),
+        &dir.join(format!("foam-phi{phi:.4}.svg")),
+        net,
+        physics,
+        provenance,
+    )
+}
+
+/// Write the state of `net` to `json` and its picture to `svg_path`.
+fn save_state(
+    json: &Path,
+    svg_path: &Path,
+    net: &Network,
+    physics: &state::Physics,
+    provenance: &state::Provenance,
+) -> Result<(), SweepError> {
     let st = state::State {
         network: net.clone(),
         physics: *physics,
         provenance: provenance.clone(),
         solve: None,
     };
-    let json = dir.join(format!("state-phi{phi:.4}.json"));
-    state::save(&json, &st).map_err(|e| SweepError::Failed(e.to_string()))?;
-    let svg_path = dir.join(format!("foam-phi{phi:.4}.svg"));
+    state::save(json, &st).map_err(|e| SweepError::Failed(e.to_string()))?;
     let picture = super::svg::foam_svg(net, &super::svg::FoamStyle::default());
-    write_atomic(&svg_path, picture.as_bytes())
+    write_atomic(svg_path, picture.as_bytes())
         .map_err(|e| SweepError::Failed(format!("{}: {e}", svg_path.display())))
 }
 

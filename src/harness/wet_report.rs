@@ -308,6 +308,44 @@ fn row_at(rows: &[SweepRow], phi: Real) -> Option<&SweepRow> {
 /// 0.164 (stopping at 0.165, near the wet limit), still never rising.
 pub const THETA0_ENERGY_RISE_TOL: Real = 1e-6;
 
+/// A theta = 0 sweep that stops where the osmotic pressure of its last converged row, in
+/// units of `2 gamma_f / sqrt(<A>)` ([`reduced_osmotic_pressure`]), is below this has reached
+/// its wet limit: at theta = 0 the bubbles do not adhere, the osmotic pressure falls to zero
+/// where they stop pressing on each other (the paper's section 2: the wet limit is the liquid
+/// fraction at zero osmotic pressure), and past it the equilibrium is not unique (bubbles free
+/// to move), so a quasi-static sweep has nothing left to follow and its solves fail there.
+/// Measured on the report's 100-bubble foam (seed 1): 0.670 at phi = 0.03, 0.498 at 0.041
+/// (where a solver failure, not the wet limit, stopped the sweep before the second-order
+/// corrections), 0.054 at 0.138, 0.0102 at 0.152, 0.0094 at 0.153, 0.0043 at 0.160 and
+/// 0.0026 at 0.164, the last converged row (the failed solve's state at 0.1634 has -0.002).
+/// So 1e-2 is crossed 0.011 of phi before that stop, and it is 50 times below the pressure at
+/// the stop that was a failure.
+/// Only at theta = 0: at a finite angle the bubbles adhere and the wet limit is ill-defined
+/// (the paper's conclusions).
+pub const WET_LIMIT_PRESSURE: Real = 1e-2;
+
+/// The osmotic pressure of `row` in units of `2 gamma_f / sqrt(<A>)` (film tension 1, so
+/// `Pi sqrt(<A>)`), with `<A>` the mean bubble area of `net` (fixed along a sweep).
+pub fn reduced_osmotic_pressure(row: &SweepRow, net: &Network) -> Real {
+    let targets = crate::observe::bubble_targets(net);
+    let mean = targets.iter().sum::<Real>() / targets.len().max(1) as Real;
+    row.osmotic_pressure * mean.sqrt()
+}
+
+/// The reduced osmotic pressure of the last converged, valid row of a theta = 0 sweep that
+/// stopped with a failed solve, when it is below [`WET_LIMIT_PRESSURE`]: the sweep ended at
+/// its wet limit. `None` for a sweep at a finite angle, a completed one, one that stopped for
+/// another reason, or one whose last pressure is higher. `theta` in any unit: only whether
+/// it is 0 matters.
+pub fn wet_limit(theta: Real, stop: &SweepStop, rows: &[SweepRow], net: &Network) -> Option<Real> {
+    if theta != 0.0 || !matches!(stop, SweepStop::SolveFailed { .. }) {
+        return None;
+    }
+    let last = rows.iter().rev().find(|r| r.converged && r.valid)?;
+    let pi = reduced_osmotic_pressure(last, net);
+    (pi < WET_LIMIT_PRESSURE).then_some(pi)
+}
+
 /// The largest rise of `E/N` along `rows`: the largest `E_k - min_(j <= k) E_j` (0 if it
 /// never rises).
 pub fn energy_rise(rows: &[SweepRow]) -> Real {
@@ -395,7 +433,8 @@ largest rise of E/N | s | stop |\n|---|---|---|---|---|---|---|---|---|---|---|-
                 let [m, s, d, h] = totals(&o.rows);
                 let good: Vec<SweepRow> =
                     o.rows.iter().filter(|r| r.converged && r.valid).cloned().collect();
-                let done = o.stop == SweepStop::Completed;
+                let at_limit = wet_limit(theta, &o.stop, &o.rows, &o.net);
+                let done = o.stop == SweepStop::Completed || at_limit.is_some();
                 all_ok &= done;
                 let rise = energy_rise(&good);
                 if theta == 0.0 && rise > THETA0_ENERGY_RISE_TOL {
@@ -415,7 +454,14 @@ largest rise of E/N | s | stop |\n|---|---|---|---|---|---|---|---|---|---|---|-
                     last.map_or(Real::NAN, |r| r.energy_per_bubble),
                     e(rise),
                     o.seconds,
-                    stop_text(&o.stop)
+                    match at_limit {
+                        Some(pi) => format!(
+                            "wet limit: Pi sqrt(<A>) = {pi:.1e} < {WET_LIMIT_PRESSURE:e} at phi = {:.3}; then {}",
+                            last.map_or(Real::NAN, |r| r.phi),
+                            stop_text(&o.stop)
+                        ),
+                        None => stop_text(&o.stop),
+                    }
                 );
                 let p = crate::observe::foam_polydispersity(&o.net);
                 let label = format!("theta {theta:.1}");
@@ -478,6 +524,15 @@ borders apart)",
             e(r)
         ))
     );
+    let _ = writeln!(
+        body,
+        "\n*Wet limit*: at theta = 0 the osmotic pressure falls to zero at the wet limit, where \
+the bubbles stop pressing on each other; past it the equilibrium is not unique and the solves \
+fail. A theta = 0 sweep whose solve fails where the last converged row has `Pi sqrt(<A>) / \
+(2 gamma_f)` below {WET_LIMIT_PRESSURE:e} has reached its wet limit and counts as complete (the \
+stop column says so); a stop at a higher pressure fails the section. At a finite angle the \
+wet limit is ill-defined (the paper's conclusions) and every sweep must reach phi = {to}."
+    );
     body.push_str(&trends);
     if !opts.quick {
         all_ok &= step_dependence(n, &mut body);
@@ -523,13 +578,15 @@ borders apart)",
         title: "Wet sweeps of disordered foams".into(),
         verdict: if all_ok { Verdict::Pass } else { Verdict::Fail },
         headline: if all_ok {
-            format!("{} sweeps of {n} bubbles reach phi = {to}", gammas.len())
+            format!("{} sweeps of {n} bubbles reach phi = {to} or (theta = 0) the wet limit", gammas.len())
         } else if let Some(r) = theta0_rise {
             format!("some sweeps stop early or rise (see table); theta = 0: E/N rises by {}", e(r))
         } else {
             "some sweeps stop early (see table)".into()
         },
-        tolerance: format!("theta = 0: E/N rise <= {THETA0_ENERGY_RISE_TOL:e}"),
+        tolerance: format!(
+            "theta = 0: E/N rise <= {THETA0_ENERGY_RISE_TOL:e}; a stop counts as the wet limit at Pi sqrt(<A>) < {WET_LIMIT_PRESSURE:e}"
+        ),
         body,
         seconds: t0.elapsed().as_secs_f64(),
     }
@@ -934,5 +991,54 @@ fails: a soft mode of the nearly free bubble).",
         tolerance: "certified".into(),
         body,
         seconds: t0.elapsed().as_secs_f64(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A row of a sweep with only what [`wet_limit`] reads set.
+    fn row(phi: Real, osmotic_pressure: Real, converged: bool) -> SweepRow {
+        SweepRow {
+            step: 0,
+            phi,
+            energy_per_bubble: 1.7,
+            n_borders: 1,
+            mean_border_area: 0.0,
+            max_border_area: 0.0,
+            pred_border_area: 0.0,
+            merges: 0,
+            splits: 0,
+            detachments: 0,
+            holds: 0,
+            min_film_length: 0.1,
+            osmotic_pressure,
+            iterations: 1,
+            converged,
+            valid: true,
+            max_force_residual: 0.0,
+            max_area_error: 0.0,
+            max_event_area_error: 0.0,
+            wall_time_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_theta_0_stop_is_the_wet_limit_only_at_a_vanishing_osmotic_pressure() {
+        // Bubbles of area 4: Pi sqrt(<A>) is twice Pi.
+        let net = crate::network::hex::dry_network(4.0, 2, 2);
+        let failed = SweepStop::SolveFailed { phi: 0.165, termination: "MaxIterations".into() };
+        let rows = [row(0.163, 0.004, true), row(0.164, 0.003, true), row(0.1645, -0.002, false)];
+        // The last converged row counts, not the failed one: 2 * 0.003.
+        assert_eq!(wet_limit(0.0, &failed, &rows, &net), Some(0.006));
+        // Above the threshold (2 * 0.006 = 0.012): a failure.
+        let high = [row(0.164, 0.006, true)];
+        assert_eq!(wet_limit(0.0, &failed, &high, &net), None);
+        // Not at theta > 0, not for a stop other than a failed solve.
+        assert_eq!(wet_limit(1e-3, &failed, &rows, &net), None);
+        let invalid = SweepStop::Invalid { phi: 0.165, defects: vec![] };
+        assert_eq!(wet_limit(0.0, &invalid, &rows, &net), None);
+        assert_eq!(wet_limit(0.0, &SweepStop::Completed, &rows, &net), None);
     }
 }

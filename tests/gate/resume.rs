@@ -215,3 +215,53 @@ fn resume_with_nothing_to_resume_starts_afresh() {
     assert_eq!(rows(&dir.join("sweep.csv")), 6);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A sweep that stops keeps what it has: the state it stopped in goes to
+/// `DIR/stopped-state.json` (with a picture), exactly the CSV's last row; the resume file
+/// keeps the step before, the last that finished; `--resume` is refused and names the state;
+/// a rerun starts afresh and removes the old one first. The sweep: the one-bubble hexagonal
+/// cell (theta = 6.26 deg) from phi = 0.05 to 0.95 in steps of 0.05; the bubble, adhering to
+/// its own periodic images, stays attached until two sides of one border belong to it at
+/// phi = 0.907, where no split can be made (a `TopologyError`, measured: 19 rows, 40 ms).
+#[test]
+fn a_stopped_sweep_saves_the_state_it_stopped_in_and_its_last_finished_step() {
+    const EXIT_FAILED: i32 = 3;
+    let args = &["--from", "0.05", "--to", "0.95", "--step", "0.05"];
+    let dir = scratch("stopped");
+    let o = run(&dir, &[], args);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(EXIT_FAILED), "{err}");
+    let state_path = dir.join("stopped-state.json");
+    assert!(err.contains("Topology") && err.contains(&state_path.display().to_string()), "{err}");
+    assert!(dir.join("stopped-foam.svg").exists());
+
+    let (header, rows) = table(&dir.join("sweep.csv"));
+    let col = |name: &str| header.iter().position(|h| h == name).expect(name);
+    let last = rows.last().expect("rows");
+    assert!(rows.len() >= 2, "the sweep should stop after some steps: {} rows", rows.len());
+    let st = wetfoam::io::state::load(&state_path).expect("the stopped state loads");
+    let tensions = wetfoam::energy::Tensions::from_theta(6.26_f64.to_radians());
+    let obs = wetfoam::observe::observe(&st.network, &tensions, &[]);
+    let field = |name: &str| -> f64 { last[col(name)].parse().expect(name) };
+    // Exact: the state file keeps every bit, and the row was observed on the same network.
+    assert_eq!(obs.liquid_fraction, field("phi"), "the state is the last row's");
+    assert_eq!(obs.energy_per_bubble, field("energy_per_bubble"));
+    let steps: Vec<usize> = rows.iter().map(|r| r[col("step")].parse().expect("step")).collect();
+
+    let resume: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("resume.json")).expect("resume.json"),
+    )
+    .expect("resume.json parses");
+    assert_eq!(resume["status"], "stopped");
+    assert_eq!(resume["last_step"].as_u64(), Some(steps[steps.len() - 2] as u64));
+
+    let again = run(&dir, &["--resume"], args);
+    assert_eq!(again.status.code(), Some(EXIT_FAILED), "{}", stderr(&again));
+    assert!(stderr(&again).contains("stopped-state.json"), "{}", stderr(&again));
+
+    // A rerun that completes (a shorter sweep) leaves no stopped state behind.
+    let short = run(&dir, &[], &["--from", "0.05", "--to", "0.1", "--step", "0.05"]);
+    assert_eq!(short.status.code(), Some(EXIT_OK), "{}", stderr(&short));
+    assert!(!state_path.exists() && !dir.join("stopped-foam.svg").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
