@@ -516,6 +516,12 @@ impl Contact {
         }
         g
     }
+
+    /// Whether the contact involves an unknown of this solve (a local solve holds part of
+    /// the foam; a contact between held arcs would be an empty row of the KKT matrix).
+    fn moves(&self, net: &Network, dofs: &Dofs) -> bool {
+        !self.gradient(net, dofs).is_empty()
+    }
 }
 
 /// The swapped pair at a vertex (consecutive clockwise half-edges with the second just
@@ -696,7 +702,7 @@ pub fn minimise_with(
     let mut contacts: Vec<Contact> = holds
         .iter()
         .map(|&(edge, length)| Contact::FilmFloor { edge: crate::network::EdgeId(edge), length })
-        .chain(start_contacts.iter().copied().filter(|c| !c.gradient(net, &dofs).is_empty()))
+        .chain(start_contacts.iter().copied().filter(|c| c.moves(net, &dofs)))
         .collect();
     // The pressures and the floors' multipliers from one least squares: the floors' curvature
     // terms enter the first Newton matrix with them. Started at zero, each solve of a foam
@@ -758,7 +764,7 @@ pub fn minimise_with(
                 continue;
             }
             if let Some(c) = closing_pair(net, rot) {
-                if !contacts.contains(&c) && !c.gradient(net, &dofs).is_empty() {
+                if !contacts.contains(&c) && c.moves(net, &dofs) {
                     contacts.push(c);
                     p.push(0.0);
                     last_change = report.iterations;
