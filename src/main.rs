@@ -56,6 +56,12 @@ enum Command {
         /// the rows depend more on the step: REPORT.md, wet-disordered).
         #[arg(long)]
         events_at_step_end: bool,
+        /// Start from the network in FILE instead of building the scene's foam: a state file
+        /// (DIR/state-phiX.json of --save-at, DIR/stopped-state.json of a stopped sweep) or a
+        /// sweep's DIR/resume.json (its last finished step). Its contact angle must be the
+        /// scene's; the first row is the state moved to --from and solved there.
+        #[arg(long, value_name = "FILE")]
+        start: Option<PathBuf>,
     },
     /// Rerun the baselines of reference-data/baselines.json and compare (exit 1 on a regression).
     Regress {
@@ -229,13 +235,12 @@ fn main() -> ExitCode {
             resume,
             save_at,
             events_at_step_end,
+            start,
         } => {
             let user_sets = sets.clone();
             if let Some(key) = sets.iter().find(|s| s.trim_start().starts_with("solver.")) {
-                let d = wetfoam::sweep::SweepParams::default().solver;
                 eprintln!(
-                    "note: --set {key}: the scene's solver keys set the dry relaxation of a Voronoi foam only; the sweep's own solves use tolerance {:e} and at most {} iterations",
-                    d.tolerance, d.max_iterations
+                    "note: --set {key}: the solver keys set the dry relaxation of a Voronoi foam only; the sweep's own solves take sweep.tolerance and sweep.max_iterations"
                 );
             }
             let mut sets = sets;
@@ -252,6 +257,7 @@ fn main() -> ExitCode {
                 eprintln!("error: --from {from} --to {to} --step {step}: expected 0 < from <= to < 1 and step > 0");
                 return ExitCode::from(EXIT_BAD_INPUT);
             }
+            let solver = sc.sweep_solver.clone();
             let job = sweep_cmd::SweepJob {
                 scene: sc,
                 scene_path: scene,
@@ -261,10 +267,12 @@ fn main() -> ExitCode {
                     phi_end: to,
                     step,
                     locate_events: !events_at_step_end,
+                    solver: solver.clone(),
                     ..Default::default()
                 },
                 out_dir: out.clone(),
                 save_at,
+                start,
             };
             let csv = out.join(sweep_cmd::CSV_NAME);
             match sweep_cmd::run_sweep(&job, resume) {

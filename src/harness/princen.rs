@@ -38,6 +38,7 @@ pub fn hex_scene(
             seed,
         },
         solver: SolverParams::default(),
+        sweep_solver: crate::sweep::SweepParams::default().solver,
         topology: false,
     }
 }

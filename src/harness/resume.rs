@@ -68,11 +68,36 @@ pub struct SweepIdentity {
     /// the flag existed were all bisected sweeps.
     #[serde(default)]
     pub events_at_step_end: bool,
+    /// `--start FILE`: the state the sweep started from instead of the scene's foam.
+    #[serde(default)]
+    pub start: Option<StartIdentity>,
     /// Settings fixed by the program rather than the command line: a resume by a program
     /// with other defaults would not continue the same sweep.
     pub critical_length: String,
     pub solver: String,
     pub wetfoam_version: String,
+}
+
+/// The start state of a sweep given `--start`: its file (for messages) and a fingerprint of
+/// its text (compared).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StartIdentity {
+    pub file: String,
+    /// FNV-1a (64 bits) of the file's bytes, in hex.
+    pub fingerprint: String,
+}
+
+impl StartIdentity {
+    /// The identity of the start file `path` whose bytes are `bytes`.
+    pub fn new(path: &Path, bytes: &[u8]) -> Self {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for &b in bytes {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+        StartIdentity { file: path.display().to_string(), fingerprint: format!("{h:016x}") }
+    }
 }
 
 /// Where a sweep stands.
@@ -123,7 +148,12 @@ pub fn exact(x: Real) -> String {
 
 impl SweepIdentity {
     /// The identity of a sweep of the scene file `scene_path` (read here) with `sets`.
-    pub fn new(scene_path: &Path, sets: &[String], params: &SweepParams) -> Result<Self, String> {
+    pub fn new(
+        scene_path: &Path,
+        sets: &[String],
+        params: &SweepParams,
+        start: Option<StartIdentity>,
+    ) -> Result<Self, String> {
         let scene_file = scene_path.display().to_string();
         let scene_text = std::fs::read_to_string(scene_path)
             .map_err(|e| format!("{scene_file}: cannot read: {e}"))?;
@@ -135,6 +165,7 @@ impl SweepIdentity {
             to: exact(params.phi_end),
             step: exact(params.step),
             events_at_step_end: !params.locate_events,
+            start,
             critical_length: exact(params.critical_length),
             solver: format!("{:?}", params.solver),
             wetfoam_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -182,6 +213,19 @@ impl SweepIdentity {
                 "--events-at-step-end is {} now, {} when the sweep started",
                 said(now.events_at_step_end),
                 said(self.events_at_step_end)
+            ));
+        }
+        if self.start.as_ref().map(|s| &s.fingerprint) != now.start.as_ref().map(|s| &s.fingerprint)
+        {
+            let said = |s: &Option<StartIdentity>| {
+                s.as_ref().map_or("not given".to_string(), |s| {
+                    format!("{} (fingerprint {})", s.file, s.fingerprint)
+                })
+            };
+            return Some(format!(
+                "--start is {} now, {} when the sweep started",
+                said(&now.start),
+                said(&self.start)
             ));
         }
         for (key, a, b) in [
@@ -351,6 +395,7 @@ mod tests {
             to: exact(0.25),
             step: exact(step),
             events_at_step_end: false,
+            start: None,
             critical_length: exact(1e-4),
             solver: "S".into(),
             wetfoam_version: "0".into(),

@@ -21,6 +21,9 @@
 //! area_tolerance = 1e-13
 //! max_iterations = 200
 //! certify = true
+//! [sweep]                   # the solves of `wetfoam sweep` (solver.* do not reach them)
+//! tolerance = 1e-10         # force residual relative to E / N (default 1e-10)
+//! max_iterations = 1000     # Newton steps of a solve (default 1000)
 //! [topology]
 //! enabled = false           # hexagonal Princen scenes: a topological change is a failure
 //! ```
@@ -111,6 +114,9 @@ pub struct Scene {
     pub phi: Option<Real>,
     pub perturb: Perturb,
     pub solver: SolverParams,
+    /// The solver of `wetfoam sweep`'s solves: [`crate::sweep::SweepParams`]'s default with
+    /// the `[sweep]` keys (`solver.*` set the dry relaxation and `wetfoam run` only).
+    pub sweep_solver: SolverParams,
     pub topology: bool,
 }
 
@@ -155,6 +161,8 @@ const KNOWN: &[&str] = &[
     "solver.area_tolerance",
     "solver.max_iterations",
     "solver.certify",
+    "sweep.tolerance",
+    "sweep.max_iterations",
     "topology.enabled",
     "topology.critical_length",
 ];
@@ -543,6 +551,17 @@ pub fn parse(file: &str, text: &str, sets: &[String]) -> Result<Scene, SceneErro
     if let Some(c) = r.boolean("solver.certify")? {
         solver.certify = c;
     }
+    let mut sweep_solver = crate::sweep::SweepParams::default().solver;
+    if let Some(t) =
+        r.real("sweep.tolerance", "a relative tolerance 0 < t < 1", |x| x > 0.0 && x < 1.0)?
+    {
+        sweep_solver.tolerance = t;
+    }
+    if let Some(k) =
+        r.int("sweep.max_iterations", "an integer 1..=100000", |k| (1..=100_000).contains(&k))?
+    {
+        sweep_solver.max_iterations = k as usize;
+    }
     // A Voronoi foam relaxes with T1s unless told not to; a hexagonal one has none.
     let topology_default = matches!(foam, FoamSpec::Voronoi { .. });
     let topology = r.boolean("topology.enabled")?.unwrap_or(topology_default);
@@ -555,6 +574,7 @@ pub fn parse(file: &str, text: &str, sets: &[String]) -> Result<Scene, SceneErro
         phi,
         perturb: Perturb { amplitude, alpha_amplitude, seed },
         solver,
+        sweep_solver,
         topology,
     };
     // A hexagonal foam without topological changes exists only up to phim(theta).

@@ -56,6 +56,46 @@ pub struct SweepJob {
     /// Liquid fractions at which the state and a picture are written
     /// (`DIR/state-phi0.0400.json`, `DIR/foam-phi0.0400.svg`; the row nearest to each).
     pub save_at: Vec<Real>,
+    /// `--start FILE`: start from this state (a state file, or a sweep's resume file: its
+    /// last finished step) instead of building the scene's foam ([`start_network`]).
+    pub start: Option<PathBuf>,
+}
+
+/// The network of a `--start` file and its identity: a state file (`wetfoam-state`, as
+/// `--save-at` and a stopped sweep write) or a sweep's resume file (its last finished
+/// step). Its contact angle must be the scene's, bit for bit.
+pub fn start_network(
+    path: &Path,
+    scene: &Scene,
+) -> Result<(Network, resume::StartIdentity), SweepError> {
+    let file = path.display().to_string();
+    let bytes = std::fs::read(path)
+        .map_err(|e| SweepError::Input(format!("--start {file}: cannot read: {e}")))?;
+    let text = String::from_utf8_lossy(&bytes);
+    let is_resume = serde_json::from_str::<serde_json::Value>(&text)
+        .ok()
+        .and_then(|v| v.get("format").and_then(|f| f.as_str()).map(|f| f == resume::FORMAT))
+        .unwrap_or(false);
+    let (net, physics) = if is_resume {
+        let r = Resume::from_json(&file, &text).map_err(SweepError::Input)?;
+        let Some((_, net)) = r.last else {
+            return Err(SweepError::Input(format!(
+                "--start {file}: the sweep of this resume file finished no step"
+            )));
+        };
+        (net, r.physics)
+    } else {
+        let st = state::State::from_json(&file, &text)
+            .map_err(|e| SweepError::Input(format!("--start: {e}")))?;
+        (st.network, st.physics)
+    };
+    if physics.theta_deg.to_bits() != scene.theta_deg.to_bits() {
+        return Err(SweepError::Input(format!(
+            "--start {file}: its contact angle is theta = {} deg, the scene {}'s is {} deg",
+            physics.theta_deg, scene.file, scene.theta_deg
+        )));
+    }
+    Ok((net, resume::StartIdentity::new(path, &bytes)))
 }
 
 /// How `run_sweep` ended.
@@ -97,8 +137,17 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
     let csv_path = out_dir.join(CSV_NAME);
     let resume_path = out_dir.join(resume::FILE_NAME);
     remove_stale_temporaries(out_dir);
-    let identity =
-        SweepIdentity::new(&job.scene_path, &job.sets, &job.params).map_err(SweepError::Input)?;
+    let start = match &job.start {
+        Some(path) => Some(start_network(path, &job.scene)?),
+        None => None,
+    };
+    let identity = SweepIdentity::new(
+        &job.scene_path,
+        &job.sets,
+        &job.params,
+        start.as_ref().map(|(_, id)| id.clone()),
+    )
+    .map_err(SweepError::Input)?;
     let physics = state::Physics::from_theta_deg(job.scene.theta_deg);
     let provenance = state::Provenance {
         scene: job.scene.name.clone(),
@@ -186,6 +235,7 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
     let offset = prev.as_ref().map_or(0.0, |(_, _, t)| *t);
     let mut net = match &prev {
         Some((_, net, _)) => net.clone(),
+        None if start.is_some() => start.map(|(net, _)| net).expect("a start network"),
         None => {
             let mut sc = job.scene.clone();
             sc.phi = Some(job.params.phi_start);

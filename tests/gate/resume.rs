@@ -265,3 +265,73 @@ fn a_stopped_sweep_saves_the_state_it_stopped_in_and_its_last_finished_step() {
     assert!(!state_path.exists() && !dir.join("stopped-foam.svg").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Energies of a sweep started from a saved state against the uninterrupted sweep's: the first
+/// row re-solves the saved state where it is (0 iterations, or a round-off move), so the rows
+/// that follow agree to round-off (measured on this sweep: 2.0e-14 in E/N ~ 1.8, the osmotic
+/// pressure, from the multipliers, to 5.9e-10); 1e-12 leaves a factor 50.
+const START_ENERGY_RTOL: f64 = 1e-12;
+
+/// `--start FILE` sweeps from a saved state (here `--save-at`'s at 0.05) instead of building
+/// the scene's foam, and follows the uninterrupted sweep; a start of another contact angle is
+/// refused naming both, and so is a resume with another start.
+#[test]
+fn a_sweep_started_from_a_saved_state_follows_the_uninterrupted_one() {
+    let whole = scratch("start-whole");
+    let o = run(&whole, &["--save-at", "0.05"], SWEEP);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    let saved = whole.join("state-phi0.0500.json");
+    let saved_arg = saved.display().to_string();
+    let tail = &["--set", "foam.cells=[8,8]", "--from", "0.05", "--to", "0.1", "--step", "0.001"];
+    let dir = scratch("start-tail");
+    let o = run(&dir, &["--start", &saved_arg], tail);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+
+    let (h, all) = table(&whole.join("sweep.csv"));
+    let (h2, started) = table(&dir.join("sweep.csv"));
+    assert_eq!(h, h2);
+    let col = |name: &str| h.iter().position(|c| c == name).expect(name);
+    let num = |r: &Vec<String>, name: &str| -> f64 { r[col(name)].parse().expect(name) };
+    assert_eq!(started.len(), 51);
+    for r in &started {
+        let phi = num(r, "phi");
+        let twin = all
+            .iter()
+            .find(|a| (num(a, "phi") - phi).abs() < 1e-9)
+            .unwrap_or_else(|| panic!("no row at phi {phi} in the uninterrupted sweep"));
+        let (e, e0) = (num(r, "energy_per_bubble"), num(twin, "energy_per_bubble"));
+        assert!((e - e0).abs() <= START_ENERGY_RTOL * e0, "phi {phi}: E/N {e} against {e0}");
+    }
+
+    // Another contact angle than the start's.
+    let bad = run(
+        &scratch("start-bad"),
+        &["--start", &saved_arg, "--set", "physics.theta_deg=10.0"],
+        tail,
+    );
+    assert_eq!(bad.status.code(), Some(EXIT_BAD_INPUT), "{}", stderr(&bad));
+    assert!(stderr(&bad).contains("6.26") && stderr(&bad).contains("10"), "{}", stderr(&bad));
+    // A resume with another start (the uninterrupted sweep's resume file: its last step).
+    let other = whole.join("resume.json").display().to_string();
+    let again = run(&dir, &["--start", &other, "--resume"], tail);
+    assert_eq!(again.status.code(), Some(EXIT_BAD_INPUT), "{}", stderr(&again));
+    assert!(stderr(&again).contains("--start"), "{}", stderr(&again));
+    for d in [whole, dir] {
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}
+
+/// The `[sweep]` keys reach the sweep's solves (the `[solver]` keys set only the dry
+/// relaxation): one Newton step is not enough for the first step of this sweep (it takes 6),
+/// which stops there with `MaxIterations`; `--set solver.*` gets a note.
+#[test]
+fn sweep_keys_set_the_sweep_solver() {
+    let dir = scratch("sweep-keys");
+    let o =
+        run(&dir, &["--set", "sweep.max_iterations=1", "--set", "solver.max_iterations=7"], SWEEP);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(err.contains("MaxIterations") && err.contains("sweep.max_iterations"), "{err}");
+    assert_eq!(rows(&dir.join("sweep.csv")), 1);
+    let _ = std::fs::remove_dir_all(&dir);
+}
