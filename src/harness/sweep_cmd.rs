@@ -8,9 +8,11 @@
 //! file, then rename: a reader or a killed run sees the old file or the new one, never a
 //! torn one). The CSV goes first, then the resume file, and the resume file records step
 //! `k` (with the network after it) only once step `k + 1` has been computed, that is once
-//! the sweep has gone on past `k`; when the sweep ends it records the last step with its
-//! status (`completed` or `stopped`). So the resume file never runs ahead of the CSV, and it
-//! never marks as resumable a step at which an uninterrupted run stopped. On `--resume` the
+//! the sweep has gone on past `k`; when the sweep ends it records its status (`completed`
+//! or `stopped`) with the last step that finished: the last row when it completed (or ran
+//! out of time), the row before when a step failed, whose state goes to
+//! [`STOPPED_STATE`]. So the resume file never runs ahead of the CSV, and it never marks as
+//! resumable a step at which an uninterrupted run stopped. On `--resume` the
 //! CSV rows after the resume point are dropped and recomputed from the saved network; a row
 //! missing before it is an error, and so is a resume file of another sweep (the message names
 //! the key that differs: scene key, `--set`, `--from`, `--to`, `--step`). Temporary files

@@ -411,7 +411,8 @@ impl Pattern {
 /// level), so only a caller that owns the solver for one computation (the dry relaxation)
 /// uses it; [`SymmetricSolver::new`] gives the same result for a pattern whatever came before.
 pub struct SymmetricSolver {
-    /// The analyses of the last [`PATTERN_CACHE`] patterns, the one in use first.
+    /// The analyses of the last [`PATTERN_CACHE`] patterns (fewer when they hold more than
+    /// `cache_triplets` triplets), the one in use first.
     cached: Vec<Pattern>,
     l_vals: Vec<Real>,
     /// The scratch memory and the requirement it was made for.
@@ -421,6 +422,8 @@ pub struct SymmetricSolver {
     /// Refinement stops below this relative residual ([`REFINE_RTOL`] or
     /// [`RELAXATION_REFINE_RTOL`]).
     refine_rtol: Real,
+    /// The kept analyses hold at most this many triplets ([`PATTERN_CACHE_TRIPLETS`]).
+    cache_triplets: usize,
 }
 
 impl Default for SymmetricSolver {
@@ -431,6 +434,7 @@ impl Default for SymmetricSolver {
             mem: None,
             kept: None,
             refine_rtol: REFINE_RTOL,
+            cache_triplets: PATTERN_CACHE_TRIPLETS,
         }
     }
 }
@@ -447,14 +451,24 @@ impl Default for SymmetricSolver {
 /// differ at round-off level). 0.2: the 11 s of AMD every round down to ~4 s of analysis.
 pub const ORDERING_FILL_SLACK: Real = 0.2;
 
-/// How many patterns' analyses a [`SymmetricSolver::new`] keeps. A sweep's solves go back
-/// and forth between a few patterns (the state before a merge trial and after it, one set of
-/// floors and another; the bisection's solves all start from one state), and each change of
-/// pattern cost a fresh AMD analysis when only the last was kept: 16 % of a 1500-bubble sweep
-/// step (theta = 6.26 deg, phi 0.030 -> 0.031, perf). Measured on that step, one core: 10.3
-/// and 11.1 s with one pattern kept, 9.9 and 10.0 s with 8 (the same row, bit for bit). An
-/// analysis at 1500 bubbles is a few MB.
-pub const PATTERN_CACHE: usize = 8;
+/// How many patterns' analyses a [`SymmetricSolver::new`] keeps at most (see also
+/// [`PATTERN_CACHE_TRIPLETS`]). A sweep's solves go back and forth between a few patterns
+/// (the state before a merge trial and after it, one set of floors and another; the
+/// bisection's solves all start from one state), and each change of pattern cost a fresh AMD
+/// analysis when only the last was kept: 16 % of a 1500-bubble sweep step (theta = 6.26 deg,
+/// phi 0.030 -> 0.031, perf). Measured on that step, one core: 10.3 and 11.1 s with one
+/// pattern kept, 9.9 and 10.0 s with 8 (the same row, bit for bit). Counted on it again: 77,
+/// 72, 68 and 68 whole-foam analyses (of 33 000 unknowns, 326 000 triplets) and 429, 398, 388
+/// and 384 local ones with 1, 2, 4 and 8 kept, while the step's peak memory (`VmHWM`) was 121,
+/// 121, 136-142 and 178-183 MB: an analysis there is about 10 MB, and 4 keep nearly every
+/// reuse that 8 did.
+pub const PATTERN_CACHE: usize = 4;
+
+/// The analyses kept hold at most this many triplets in all (at least one analysis is kept):
+/// an analysis is about 30 bytes per triplet (measured above: 10 MB for 326 000 triplets), so
+/// this is about 45 MB, four whole-foam analyses at 1500 bubbles and one from about 4000 (a
+/// count alone would keep 4 x 70 MB at 10^4 bubbles).
+pub const PATTERN_CACHE_TRIPLETS: usize = 1_500_000;
 
 /// The fill-reducing permutation of the last AMD analysis, kept for patterns of the same
 /// dimension, and the size of the factor that analysis gave.
@@ -555,7 +569,18 @@ impl SymmetricSolver {
                 self.cached.insert(0, pattern);
                 // (A solver that keeps orderings analyses a pattern anew each time it comes
                 // back: its analyses depend on its history.)
-                self.cached.truncate(if self.kept.is_some() { 1 } else { PATTERN_CACHE });
+                let most = if self.kept.is_some() { 1 } else { PATTERN_CACHE };
+                let mut triplets = 0;
+                let keep = self
+                    .cached
+                    .iter()
+                    .take(most)
+                    .take_while(|c| {
+                        triplets += c.len;
+                        triplets <= self.cache_triplets
+                    })
+                    .count();
+                self.cached.truncate(keep.max(1));
             }
         }
         let pattern = &self.cached[0];
@@ -822,5 +847,22 @@ mod tests {
             assert_eq!(x, y, "pattern k = {k}");
         }
         assert_eq!(kept.cached.len(), PATTERN_CACHE);
+    }
+
+    /// The kept analyses stay within their budget of triplets, and always keep the last one.
+    #[test]
+    fn kept_analyses_stay_within_their_triplet_budget() {
+        let n = 40;
+        let b: Vec<Real> = (0..n).map(|i| (i as Real * 0.7).sin()).collect();
+        let last = PATTERN_CACHE + 1;
+        // The last three patterns fit, not four; less than one: the last is kept all the same.
+        let three: usize = (last - 2..=last).map(|k| kkt(n, k).len()).sum();
+        for (budget, kept_len) in [(three, 3), (kkt(n, last).len() - 1, 1)] {
+            let mut s = SymmetricSolver { cache_triplets: budget, ..SymmetricSolver::new() };
+            for k in 1..=last {
+                s.solve_kkt(n, n - 1, &kkt(n, k), &b, true).expect("solves");
+            }
+            assert_eq!(s.cached.len(), kept_len, "budget {budget}");
+        }
     }
 }
