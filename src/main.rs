@@ -267,7 +267,7 @@ fn main() -> ExitCode {
                     phi_end: to,
                     step,
                     locate_events: !events_at_step_end,
-                    solver: solver.clone(),
+                    solver,
                     ..Default::default()
                 },
                 out_dir: out.clone(),

@@ -100,3 +100,12 @@ impl Lattice {
         (x - self.shift(k), k)
     }
 }
+
+/// FNV-1a (64 bits) offset basis: the start of [`fnv1a`].
+pub const FNV1A_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// One FNV-1a (64 bits) step: fold the word `x` into the hash `h`. Not cryptographic; for
+/// cache keys and file fingerprints.
+pub fn fnv1a(h: u64, x: u64) -> u64 {
+    (h ^ x).wrapping_mul(0x0100_0000_01b3)
+}

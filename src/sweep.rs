@@ -1249,9 +1249,11 @@ fn advance(
         //   the paths: 3 of the gate's sweeps then differ, one at theta = 0 ending unconverged
         //   at 0.059.)
         let held = !start.held_films.is_empty();
-        let soc = !params.solver.second_order_correction;
+        // (Clearing needs holds; adding the corrections needs a solve that had them off.)
+        let corrections_off = !params.solver.second_order_correction;
         let tries = [(true, false), (false, true), (true, true)];
-        for (clear, corrections) in tries.into_iter().filter(|&(c, k)| (held || !c) && (soc || !k))
+        for (clear, corrections) in
+            tries.into_iter().filter(|&(c, k)| (held || !c) && (corrections_off || !k))
         {
             if out.error.is_some() || out.report.converged() {
                 break;

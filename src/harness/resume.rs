@@ -91,11 +91,8 @@ pub struct StartIdentity {
 impl StartIdentity {
     /// The identity of the start file `path` whose bytes are `bytes`.
     pub fn new(path: &Path, bytes: &[u8]) -> Self {
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for &b in bytes {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
+        let h =
+            bytes.iter().fold(crate::math::FNV1A_OFFSET, |h, &b| crate::math::fnv1a(h, b.into()));
         StartIdentity { file: path.display().to_string(), fingerprint: format!("{h:016x}") }
     }
 }

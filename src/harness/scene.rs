@@ -235,6 +235,18 @@ impl<'a> Reader<'a> {
         }
     }
 
+    /// A solver tolerance (relative, `0 < t < 1`): `solver.tolerance`, `sweep.tolerance`, ...
+    fn tolerance(&mut self, key: &str) -> Result<Option<Real>, SceneError> {
+        self.real(key, "a relative tolerance 0 < t < 1", |x| x > 0.0 && x < 1.0)
+    }
+
+    /// A cap on Newton steps (`1..=100000`): `solver.max_iterations`, `sweep.max_iterations`.
+    fn max_iterations(&mut self, key: &str) -> Result<Option<usize>, SceneError> {
+        Ok(self
+            .int(key, "an integer 1..=100000", |k| (1..=100_000).contains(&k))?
+            .map(|k| k as usize))
+    }
+
     fn boolean(&mut self, key: &str) -> Result<Option<bool>, SceneError> {
         match self.get(key) {
             None => Ok(None),
@@ -532,35 +544,25 @@ pub fn parse(file: &str, text: &str, sets: &[String]) -> Result<Scene, SceneErro
         .unwrap_or(ALPHA_AMPLITUDE_FACTOR * amplitude);
     let seed = r.int("perturb.seed", "a non-negative integer", |s| s >= 0)?.unwrap_or(0) as u64;
     let mut solver = SolverParams::default();
-    if let Some(t) =
-        r.real("solver.tolerance", "a relative tolerance 0 < t < 1", |x| x > 0.0 && x < 1.0)?
-    {
+    if let Some(t) = r.tolerance("solver.tolerance")? {
         solver.tolerance = t;
         solver.area_tolerance = 0.1 * t;
     }
-    if let Some(t) =
-        r.real("solver.area_tolerance", "a relative tolerance 0 < t < 1", |x| x > 0.0 && x < 1.0)?
-    {
+    if let Some(t) = r.tolerance("solver.area_tolerance")? {
         solver.area_tolerance = t;
     }
-    if let Some(k) =
-        r.int("solver.max_iterations", "an integer 1..=100000", |k| (1..=100_000).contains(&k))?
-    {
-        solver.max_iterations = k as usize;
+    if let Some(k) = r.max_iterations("solver.max_iterations")? {
+        solver.max_iterations = k;
     }
     if let Some(c) = r.boolean("solver.certify")? {
         solver.certify = c;
     }
     let mut sweep_solver = crate::sweep::SweepParams::default().solver;
-    if let Some(t) =
-        r.real("sweep.tolerance", "a relative tolerance 0 < t < 1", |x| x > 0.0 && x < 1.0)?
-    {
+    if let Some(t) = r.tolerance("sweep.tolerance")? {
         sweep_solver.tolerance = t;
     }
-    if let Some(k) =
-        r.int("sweep.max_iterations", "an integer 1..=100000", |k| (1..=100_000).contains(&k))?
-    {
-        sweep_solver.max_iterations = k as usize;
+    if let Some(k) = r.max_iterations("sweep.max_iterations")? {
+        sweep_solver.max_iterations = k;
     }
     // A Voronoi foam relaxes with T1s unless told not to; a hexagonal one has none.
     let topology_default = matches!(foam, FoamSpec::Voronoi { .. });

@@ -235,10 +235,10 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
     }
     let start_index = prev.as_ref().map_or(0, |(k, _, _)| k + 1);
     let offset = prev.as_ref().map_or(0.0, |(_, _, t)| *t);
-    let mut net = match &prev {
-        Some((_, net, _)) => net.clone(),
-        None if start.is_some() => start.map(|(net, _)| net).expect("a start network"),
-        None => {
+    let mut net = match (&prev, start) {
+        (Some((_, net, _)), _) => net.clone(),
+        (None, Some((net, _))) => net,
+        (None, None) => {
             let mut sc = job.scene.clone();
             sc.phi = Some(job.params.phi_start);
             run::sweep_start(&sc)

@@ -14,7 +14,7 @@
 //! Matrices are given as lower-triangle triplets `(i, j, v)`, `i >= j`; duplicates are summed.
 
 use crate::energy::{Assembly, Dofs};
-use crate::math::Real;
+use crate::math::{fnv1a, Real};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::linalg::cholesky::llt::factor::LltRegularization;
@@ -285,12 +285,8 @@ pub fn sym_matvec(n: usize, lower: &[(usize, usize, Real)], x: &[Real]) -> Vec<R
 
 fn pattern_hash(n: usize, lower: &[(usize, usize, Real)]) -> u64 {
     // FNV-1a over the index pattern.
-    let mut h: u64 = 0xcbf29ce484222325 ^ n as u64;
-    for &(i, j, _) in lower {
-        h = (h ^ i as u64).wrapping_mul(0x100000001b3);
-        h = (h ^ j as u64).wrapping_mul(0x100000001b3);
-    }
-    h
+    let h = crate::math::FNV1A_OFFSET ^ n as u64;
+    lower.iter().fold(h, |h, &(i, j, _)| fnv1a(fnv1a(h, i as u64), j as u64))
 }
 
 fn to_faer(
