@@ -1139,7 +1139,8 @@ pub fn liquid_fraction(net: &Network) -> Real {
 pub enum SweepStop {
     /// Reached `phi_end`.
     Completed,
-    /// A solve did not converge (its residuals are in the last row).
+    /// A solve did not converge (its residuals are in the last row). Here and below, `phi` is
+    /// the liquid fraction of the state the sweep stopped in, the last row's.
     SolveFailed { phi: Real, termination: String },
     /// The state became invalid (crossing arcs, ...).
     Invalid { phi: Real, defects: Vec<String> },
@@ -1364,27 +1365,33 @@ pub fn sweep(
             max_event_area_error: out.events.max_event_area_error,
             wall_time_s: t0.elapsed().as_secs_f64(),
         };
+        // A stop names the liquid fraction of the state it stopped in (the row's): inside the
+        // step when an event was located there, not the step's end that was asked for.
+        let at = row.phi;
         on_row(&row, net);
         if let Some(error) = out.error {
-            return SweepStop::Topology { phi, error };
+            return SweepStop::Topology { phi: at, error };
         }
         if !rep.converged() {
-            return SweepStop::SolveFailed { phi, termination: format!("{:?}", rep.termination) };
+            return SweepStop::SolveFailed {
+                phi: at,
+                termination: format!("{:?}", rep.termination),
+            };
         }
         if !val.is_valid() {
             return SweepStop::Invalid {
-                phi,
+                phi: at,
                 defects: val.defects.iter().map(|d| format!("{d:?}")).collect(),
             };
         }
         let elapsed = t0.elapsed().as_secs_f64();
         if params.time_limit_s > 0.0 && elapsed > params.time_limit_s && k < n_steps {
-            return SweepStop::TimeLimit { phi, seconds: elapsed };
+            return SweepStop::TimeLimit { phi: at, seconds: elapsed };
         }
         if !params.topology {
             if let Some((edge, length)) = shortest_film(net) {
                 if length < params.critical_length {
-                    return SweepStop::FilmBelowCritical { phi, edge, length };
+                    return SweepStop::FilmBelowCritical { phi: at, edge, length };
                 }
             }
         }

@@ -545,6 +545,21 @@ impl SymmetricSolver {
         )
     }
 
+    /// Frees the kept analyses, the factor and the scratch memory before a sparse LU, which
+    /// needs a second, unsymmetric factor (145 MB at the 33 000 unknowns of 1500 wet bubbles,
+    /// against about 10 MB for an analysis): the peak memory of a solve that falls back to LU
+    /// is then the LU's, not the LU's on top of everything kept. The next solve analyses its
+    /// pattern again, and gives the same result bit for bit (a fresh analysis is the kept
+    /// one; [`PATTERN_CACHE`]). A solver that keeps its ordering
+    /// ([`SymmetricSolver::relaxation`]) keeps everything: its analyses depend on its history.
+    fn release_for_lu(&mut self) {
+        if self.kept.is_none() {
+            self.cached = Vec::new();
+            self.l_vals = Vec::new();
+            self.mem = None;
+        }
+    }
+
     /// Solve `K x = b` for the KKT matrix `K` (lower triplets), whose first `n_primal`
     /// unknowns are primal (positive pivots expected) and the rest multipliers (negative).
     pub fn solve_kkt(
@@ -627,6 +642,7 @@ impl SymmetricSolver {
         if let Err(faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index }) = factored
         {
             // A pivot vanished in AMD order: LU with partial pivoting instead.
+            self.release_for_lu();
             return lu_solve(n, lower, b).map_err(|_| LinalgError::ZeroPivot { pivot: index });
         }
         let ldlt = LdltRef::new(sym, l_vals);
@@ -642,6 +658,7 @@ impl SymmetricSolver {
                     info.residual, info.refinements
                 );
             }
+            self.release_for_lu();
             if let Ok((xl, il)) = lu_solve(n, lower, b) {
                 if il.residual < info.residual || info.residual.is_nan() {
                     return Ok((xl, il));
@@ -843,6 +860,30 @@ mod tests {
             assert_eq!(x, y, "pattern k = {k}");
         }
         assert_eq!(kept.cached.len(), PATTERN_CACHE);
+    }
+
+    /// Releasing the kept analyses and the factor before an LU leaves nothing kept, and the
+    /// next solves give what a fresh solver gives, bit for bit; a solver that keeps its
+    /// ordering keeps everything.
+    #[test]
+    fn release_before_lu_changes_no_result() {
+        let n = 40;
+        let b: Vec<Real> = (0..n).map(|i| (i as Real * 0.7).sin()).collect();
+        let mut s = SymmetricSolver::new();
+        for k in [1, 2, 3] {
+            s.solve_kkt(n, n - 1, &kkt(n, k), &b, true).expect("solves");
+        }
+        s.release_for_lu();
+        assert!(s.cached.is_empty() && s.l_vals.capacity() == 0 && s.mem.is_none());
+        for k in [3, 2, 4] {
+            let (x, _) = s.solve_kkt(n, n - 1, &kkt(n, k), &b, true).expect("solves");
+            let (y, _) = SymmetricSolver::new().solve_kkt(n, n - 1, &kkt(n, k), &b, true).unwrap();
+            assert_eq!(x, y, "pattern k = {k}");
+        }
+        let mut r = SymmetricSolver::relaxation();
+        r.solve_kkt(n, n - 1, &kkt(n, 1), &b, true).expect("solves");
+        r.release_for_lu();
+        assert_eq!(r.cached.len(), 1);
     }
 
     /// The kept analyses stay within their budget of triplets, and always keep the last one.

@@ -246,6 +246,9 @@ fn a_stopped_sweep_saves_the_state_it_stopped_in_and_its_last_finished_step() {
     // Exact: the state file keeps every bit, and the row was observed on the same network.
     assert_eq!(obs.liquid_fraction, field("phi"), "the state is the last row's");
     assert_eq!(obs.energy_per_bubble, field("energy_per_bubble"));
+    // The stop names where it stopped (inside the last step), not the step's end.
+    let at = format!("phi: {:?}", field("phi"));
+    assert!(err.contains(&at), "the stop should say {at}: {err}");
     let steps: Vec<usize> = rows.iter().map(|r| r[col("step")].parse().expect("step")).collect();
 
     let resume: serde_json::Value = serde_json::from_str(
