@@ -112,7 +112,11 @@ E/N at 0.156 | median s/step |\n|---|---|---|---|---|---|---|"
             Ok(o) => {
                 let k = o.rows.iter().position(|r| r.merges > 0);
                 let [m, ..] = totals(&o.rows);
-                let last = o.rows.last().map_or(Real::NAN, |r| r.energy_per_bubble);
+                // A sweep that stopped early has no state at 0.156 to compare.
+                let last = match (&o.stop, o.rows.last()) {
+                    (SweepStop::Completed, Some(r)) => r.energy_per_bubble,
+                    _ => Real::NAN,
+                };
                 finals.push(last);
                 let (at, before, after) = match k {
                     Some(k) if k > 0 => (
@@ -151,7 +155,7 @@ of E/N at 0.156 across the three steps {}.\n",
         body,
         "**The critical length.** The same sweep (step 0.002) with `L_c` from 1e-6 to 1e-3: where \
 the first merges come and the state after them.\n\n| L_c | first merges at row phi | merges | \
-E/N there | E/N at 0.156 | relative to L_c = 1e-4 |\n|---|---|---|---|---|---|"
+E/N there | E/N at 0.156 | relative to L_c = 1e-4 | stop |\n|---|---|---|---|---|---|---|"
     );
     let reference = finals.get(1).copied().unwrap_or(Real::NAN);
     for lc in [1e-6, 1e-5, 1e-4, 1e-3] {
@@ -163,23 +167,22 @@ E/N there | E/N at 0.156 | relative to L_c = 1e-4 |\n|---|---|---|---|---|---|"
             Ok(o) => {
                 let k = o.rows.iter().position(|r| r.merges > 0);
                 let [m, ..] = totals(&o.rows);
-                let last = o.rows.last().map_or(Real::NAN, |r| r.energy_per_bubble);
+                let last = match (&o.stop, o.rows.last()) {
+                    (SweepStop::Completed, Some(r)) => r.energy_per_bubble,
+                    _ => Real::NAN,
+                };
                 let (at, there) = k.map_or(("none".into(), Real::NAN), |k| {
                     (format!("{:.4}", o.rows[k].phi), o.rows[k].energy_per_bubble)
                 });
                 let _ = writeln!(
                     body,
-                    "| {lc:.0e} | {at} | {m} | {there:.10} | {last:.13} | {} | {}",
+                    "| {lc:.0e} | {at} | {m} | {there:.10} | {last:.13} | {} | {} |",
                     super::report::e(last / reference - 1.0),
-                    if o.stop == SweepStop::Completed {
-                        "".to_string()
-                    } else {
-                        stop_text(&o.stop)
-                    }
+                    stop_text(&o.stop)
                 );
             }
             Err(e) => {
-                let _ = writeln!(body, "| {lc:.0e} | failed: {e} | | | | |");
+                let _ = writeln!(body, "| {lc:.0e} | failed: {e} | | | | | |");
             }
         }
     }
