@@ -327,9 +327,15 @@ fn refine(
         let ax = sym_matvec(n, lower, &x);
         r = b.iter().zip(&ax).map(|(bi, ai)| bi - ai).collect();
         let scale = bnorm.max(ax.iter().fold(0.0f64, |m, v| m.max(v.abs())));
+        // `max` skips NaNs: a factor that produced NaNs would otherwise measure as exact.
+        let finite = r.iter().all(|v| v.is_finite());
         let info = SolveInfo {
             refinements: step,
-            residual: r.iter().fold(0.0f64, |m, v| m.max(v.abs())) / scale,
+            residual: if finite {
+                r.iter().fold(0.0f64, |m, v| m.max(v.abs())) / scale
+            } else {
+                Real::NAN
+            },
         };
         // A NaN residual is never better (and ends the loop below).
         if best.as_ref().is_none_or(|(_, b)| info.residual < b.residual) {
@@ -843,6 +849,18 @@ mod tests {
             t.push((n - 1, j, 1.0 + j as Real));
         }
         t
+    }
+
+    /// A solver that returns NaNs is not exact: its residual is NaN (`f64::max` skips NaNs,
+    /// so a plain maximum of the residual's entries measured such a solve as 0).
+    #[test]
+    fn refinement_of_nans_has_a_nan_residual() {
+        let n = 10;
+        let lower = kkt(n, 2);
+        let b = vec![1.0; n];
+        let (_, info) =
+            refine(n, &lower, &b, REFINE_RTOL, |r| *r = Mat::from_fn(n, 1, |_, _| Real::NAN));
+        assert!(info.residual.is_nan(), "{info:?}");
     }
 
     /// A pattern that comes back after others is solved from its kept analysis, and the answer
