@@ -552,9 +552,10 @@ impl SymmetricSolver {
     }
 
     /// Frees the kept analyses, the factor and the scratch memory before a sparse LU, which
-    /// needs a second, unsymmetric factor (145 MB at the 33 000 unknowns of 1500 wet bubbles,
-    /// against about 10 MB for an analysis): the peak memory of a solve that falls back to LU
-    /// is then the LU's, not the LU's on top of everything kept. The next solve analyses its
+    /// needs a second, unsymmetric factor (about 110 MB at the 33 000 unknowns of 1500 wet
+    /// bubbles, against about 10 MB for an analysis): the LU's factor no longer sits on top of
+    /// everything kept. Measured on the 9.53 deg sweep's step 0.199 -> 0.200 (13 LU
+    /// fallbacks): peak 231 MB, against 257 MB without the release and 118 MB without LU. The next solve analyses its
     /// pattern again, and gives the same result bit for bit (a fresh analysis is the kept
     /// one; [`PATTERN_CACHE`]). A solver that keeps its ordering
     /// ([`SymmetricSolver::relaxation`]) keeps everything: its analyses depend on its history.
