@@ -75,6 +75,15 @@ fn median_step_time(rows: &[SweepRow]) -> Real {
     d.get(d.len() / 2).copied().unwrap_or(Real::NAN)
 }
 
+/// The last row's energy per bubble of a sweep that completed; NaN for one that stopped early
+/// (it has no state at the end to compare).
+fn final_energy(o: &Outcome) -> Real {
+    match (&o.stop, o.rows.last()) {
+        (SweepStop::Completed, Some(r)) => r.energy_per_bubble,
+        _ => Real::NAN,
+    }
+}
+
 fn stop_text(stop: &SweepStop) -> String {
     match stop {
         SweepStop::Completed => "completed".into(),
@@ -112,11 +121,7 @@ E/N at 0.156 | median s/step |\n|---|---|---|---|---|---|---|"
             Ok(o) => {
                 let k = o.rows.iter().position(|r| r.merges > 0);
                 let [m, ..] = totals(&o.rows);
-                // A sweep that stopped early has no state at 0.156 to compare.
-                let last = match (&o.stop, o.rows.last()) {
-                    (SweepStop::Completed, Some(r)) => r.energy_per_bubble,
-                    _ => Real::NAN,
-                };
+                let last = final_energy(&o);
                 finals.push(last);
                 let (at, before, after) = match k {
                     Some(k) if k > 0 => (
@@ -167,10 +172,7 @@ E/N there | E/N at 0.156 | relative to L_c = 1e-4 | stop |\n|---|---|---|---|---
             Ok(o) => {
                 let k = o.rows.iter().position(|r| r.merges > 0);
                 let [m, ..] = totals(&o.rows);
-                let last = match (&o.stop, o.rows.last()) {
-                    (SweepStop::Completed, Some(r)) => r.energy_per_bubble,
-                    _ => Real::NAN,
-                };
+                let last = final_energy(&o);
                 let (at, there) = k.map_or(("none".into(), Real::NAN), |k| {
                     (format!("{:.4}", o.rows[k].phi), o.rows[k].energy_per_bubble)
                 });

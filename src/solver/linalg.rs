@@ -328,15 +328,8 @@ fn refine(
         r = b.iter().zip(&ax).map(|(bi, ai)| bi - ai).collect();
         let scale = bnorm.max(ax.iter().fold(0.0f64, |m, v| m.max(v.abs())));
         // `max` skips NaNs: a factor that produced NaNs would otherwise measure as exact.
-        let finite = r.iter().all(|v| v.is_finite());
-        let info = SolveInfo {
-            refinements: step,
-            residual: if finite {
-                r.iter().fold(0.0f64, |m, v| m.max(v.abs())) / scale
-            } else {
-                Real::NAN
-            },
-        };
+        let rmax = r.iter().try_fold(0.0f64, |m, v| v.is_finite().then(|| m.max(v.abs())));
+        let info = SolveInfo { refinements: step, residual: rmax.map_or(Real::NAN, |m| m / scale) };
         // A NaN residual is never better (and ends the loop below).
         if best.as_ref().is_none_or(|(_, b)| info.residual < b.residual) {
             best = Some((x.clone(), info));
@@ -555,9 +548,9 @@ impl SymmetricSolver {
     /// needs a second, unsymmetric factor (about 110 MB at the 33 000 unknowns of 1500 wet
     /// bubbles, against about 10 MB for an analysis): the LU's factor no longer sits on top of
     /// everything kept. Measured on the 9.53 deg sweep's step 0.199 -> 0.200 (13 LU
-    /// fallbacks): peak 231 MB, against 257 MB without the release and 118 MB without LU. The next solve analyses its
-    /// pattern again, and gives the same result bit for bit (a fresh analysis is the kept
-    /// one; [`PATTERN_CACHE`]). A solver that keeps its ordering
+    /// fallbacks): peak 231 MB, against 257 MB without the release and 118 MB without LU.
+    /// The next solve analyses its pattern again, and gives the same result bit for bit (a
+    /// fresh analysis is the kept one; [`PATTERN_CACHE`]). A solver that keeps its ordering
     /// ([`SymmetricSolver::relaxation`]) keeps everything: its analyses depend on its history.
     fn release_for_lu(&mut self) {
         if self.kept.is_none() {
@@ -565,6 +558,18 @@ impl SymmetricSolver {
             self.l_vals = Vec::new();
             self.mem = None;
         }
+    }
+
+    /// The LU fallback of [`Self::solve_kkt`]: [`lu_solve`] with this solver's memory
+    /// released first ([`Self::release_for_lu`]).
+    fn lu_fallback(
+        &mut self,
+        n: usize,
+        lower: &[(usize, usize, Real)],
+        b: &[Real],
+    ) -> Result<(Vec<Real>, SolveInfo), LinalgError> {
+        self.release_for_lu();
+        lu_solve(n, lower, b)
     }
 
     /// Solve `K x = b` for the KKT matrix `K` (lower triplets), whose first `n_primal`
@@ -649,8 +654,9 @@ impl SymmetricSolver {
         if let Err(faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index }) = factored
         {
             // A pivot vanished in AMD order: LU with partial pivoting instead.
-            self.release_for_lu();
-            return lu_solve(n, lower, b).map_err(|_| LinalgError::ZeroPivot { pivot: index });
+            return self
+                .lu_fallback(n, lower, b)
+                .map_err(|_| LinalgError::ZeroPivot { pivot: index });
         }
         let ldlt = LdltRef::new(sym, l_vals);
         let (x, info) = refine(n, lower, b, self.refine_rtol, |dx| {
@@ -665,8 +671,7 @@ impl SymmetricSolver {
                     info.residual, info.refinements
                 );
             }
-            self.release_for_lu();
-            if let Ok((xl, il)) = lu_solve(n, lower, b) {
+            if let Ok((xl, il)) = self.lu_fallback(n, lower, b) {
                 if il.residual < info.residual || info.residual.is_nan() {
                     return Ok((xl, il));
                 }
