@@ -71,7 +71,7 @@ use crate::math::Real;
 use crate::network::{merge, split, EdgeId, EdgeKind, FaceId, HalfEdgeId, Network};
 use crate::observe::observe;
 use crate::solver::{self, validity, SolverParams, Termination};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
 thread_local! {
@@ -215,8 +215,9 @@ impl Default for SweepParams {
     }
 }
 
-/// Observables after one step (the CSV columns of `wetfoam sweep`).
-#[derive(Clone, Debug, Serialize)]
+/// Observables after one step (the CSV columns of `wetfoam sweep`; read back by the report,
+/// which takes files from before `max_force_residual` was a column: it is NaN there).
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SweepRow {
     /// Step index `k` (`phi = phi_start + k * step` was asked for).
     pub step: usize,
@@ -239,12 +240,18 @@ pub struct SweepRow {
     pub valid: bool,
     /// `|grad E - J^T p|_inf` where the step's last solve ended
     /// ([`solver::SolveReport::max_force_residual`]).
+    #[serde(default = "not_recorded")]
     pub max_force_residual: Real,
     pub max_area_error: Real,
     /// Worst relative bubble-area error right after an event of this step, before the
     /// re-solve (0 without events).
     pub max_event_area_error: Real,
     pub wall_time_s: Real,
+}
+
+/// A column that an older sweep CSV does not have.
+fn not_recorded() -> Real {
+    Real::NAN
 }
 
 /// Scale the box and all positions so that the liquid fraction is `phi` for the current

@@ -3,7 +3,8 @@
 //! * [`theory`]: Princen's closed forms for the hexagonal foam (the only place they live);
 //! * [`scene`]: scene files, overrides, validation with precise errors;
 //! * [`run`]: build a scene's foam, perturb, solve, check, and summarise as JSON;
-//! * [`report`]: regenerate `REPORT.md` ([`wet_report`]: its wet-sweep sections);
+//! * [`report`]: regenerate `REPORT.md` ([`wet_report`]: its wet-sweep sections;
+//!   [`sweeps_1500`]: the paper-size sweeps of `reference-data/`);
 //! * [`sweep_cmd`], [`resume`]: `wetfoam sweep`, its CSV and its resume file.
 
 pub mod princen;
@@ -14,5 +15,6 @@ pub mod run;
 pub mod scene;
 pub mod svg;
 pub mod sweep_cmd;
+pub mod sweeps_1500;
 pub mod theory;
 pub mod wet_report;

@@ -63,7 +63,7 @@ fn sweep_scene_with_states(
     Ok((Outcome { rows, stop, net, seconds: t0.elapsed().as_secs_f64() }, states))
 }
 
-fn totals(rows: &[SweepRow]) -> [usize; 4] {
+pub(super) fn totals(rows: &[SweepRow]) -> [usize; 4] {
     rows.iter().fold([0; 4], |a, r| {
         [a[0] + r.merges, a[1] + r.splits, a[2] + r.detachments, a[3] + r.holds]
     })
@@ -295,7 +295,7 @@ pub fn exp_fit(points: &[(Real, Real)]) -> (Real, Real) {
 }
 
 /// The row at `phi` (within 1e-6), if the sweep got there.
-fn row_at(rows: &[SweepRow], phi: Real) -> Option<&SweepRow> {
+pub(super) fn row_at(rows: &[SweepRow], phi: Real) -> Option<&SweepRow> {
     rows.iter().find(|r| (r.phi - phi).abs() < 1e-6)
 }
 
@@ -371,6 +371,65 @@ fn energy_slope(rows: &[SweepRow], lo: Real, hi: Real) -> Real {
         .map(|r| (r.phi, r.energy_per_bubble))
         .collect();
     linear_fit(&pts).0
+}
+
+/// The paper's trends of one sweep (its section 5), fitted over `phi >= 0.03`.
+#[derive(Clone, Copy, Debug)]
+pub struct Trends {
+    /// Fitted rate `b` of `A_pb^max / <A_pb>_pred ~ e^(b phi)`, and the fit's r^2.
+    pub rate: Real,
+    pub r2: Real,
+    /// Slope of `E/N` against phi over 0.03-0.08, and over `late` (phi from, to).
+    pub early_slope: Real,
+    pub late_slope: Real,
+    /// `<A_pb> / <A_pb>_pred` at the last row.
+    pub mean: Real,
+}
+
+/// A sweep's growth rate must be at least this (the gate's `disordered_trends`: measured 10.5
+/// to 15.9 on its 100- and 300-bubble foams; the paper's figure 9 rises by 2 to 3 decades
+/// over 0.22 of phi, a rate of 20 to 30).
+pub const TREND_MIN_RATE: Real = 3.0;
+/// ... with r^2 of the exponential fit at least this (the gate's
+/// `disordered_trends_at_300_bubbles`: measured 0.62 to 0.95 on 300 bubbles over the solver's
+/// changes, single merges of the largest border making steps in the curve).
+pub const TREND_MIN_R2: Real = 0.5;
+/// `E/N` falls: its slope over 0.03-0.08 is at most `-TREND_FALL` (the gate's
+/// `Trends::assert_energy_falls_and_flattens`: below every slope measured since the wet T1,
+/// -0.192 to -0.539).
+pub const TREND_FALL: Real = 0.15;
+/// ... and flattens: its slope over the last 0.05 is at most this fraction of the first in size.
+pub const TREND_FLATTEN: Real = 0.25;
+
+impl Trends {
+    /// The trends of `rows` (use the converged ones), with the late slope over `late`.
+    pub fn of(rows: &[SweepRow], late: (Real, Real)) -> Trends {
+        let growth: Vec<(Real, Real)> = rows
+            .iter()
+            .filter(|r| r.phi >= 0.03 - 1e-9)
+            .map(|r| (r.phi, r.max_border_area / r.pred_border_area))
+            .collect();
+        let (rate, r2) = exp_fit(&growth);
+        Trends {
+            rate,
+            r2,
+            early_slope: energy_slope(rows, 0.03, 0.08),
+            late_slope: energy_slope(rows, late.0, late.1),
+            mean: rows.last().map_or(Real::NAN, |r| r.mean_border_area / r.pred_border_area),
+        }
+    }
+
+    /// `A_pb^max` grows roughly exponentially: rate at least [`TREND_MIN_RATE`], r^2 at least
+    /// [`TREND_MIN_R2`].
+    pub fn grows_exponentially(&self) -> bool {
+        self.rate >= TREND_MIN_RATE && self.r2 >= TREND_MIN_R2
+    }
+
+    /// `E/N` falls and flattens ([`TREND_FALL`], [`TREND_FLATTEN`]).
+    pub fn energy_falls_and_flattens(&self) -> bool {
+        self.early_slope <= -TREND_FALL
+            && self.late_slope.abs() <= TREND_FLATTEN * self.early_slope.abs()
+    }
 }
 
 /// Sweeps of decorated disordered foams at the paper's contact angles (and theta = 0):
@@ -470,20 +529,14 @@ largest rise of E/N | s | stop |\n|---|---|---|---|---|---|---|---|---|---|---|-
                 );
                 let p = crate::observe::foam_polydispersity(&o.net);
                 let label = format!("theta {theta:.1}");
-                let fit: Vec<(Real, Real)> = good
-                    .iter()
-                    .filter(|r| r.phi >= 0.03 - 1e-9)
-                    .map(|r| (r.phi, r.max_border_area / r.pred_border_area))
-                    .collect();
-                let (b, r2) = exp_fit(&fit);
-                let end = last.map_or(Real::NAN, |r| r.mean_border_area / r.pred_border_area);
                 let hi = last.map_or(Real::NAN, |r| r.phi);
+                let tr = Trends::of(&good, (hi - 0.05, hi));
+                let end = tr.mean;
                 if hi >= 0.13 {
                     let _ = writeln!(
                         trends,
-                        "| {theta:.2} | {b:.2} | {r2:.3} | {end:.3} | {:.4} | {:.4} |",
-                        energy_slope(&good, 0.03, 0.08),
-                        energy_slope(&good, hi - 0.05, hi)
+                        "| {theta:.2} | {:.2} | {:.3} | {end:.3} | {:.4} | {:.4} |",
+                        tr.rate, tr.r2, tr.early_slope, tr.late_slope
                     );
                 } else {
                     let _ = writeln!(

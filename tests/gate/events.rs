@@ -30,6 +30,7 @@
 
 use proptest::prelude::*;
 use wetfoam::energy::Tensions;
+use wetfoam::harness::wet_report::{Trends, TREND_MIN_R2, TREND_MIN_RATE};
 use wetfoam::harness::{run, theory};
 use wetfoam::network::{merge, split, EdgeId, EdgeKind, Network};
 use wetfoam::solver::{self, validity, SolverParams};
@@ -692,35 +693,17 @@ proptest! {
     }
 }
 
-/// Least-squares slope of `y` on `x`.
-fn slope(pts: &[(f64, f64)]) -> f64 {
-    wetfoam::harness::wet_report::linear_fit(pts).0
-}
-
-/// The paper's trends of one sweep (section 5).
-struct Trends {
-    /// Fitted rate of `ln(A_pb^max / <A_pb>_pred)` against phi over phi >= 0.03, and its r^2.
-    rate: f64,
-    r2: f64,
-    /// Slope of `E/N` over 0.03-0.08 and over `late` (phi from, to).
-    early_slope: f64,
-    late_slope: f64,
-    /// `<A_pb> / <A_pb>_pred` at the last row.
-    mean: f64,
-}
-
-impl Trends {
-    /// `E/N` falls (slope at most `-FALL` over 0.03-0.08) and flattens (the late slope at
-    /// most a quarter of that in size). `FALL` was 0.3 until the wet T1 of stop 11, which
-    /// made the 100-bubble foam at 15.9 deg fall by -0.192 there (its T1s below 0.03 had been
-    /// held before: E/N at 0.03 is now 1.7961 against 1.8109); 0.15 is below every slope
-    /// measured since (-0.192 to -0.539).
-    fn assert_energy_falls_and_flattens(&self, theta: f64) {
-        const FALL: f64 = 0.15;
-        let (first, last) = (self.early_slope, self.late_slope);
-        assert!(first <= -FALL, "theta {theta}: E/N slope {first} over 0.03-0.08");
-        assert!(last.abs() <= 0.25 * first.abs(), "theta {theta}: E/N slope {last} at the end");
-    }
+/// `E/N` falls (slope at most `-TREND_FALL` = -0.15 over 0.03-0.08) and flattens (the late
+/// slope at most `TREND_FLATTEN`, a quarter, of that in size). The fall was 0.3 until the
+/// wet T1 of stop 11, which made the 100-bubble foam at 15.9 deg fall by -0.192 there (its
+/// T1s below 0.03 had been held before: E/N at 0.03 is now 1.7961 against 1.8109); 0.15 is
+/// below every slope measured since (-0.192 to -0.539).
+fn assert_energy_falls_and_flattens(tr: &Trends, theta: f64) {
+    let (first, last) = (tr.early_slope, tr.late_slope);
+    assert!(
+        tr.energy_falls_and_flattens(),
+        "theta {theta}: E/N slopes {first} over 0.03-0.08, {last} at the end"
+    );
 }
 
 /// `<A_pb>/<A_pb>_pred` at the end rises faster at the smaller angle: `means` (smaller angle
@@ -728,24 +711,6 @@ impl Trends {
 fn assert_mean_larger_at_smaller_angle(means: &[f64]) {
     const MEAN_GAP: f64 = 0.2;
     assert!(means[0] >= means[1] + MEAN_GAP, "<A_pb>/pred at the end: {means:?}");
-}
-
-fn trends(rows: &[sweep::SweepRow], late: (f64, f64)) -> Trends {
-    let after = |lo: f64| rows.iter().filter(move |r| r.phi >= lo - 1e-9);
-    let growth: Vec<(f64, f64)> =
-        after(0.03).map(|r| (r.phi, (r.max_border_area / r.pred_border_area).ln())).collect();
-    let (rate, r2) = wetfoam::harness::wet_report::linear_fit(&growth);
-    let e = |lo: f64, hi: f64| -> Vec<(f64, f64)> {
-        after(lo).filter(|r| r.phi <= hi + 1e-9).map(|r| (r.phi, r.energy_per_bubble)).collect()
-    };
-    let end = rows.last().expect("rows");
-    Trends {
-        rate,
-        r2,
-        early_slope: slope(&e(0.03, 0.08)),
-        late_slope: slope(&e(late.0, late.1)),
-        mean: end.mean_border_area / end.pred_border_area,
-    }
 }
 
 /// The paper's disordered trends (section 5) on one 100-bubble foam swept 0.001 -> 0.25 at
@@ -757,7 +722,7 @@ fn trends(rows: &[sweep::SweepRow], late: (f64, f64)) -> Trends {
 ///   deg: it rises faster at the smaller angle, as in the paper; asserted: larger by at
 ///   least 0.2.
 /// * `A_pb^max/<A_pb>_pred` grows roughly exponentially over 0.03-0.25: the fitted rate of
-///   `ln` is 5.95 (4.34) and 5.56 (5.56); asserted: at least `MIN_RATE` = 3.
+///   `ln` is 5.95 (4.34) and 5.56 (5.56); asserted: at least `TREND_MIN_RATE` = 3.
 /// * `E/N` falls and flattens: slope -0.449 (-0.475) and -0.468 (-0.468) over 0.03-0.08,
 ///   -0.041 (-0.025) and -0.035 (-0.035) over 0.20-0.25; asserted: below `-FALL` first, and
 ///   at most a quarter of that in size over the last 0.05. With the wet T1 of stop 11: the
@@ -771,17 +736,16 @@ fn trends(rows: &[sweep::SweepRow], late: (f64, f64)) -> Trends {
 /// and the means' margin was 0.205.
 #[test]
 fn disordered_trends() {
-    const MIN_RATE: f64 = 3.0;
     faer::set_global_parallelism(faer::Par::Seq);
     let mut ends = Vec::new();
     for gamma in [0.5005f64, 0.52] {
         let theta = (0.5 / gamma).acos().to_degrees();
         let rows = checked_sweep(100, 1, theta, 0.25, 0.002);
-        let tr = trends(&rows, (0.20, 0.25));
+        let tr = Trends::of(&rows, (0.20, 0.25));
         let Trends { rate, early_slope: first, late_slope: last, mean, .. } = tr;
         println!("theta {theta:.2}: rate {rate:.2}, <A>/pred {mean:.3}, dE/dphi {first:.4} then {last:.4}");
-        assert!(rate >= MIN_RATE, "theta {theta}: growth rate {rate}");
-        tr.assert_energy_falls_and_flattens(theta);
+        assert!(rate >= TREND_MIN_RATE, "theta {theta}: growth rate {rate}");
+        assert_energy_falls_and_flattens(&tr, theta);
         ends.push(mean);
     }
     assert_mean_larger_at_smaller_angle(&ends);
@@ -799,7 +763,7 @@ fn disordered_trends() {
 ///   0.880, and 14.60, r^2 0.935} [11.06, r^2 0.875, and 15.90, r^2 0.945, with the wet T1 of
 ///   stop 11]. Pinned: each rate within `RATE_BAND` (25 %) of
 ///   its measured value (a regression band: a change of the events that moves the largest
-///   border's growth by more trips it), with r^2 at least `MIN_R2` = 0.5.
+///   border's growth by more trips it), with r^2 at least `TREND_MIN_R2` = 0.5.
 /// * `<A_pb>/<A_pb>_pred` at the end is 1.558 and 1.271 (1.519 and 1.277) {1.500 and 1.277}
 ///   [1.463 and 1.230]:
 ///   larger at the
@@ -812,7 +776,6 @@ fn disordered_trends() {
 #[test]
 fn disordered_trends_at_300_bubbles() {
     const RATE_BAND: f64 = 0.25;
-    const MIN_R2: f64 = 0.5;
     const MEASURED_RATE: [f64; 2] = [11.06, 15.90];
     let gammas = [0.503f64, 0.52];
     let runs: Vec<Vec<sweep::SweepRow>> = std::thread::scope(|s| {
@@ -834,7 +797,7 @@ fn disordered_trends_at_300_bubbles() {
         .map(|(rows, g)| {
             let theta = (0.5 / g).acos().to_degrees();
             let end = rows.last().expect("rows");
-            let tr = trends(rows, (end.phi - 0.05, end.phi));
+            let tr = Trends::of(rows, (end.phi - 0.05, end.phi));
             let Trends { rate, r2, early_slope: first, late_slope: last, mean } = tr;
             println!(
                 "theta {theta:.2}: rate {rate:.2} (r^2 {r2:.3}), <A>/pred {mean:.3}, dE/dphi {first:.4} then {last:.4}, {} borders",
@@ -847,8 +810,8 @@ fn disordered_trends_at_300_bubbles() {
     for ((theta, tr), pinned) in measured.into_iter().zip(MEASURED_RATE) {
         let Trends { rate, r2, mean, .. } = tr;
         assert!((rate / pinned - 1.0).abs() <= RATE_BAND, "theta {theta}: growth rate {rate}");
-        assert!(r2 >= MIN_R2, "theta {theta}: r^2 {r2} of the exponential fit");
-        tr.assert_energy_falls_and_flattens(theta);
+        assert!(r2 >= TREND_MIN_R2, "theta {theta}: r^2 {r2} of the exponential fit");
+        assert_energy_falls_and_flattens(&tr, theta);
         ends.push(mean);
     }
     assert_mean_larger_at_smaller_angle(&ends);

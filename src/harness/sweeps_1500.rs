@@ -1,0 +1,400 @@
+//! The report's section on the paper's 1500-bubble sweeps (issue 4; the paper's figures 9 and
+//! 10 at its size). It reads the CSVs of `reference-data/sweeps-1500/`, each written by
+//! `wetfoam sweep` from the scene of the same name under `validation/scenes/`, and judges the
+//! paper's trends on them. It runs no sweep: one takes 16 to 70 minutes or more
+//! (`reference-data/sweeps-1500/README.md`), so a scene without its CSV is listed as not run.
+
+use super::report::{e, put_figure, ReportOptions, Section, Verdict};
+use super::wet_report::{row_at, totals, Trends};
+use super::wet_report::{TREND_FALL, TREND_FLATTEN, TREND_MIN_R2, TREND_MIN_RATE};
+use super::{run, scene, svg};
+use crate::math::Real;
+use crate::sweep::SweepRow;
+use std::fmt::Write as _;
+use std::path::Path;
+use std::time::Instant;
+
+/// Largest relative bubble-area error accepted in a row: the gate's bound after every
+/// re-solve (issue 4: `|A_i - A_i^0| <= 1e-12 A_i`).
+pub const AREA_RTOL: Real = 1e-12;
+
+/// The scenes of the paper-size sweeps: `validation/scenes/voronoi-sweep-theta*.toml`.
+const SCENE_PREFIX: &str = "voronoi-sweep-theta";
+
+/// Where the CSVs are, under the crate root.
+const DATA_DIR: &str = "reference-data/sweeps-1500";
+
+/// One scene's reference sweep.
+struct Reference {
+    /// The scene's file stem, also the CSV's.
+    stem: String,
+    theta_deg: Real,
+    gamma: Real,
+    /// The foam's polydispersity `p` (of its bubble areas, fixed along the sweep).
+    p: Real,
+    /// The CSV's rows; `None` when the scene has no CSV (not run); an error names the file
+    /// and the line.
+    rows: Result<Option<Vec<SweepRow>>, String>,
+}
+
+/// Read a sweep CSV (`wetfoam sweep`'s `sweep.csv`).
+pub fn read_rows(path: &Path) -> Result<Vec<SweepRow>, String> {
+    let mut rdr = csv::Reader::from_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    rdr.deserialize()
+        .enumerate()
+        .map(|(k, r)| r.map_err(|e| format!("{}: row {}: {e}", path.display(), k + 1)))
+        .collect()
+}
+
+/// The paper-size scenes (sorted by contact angle) with their CSVs under `root`.
+fn references(root: &Path) -> Result<Vec<Reference>, String> {
+    let dir = root.join("validation/scenes");
+    let entries = std::fs::read_dir(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let mut out = Vec::new();
+    for entry in entries {
+        let path = entry.map_err(|e| format!("{}: {e}", dir.display()))?.path();
+        let Some(stem) = path.file_stem().and_then(|s| s.to_str()).map(str::to_string) else {
+            continue;
+        };
+        if !stem.starts_with(SCENE_PREFIX) || path.extension().is_none_or(|x| x != "toml") {
+            continue;
+        }
+        let sc = scene::load(&path, &[]).map_err(|e| e.to_string())?;
+        let p = crate::observe::foam_polydispersity(&run::voronoi_start(&sc)?);
+        let csv = root.join(DATA_DIR).join(format!("{stem}.csv"));
+        let rows = if csv.exists() { read_rows(&csv).map(Some) } else { Ok(None) };
+        out.push(Reference { stem, theta_deg: sc.theta_deg, gamma: sc.gamma(), p, rows });
+    }
+    out.sort_by(|a, b| a.theta_deg.total_cmp(&b.theta_deg));
+    Ok(out)
+}
+
+/// What one sweep's checks found: the defects, empty when it passes.
+fn defects(rows: &[SweepRow], theta_deg: Real, tr: &Trends) -> Vec<String> {
+    let mut d = Vec::new();
+    let bad = rows.iter().filter(|r| !(r.converged && r.valid)).count();
+    if bad > 0 {
+        d.push(format!("{bad} rows not converged or not valid"));
+    }
+    // (A NaN error or phi fails: `Real::max` would skip it.)
+    let over = |x: Real, bound: Real| x.is_nan() || x > bound;
+    if let Some(r) = rows.iter().find(|r| over(r.max_area_error, AREA_RTOL)) {
+        d.push(format!(
+            "area error {:.1e} > {AREA_RTOL:e} at phi = {:.3}",
+            r.max_area_error, r.phi
+        ));
+    }
+    let last = rows.last().map_or(Real::NAN, |r| r.phi);
+    if theta_deg > 0.0 && (last.is_nan() || last < 0.25 - 1e-9) {
+        d.push(format!("stops at phi = {last:.3}, before 0.25"));
+    }
+    if !tr.grows_exponentially() {
+        d.push(format!("A_pb^max: rate {:.2}, r^2 {:.3}", tr.rate, tr.r2));
+    }
+    if !tr.energy_falls_and_flattens() {
+        d.push(format!(
+            "E/N slopes {:.4} then {:.4} (must fall and flatten)",
+            tr.early_slope, tr.late_slope
+        ));
+    }
+    d
+}
+
+/// The paper's 1500-bubble sweeps from `reference-data/sweeps-1500/`: their rows' health, the
+/// paper's trends (section 5) on each, the angle ordering of `<A_pb>/<A_pb>_pred`, and the
+/// paper's figures 9 and 10 drawn from them.
+pub fn section(opts: &ReportOptions) -> Section {
+    section_at(opts, Path::new(env!("CARGO_MANIFEST_DIR")))
+}
+
+fn section_at(opts: &ReportOptions, root: &Path) -> Section {
+    let t0 = Instant::now();
+    let fail = |body: String, why: String| Section {
+        name: "sweeps-1500",
+        title: "The paper's 1500-bubble sweeps".into(),
+        verdict: Verdict::Fail,
+        headline: why,
+        tolerance: String::new(),
+        body,
+        seconds: t0.elapsed().as_secs_f64(),
+    };
+    let refs = match references(root) {
+        Ok(r) => r,
+        Err(e) => return fail(format!("Could not read the scenes: {e}\n"), e),
+    };
+    let mut body = String::new();
+    let _ = writeln!(
+        body,
+        "The paper's disordered sweeps at its size: the 1500-bubble Poisson-Voronoi foam (seed 1, \
+relaxed dry, decorated at phi = 0.001) swept 0.001 -> 0.25 in steps of 0.001 with its wet \
+topological changes, one CSV per contact angle in `{DATA_DIR}/` as `wetfoam sweep` wrote it from \
+`validation/scenes/<name>.toml` (the README there gives each file's code and run). This section \
+reads those files and runs nothing: a sweep takes 16 to 70 minutes or more. Every row must be \
+converged and valid with bubble areas within {AREA_RTOL:e} of their targets, and each sweep must \
+show the paper's trends (section 5) with the gate's bounds: `A_pb^max / <A_pb>_pred` grows \
+roughly exponentially over phi >= 0.03 (rate at least {TREND_MIN_RATE}, r^2 at least \
+{TREND_MIN_R2}), E/N falls (slope at most -{TREND_FALL} over 0.03-0.08) and flattens (at most \
+{TREND_FLATTEN} of that over the last 0.05), and `<A_pb> / <A_pb>_pred` at the end is larger at \
+every smaller angle (\"the average Plateau border area rises more quickly at lower contact \
+angles\").\n\n| theta (deg) | gamma | scene | rows | last phi | largest area error | merges | \
+splits | detachments | holds | borders at 0.03 -> end | E/N at 0.03 -> end | run (s) |\n\
+|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
+    let mut trends = String::from(
+        "\n**Trends** (fitted over 0.03 <= phi <= the last row; the late slope over its last \
+0.05):\n\n| theta (deg) | growth rate b of A_pb^max/pred ~ e^(b phi) | r^2 | <A_pb>/pred at \
+the end | dE/dphi over 0.03-0.08 | dE/dphi at the end | checks |\n|---|---|---|---|---|---|---|\n",
+    );
+    let mut growth = svg::Plot::new("Largest Plateau border over the predicted mean, 1500 bubbles")
+        .x_label("liquid fraction phi")
+        .y_label("A_pb^max / <A_pb>_pred")
+        .y_log(true)
+        .legend(svg::Legend::TopLeft);
+    let mut mean = svg::Plot::new("Mean Plateau border over the predicted mean, 1500 bubbles")
+        .x_label("liquid fraction phi")
+        .y_label("<A_pb> / <A_pb>_pred")
+        .legend(svg::Legend::TopLeft);
+    let mut energy = svg::Plot::new("Energy per bubble rescaled by (1+p), 1500 bubbles")
+        .x_label("liquid fraction phi")
+        .y_label("(1+p) E/N")
+        .legend(svg::Legend::TopRight);
+    let mut borders = svg::Plot::new("Number of Plateau borders, 1500 bubbles")
+        .x_label("liquid fraction phi")
+        .y_label("N_pb")
+        .legend(svg::Legend::TopRight);
+    let mut ok = true;
+    let mut not_run = Vec::new();
+    // (theta, <A_pb>/pred at the end) of the sweeps that reached 0.25.
+    let mut ends: Vec<(Real, Real)> = Vec::new();
+    let mut read = Vec::new();
+    for r in &refs {
+        let th = r.theta_deg;
+        let rows = match &r.rows {
+            Ok(Some(rows)) if !rows.is_empty() => rows,
+            Ok(_) => {
+                not_run.push(format!("{th:.2}"));
+                let _ = writeln!(
+                    body,
+                    "| {th:.2} | {:.4} | `{}` | not run | | | | | | | | | |",
+                    r.gamma, r.stem
+                );
+                continue;
+            }
+            Err(e) => {
+                ok = false;
+                let _ = writeln!(
+                    body,
+                    "| {th:.2} | {:.4} | `{}` | {e} | | | | | | | | | |",
+                    r.gamma, r.stem
+                );
+                continue;
+            }
+        };
+        read.push(format!("{th:.2}"));
+        let last = rows.last().expect("not empty");
+        let [m, s, d, h] = totals(rows);
+        let area = rows.iter().map(|r| r.max_area_error).fold(0.0, Real::max);
+        let at03 = row_at(rows, 0.03);
+        let _ = writeln!(
+            body,
+            "| {th:.2} | {:.4} | `{}` | {} | {:.3} | {} | {m} | {s} | {d} | {h} | {} -> {} | {} -> {:.6} | {:.0} |",
+            r.gamma,
+            r.stem,
+            rows.len(),
+            last.phi,
+            e(area),
+            at03.map_or("–".into(), |r| r.n_borders.to_string()),
+            last.n_borders,
+            at03.map_or("–".into(), |r| format!("{:.6}", r.energy_per_bubble)),
+            last.energy_per_bubble,
+            last.wall_time_s
+        );
+        let good: Vec<SweepRow> = rows.iter().filter(|r| r.converged && r.valid).cloned().collect();
+        let tr = Trends::of(&good, (last.phi - 0.05, last.phi));
+        let found = defects(rows, th, &tr);
+        ok &= found.is_empty();
+        let _ = writeln!(
+            trends,
+            "| {th:.2} | {:.2} | {:.3} | {:.3} | {:.4} | {:.4} | {} |",
+            tr.rate,
+            tr.r2,
+            tr.mean,
+            tr.early_slope,
+            tr.late_slope,
+            if found.is_empty() { "pass".to_string() } else { format!("**{}**", found.join("; ")) }
+        );
+        if last.phi >= 0.25 - 1e-9 {
+            ends.push((th, tr.mean));
+        }
+        let label = format!("theta {th:.2}");
+        let curve = |f: &dyn Fn(&SweepRow) -> Real| good.iter().map(|r| (r.phi, f(r))).collect();
+        growth = growth.series(svg::Series::line(
+            label.clone(),
+            curve(&|r| r.max_border_area / r.pred_border_area),
+        ));
+        mean = mean.series(svg::Series::line(
+            label.clone(),
+            curve(&|r| r.mean_border_area / r.pred_border_area),
+        ));
+        let scale = 1.0 + r.p;
+        energy = energy
+            .series(svg::Series::line(label.clone(), curve(&|q| scale * q.energy_per_bubble)));
+        borders = borders.series(svg::Series::line(label, curve(&|r| r.n_borders as Real)));
+    }
+    body.push_str(&trends);
+    // The paper's ordering: the mean border rises faster at the smaller angle.
+    let ordered = ends.windows(2).all(|w| w[0].1 > w[1].1);
+    ok &= ordered;
+    let order =
+        ends.iter().map(|(t, m)| format!("{m:.3} at {t:.2}")).collect::<Vec<_>>().join(", ");
+    let _ = writeln!(
+        body,
+        "\n*Angle ordering* of `<A_pb>/<A_pb>_pred` at phi = 0.25 (smaller angle first): {order}: {}.",
+        if ordered { "larger at every smaller angle, as in the paper" } else { "**not ordered by angle**" }
+    );
+    if !not_run.is_empty() {
+        let _ = writeln!(
+            body,
+            "\n*Not run* at this size: theta = {} deg (their scenes are there; the README's \
+speed section says why they are not).",
+            not_run.join(", ")
+        );
+    }
+    let put = |name: &str, caption: &str, text: String, body: &mut String| {
+        body.push('\n');
+        put_figure(&opts.out_dir, name, caption, &text, body);
+    };
+    if !read.is_empty() {
+        put(
+            "fig9-1500-pb-growth.svg",
+            "Largest border area over the predicted mean, log axis, 1500 bubbles (paper figure 9)",
+            growth.to_svg(760.0, 480.0),
+            &mut body,
+        );
+        put(
+            "fig9-1500-inset-mean.svg",
+            "Mean border area over the predicted mean, 1500 bubbles (paper figure 9, inset)",
+            mean.to_svg(760.0, 420.0),
+            &mut body,
+        );
+        let p = refs.first().map_or(Real::NAN, |r| r.p);
+        put(
+            "fig10-1500-energy.svg",
+            &format!("Energy per bubble times (1+p) against phi, 1500 bubbles (paper figure 10; one foam, p = {p:.4})"),
+            energy.to_svg(760.0, 480.0),
+            &mut body,
+        );
+        put(
+            "fig-1500-borders.svg",
+            "Number of Plateau borders against phi, 1500 bubbles (3000 three-sided borders before any merge)",
+            borders.to_svg(760.0, 420.0),
+            &mut body,
+        );
+    }
+    Section {
+        name: "sweeps-1500",
+        title: "The paper's 1500-bubble sweeps".into(),
+        verdict: if ok { Verdict::Pass } else { Verdict::Fail },
+        headline: format!(
+            "{} of {} sweeps read (theta = {} deg){}: {}",
+            read.len(),
+            refs.len(),
+            read.join(", "),
+            if not_run.is_empty() { String::new() } else { format!("; not run: {}", not_run.join(", ")) },
+            if ok { "rows and trends as the paper's" } else { "see the table" }
+        ),
+        tolerance: format!(
+            "area {AREA_RTOL:e}; rate >= {TREND_MIN_RATE}, r^2 >= {TREND_MIN_R2}; E/N slope <= -{TREND_FALL}, then <= {TREND_FLATTEN} of it"
+        ),
+        body,
+        seconds: t0.elapsed().as_secs_f64(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn root() -> &'static Path {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+    }
+
+    fn scratch(name: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("wetfoam-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        dir
+    }
+
+    fn reference_rows(stem: &str) -> Vec<SweepRow> {
+        read_rows(&root().join(DATA_DIR).join(format!("{stem}.csv"))).expect("reference CSV")
+    }
+
+    /// The repository's reference sweeps pass the section's checks; the section writes its
+    /// four figures and lists the scenes that have no CSV.
+    #[test]
+    fn the_reference_sweeps_pass() {
+        let out = scratch("sweeps-1500");
+        let opts = ReportOptions { quick: false, only: None, out_dir: out.clone() };
+        let s = section_at(&opts, root());
+        assert_eq!(s.verdict, Verdict::Pass, "{}\n{}", s.headline, s.body);
+        assert!(s.body.contains("| 6.26 | 0.5030 | `voronoi-sweep-theta6.26` | 250 | 0.250 |"));
+        for f in ["fig9-1500-pb-growth.svg", "fig10-1500-energy.svg", "fig-1500-borders.svg"] {
+            assert!(out.join("figures").join(f).exists(), "{f}");
+        }
+        let _ = std::fs::remove_dir_all(out);
+    }
+
+    /// A CSV from before `max_force_residual` was a column reads with NaN there.
+    #[test]
+    fn an_older_csv_reads_without_the_force_residual() {
+        let rows = reference_rows("voronoi-sweep-theta6.26");
+        assert_eq!(rows.len(), 250);
+        assert!(rows.iter().all(|r| r.max_force_residual.is_nan()));
+        let rows = reference_rows("voronoi-sweep-theta15.9");
+        assert!(rows.iter().all(|r| r.max_force_residual < 1e-9), "a recorded column");
+    }
+
+    /// A bad value names the file and the row.
+    #[test]
+    fn a_bad_row_names_the_file_and_the_row() {
+        let dir = scratch("bad-csv");
+        let src =
+            std::fs::read_to_string(root().join(DATA_DIR).join("voronoi-sweep-theta15.9.csv"))
+                .expect("reference CSV");
+        let mut lines: Vec<String> = src.lines().take(4).map(str::to_string).collect();
+        lines[2] = lines[2].replacen(",true,", ",maybe,", 1);
+        let path = dir.join("sweep.csv");
+        std::fs::write(&path, lines.join("\n")).expect("write");
+        let err = read_rows(&path).expect_err("a bad bool");
+        assert!(err.contains(&path.display().to_string()) && err.contains("row 2"), "{err}");
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    /// The checks can fail: an energy that rises at the end, a foam that loses area, a row
+    /// not converged, and a sweep that stops early are each named.
+    #[test]
+    fn the_checks_name_what_fails() {
+        let rows = reference_rows("voronoi-sweep-theta15.9");
+        let tr = |rows: &[SweepRow]| {
+            let hi = rows.last().map_or(Real::NAN, |r| r.phi);
+            Trends::of(rows, (hi - 0.05, hi))
+        };
+        assert!(defects(&rows, 15.9, &tr(&rows)).is_empty());
+        // A late slope of +0.175 against -0.309 early (a quarter of that is 0.077).
+        let mut rising = rows.clone();
+        for r in rising.iter_mut().filter(|r| r.phi > 0.2) {
+            r.energy_per_bubble += 0.2 * (r.phi - 0.2);
+        }
+        let d = defects(&rising, 15.9, &tr(&rising));
+        assert!(d.len() == 1 && d[0].contains("E/N slopes"), "{d:?}");
+        let mut lost = rows.clone();
+        lost[100].max_area_error = 1e-9;
+        lost[101].converged = false;
+        let d = defects(&lost, 15.9, &tr(&lost));
+        assert!(d.iter().any(|x| x.contains("area error 1.0e-9")), "{d:?}");
+        assert!(d.iter().any(|x| x.contains("1 rows not converged")), "{d:?}");
+        let short = &rows[..200];
+        let d = defects(short, 15.9, &tr(short));
+        assert!(d.iter().any(|x| x.contains("before 0.25")), "{d:?}");
+    }
+}
