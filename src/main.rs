@@ -113,9 +113,13 @@ enum Command {
         /// A subset of every section, in well under two minutes.
         #[arg(long)]
         quick: bool,
-        /// Only this section (princen-energy, critical-fractions, lattice, dry, extreme, timing, work-precision, figures, wet-ordered, wet-disordered, wet-polydisperse, stiff-disordered).
+        /// Only this section (princen-energy, critical-fractions, lattice, dry, extreme, timing, work-precision, figures, wet-ordered, wet-disordered, sweeps-1500, wet-polydisperse, stiff-disordered).
         #[arg(long)]
         only: Option<String>,
+        /// With --only: put the section into this whole report (REPORT.md) instead, replacing
+        /// the section of that name and its summary line; the header names this run.
+        #[arg(long, requires = "only", conflicts_with_all = ["out", "quick"])]
+        into: Option<PathBuf>,
     },
 }
 
@@ -355,16 +359,23 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Command::Report { out, quick, only } => match report::generate(
-            &out.unwrap_or_else(|| report::default_output(only.as_deref(), quick)),
-            &report::ReportOptions { quick, only, out_dir: PathBuf::from("validation") },
-        ) {
-            Ok(()) => ExitCode::from(EXIT_OK),
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::from(EXIT_FAILED)
+        Command::Report { out, quick, only, into } => {
+            let opts = report::ReportOptions { quick, only, out_dir: PathBuf::from("validation") };
+            let written = match into {
+                Some(into) => report::generate_into(&into, &opts),
+                None => report::generate(
+                    &out.unwrap_or_else(|| report::default_output(opts.only.as_deref(), quick)),
+                    &opts,
+                ),
+            };
+            match written {
+                Ok(()) => ExitCode::from(EXIT_OK),
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(EXIT_FAILED)
+                }
             }
-        },
+        }
     }
 }
 

@@ -889,8 +889,167 @@ pub fn section_names() -> Vec<&'static str> {
     sections().into_iter().map(|s| s.0).collect()
 }
 
-/// Run the sections and write the report to `out`.
-pub fn generate(out: &Path, opts: &ReportOptions) -> Result<(), String> {
+/// The header's claim, which a report with sections replaced since (`--into`) qualifies.
+const EVERY_NUMBER: &str = "Every number below comes from this run.";
+/// The qualified claim; a list of the later runs follows the paragraph.
+const EVERY_NUMBER_BUT: &str =
+    "Every number below comes from this run, except in the sections replaced since (listed below).";
+/// The head of that list.
+const REPLACED_SINCE: &str = "Replaced since:";
+
+/// The command that generates a report with `opts`.
+fn command_line(opts: &ReportOptions) -> String {
+    format!(
+        "cargo run --release -- report{}{}",
+        if opts.quick { " --quick" } else { "" },
+        opts.only.as_ref().map_or(String::new(), |o| format!(" --only {o}"))
+    )
+}
+
+/// A section's line in the summary table.
+fn summary_row(s: &Section) -> String {
+    format!(
+        "| [{}](#{}) | {} | {} | {} | {:.1} |",
+        s.title,
+        s.name,
+        s.headline.replace("|", "\\|"),
+        s.tolerance,
+        s.verdict.label(),
+        s.seconds
+    )
+}
+
+/// The summary table of `rows` (each a [`summary_row`]) and the line naming the failing checks.
+fn summary(rows: &[String]) -> String {
+    let mut md = String::from(
+        "## Summary\n\n| check | measured | tolerance | verdict | time (s) |\n|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        md.push_str(r);
+        md.push('\n');
+    }
+    let fail = format!("| {} |", Verdict::Fail.label());
+    let failing: Vec<&str> = rows
+        .iter()
+        .filter(|r| r.contains(&fail))
+        .filter_map(|r| r.strip_prefix("| [").and_then(|r| r.split("](#").next()))
+        .collect();
+    if failing.is_empty() {
+        md.push_str("\nAll judged checks pass.\n\n");
+    } else {
+        let _ = writeln!(md, "\n**Failing checks:** {}.\n", failing.join("; "));
+    }
+    md
+}
+
+/// A section as the report writes it, from its anchor on.
+fn section_text(s: &Section) -> String {
+    format!(
+        "<a id=\"{}\"></a>\n## {}\n\nVerdict: {}. Time {:.1} s.\n\n{}\n",
+        s.name,
+        s.title,
+        s.verdict.label(),
+        s.seconds,
+        s.body
+    )
+}
+
+/// The anchor name of a summary row (`| [title](#name) | ...`).
+fn row_name(row: &str) -> Option<&str> {
+    row.split("](#").nth(1).and_then(|r| r.split(')').next())
+}
+
+/// `old`, a whole report, with the sections of `done` put in: each replaces the section of
+/// its name and its summary line, or is added in the report's order of sections. The header
+/// names the run (`command`, `seconds`). Sections of `old` that `done` does not replace are
+/// kept as they were, figures included.
+fn merge_report(
+    old: &str,
+    done: &[Section],
+    command: &str,
+    seconds: Real,
+) -> Result<String, String> {
+    let at = old.find("## Summary\n").ok_or("no '## Summary' heading: not a wetfoam report")?;
+    let mut header = old[..at].trim_end().to_string();
+    if header.contains(EVERY_NUMBER) {
+        header = header.replacen(EVERY_NUMBER, EVERY_NUMBER_BUT, 1);
+        let _ = write!(header, "\n\n{REPLACED_SINCE}");
+    } else if !header.contains(REPLACED_SINCE) {
+        return Err("the header does not say which run made it: not a whole wetfoam report".into());
+    }
+    let names: Vec<&str> = done.iter().map(|s| s.name).collect();
+    let _ = write!(
+        header,
+        "\n* `{command}` (wetfoam {}), {seconds:.0} s: {}.\n\n",
+        env!("CARGO_PKG_VERSION"),
+        names.join(", ")
+    );
+    let rest = &old[at..];
+    let old_rows: Vec<&str> = rest.lines().filter(|l| l.starts_with("| [")).collect();
+    // The old sections by name, each from its anchor to the next.
+    let old_sections: Vec<(String, &str)> = rest
+        .split("<a id=\"")
+        .skip(1)
+        .map(|c| (c.split('"').next().unwrap_or_default().to_string(), c))
+        .collect();
+    let mut order: Vec<String> = section_names().into_iter().map(str::to_string).collect();
+    for (n, _) in &old_sections {
+        if !order.contains(n) {
+            order.push(n.clone());
+        }
+    }
+    let mut rows = Vec::new();
+    let mut body = String::new();
+    for name in &order {
+        if let Some(s) = done.iter().find(|s| s.name == name) {
+            rows.push(summary_row(s));
+            body.push_str(&section_text(s));
+        } else if let Some((_, text)) = old_sections.iter().find(|(n, _)| n == name) {
+            if let Some(r) = old_rows.iter().find(|r| row_name(r) == Some(name)) {
+                rows.push(r.to_string());
+            }
+            body.push_str("<a id=\"");
+            body.push_str(text);
+        }
+    }
+    Ok(format!("{header}{}{body}", summary(&rows)))
+}
+
+/// Run the sections of `opts` (`--only` one) and put them into the whole report at `into`
+/// ([`merge_report`]), which is rewritten atomically.
+pub fn generate_into(into: &Path, opts: &ReportOptions) -> Result<(), String> {
+    if opts.quick {
+        return Err("--into puts whole sections into a whole report: not with --quick".into());
+    }
+    if opts.only.is_none() {
+        return Err("--into needs --only SECTION (a whole report is written with --out)".into());
+    }
+    let old = std::fs::read_to_string(into).map_err(|e| format!("{}: {e}", into.display()))?;
+    let t0 = Instant::now();
+    let done = run_sections(opts)?;
+    let command = format!("{} --into {}", command_line(opts), into.display());
+    let md = merge_report(&old, &done, &command, t0.elapsed().as_secs_f64())
+        .map_err(|e| format!("{}: {e}", into.display()))?;
+    write_atomically(into, &md)?;
+    eprintln!(
+        "put {} section(s) into {} ({:.1} s)",
+        done.len(),
+        into.display(),
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// Write `text` to `path` through a temporary file and a rename.
+fn write_atomically(path: &Path, text: &str) -> Result<(), String> {
+    let tmp = path.with_extension("md.tmp");
+    std::fs::write(&tmp, text).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// Run the sections that `opts` chooses (all, or `--only` one), one after the other, with a
+/// progress bar.
+fn run_sections(opts: &ReportOptions) -> Result<Vec<Section>, String> {
     let all = sections();
     if let Some(only) = &opts.only {
         if !all.iter().any(|s| s.0 == only) {
@@ -909,7 +1068,6 @@ pub fn generate(out: &Path, opts: &ReportOptions) -> Result<(), String> {
         )
         .map_err(|e| e.to_string())?,
     );
-    let t0 = Instant::now();
     let mut done = Vec::new();
     // Sections run one after the other: the timing sections must not share the cores.
     for (name, f) in chosen {
@@ -918,51 +1076,29 @@ pub fn generate(out: &Path, opts: &ReportOptions) -> Result<(), String> {
         bar.inc(1);
     }
     bar.finish_and_clear();
+    Ok(done)
+}
+
+/// Run the sections and write the report to `out`.
+pub fn generate(out: &Path, opts: &ReportOptions) -> Result<(), String> {
+    let t0 = Instant::now();
+    let done = run_sections(opts)?;
     let mut md = String::new();
     let _ = writeln!(md, "# wetfoam validation report\n");
     let _ = writeln!(
         md,
-        "Generated by `cargo run --release -- report{}{}` (wetfoam {}), {:.0} s. Every number below \
-comes from this run. Units: `2 gamma_f = 1`, bubble area 1.\n",
-        if opts.quick { " --quick" } else { "" },
-        opts.only.as_ref().map_or(String::new(), |o| format!(" --only {o}")),
+        "Generated by `{}` (wetfoam {}), {:.0} s. {EVERY_NUMBER} Units: `2 gamma_f = 1`, bubble \
+area 1.\n",
+        command_line(opts),
         env!("CARGO_PKG_VERSION"),
         t0.elapsed().as_secs_f64()
     );
-    let _ = writeln!(md, "## Summary\n\n| check | measured | tolerance | verdict | time (s) |\n|---|---|---|---|---|");
+    let rows: Vec<String> = done.iter().map(summary_row).collect();
+    md.push_str(&summary(&rows));
     for s in &done {
-        let _ = writeln!(
-            md,
-            "| [{}](#{}) | {} | {} | {} | {:.1} |",
-            s.title,
-            s.name,
-            s.headline.replace("|", "\\|"),
-            s.tolerance,
-            s.verdict.label(),
-            s.seconds
-        );
+        md.push_str(&section_text(s));
     }
-    let failing: Vec<_> =
-        done.iter().filter(|s| s.verdict == Verdict::Fail).map(|s| s.title.clone()).collect();
-    if failing.is_empty() {
-        let _ = writeln!(md, "\nAll judged checks pass.\n");
-    } else {
-        let _ = writeln!(md, "\n**Failing checks:** {}.\n", failing.join("; "));
-    }
-    for s in &done {
-        let _ = writeln!(
-            md,
-            "<a id=\"{}\"></a>\n## {}\n\nVerdict: {}. Time {:.1} s.\n\n{}",
-            s.name,
-            s.title,
-            s.verdict.label(),
-            s.seconds,
-            s.body
-        );
-    }
-    let tmp = out.with_extension("md.tmp");
-    std::fs::write(&tmp, md).map_err(|e| format!("{}: {e}", tmp.display()))?;
-    std::fs::rename(&tmp, out).map_err(|e| format!("{}: {e}", out.display()))?;
+    write_atomically(out, &md)?;
     eprintln!(
         "wrote {} ({} sections, {:.1} s)",
         out.display(),
@@ -1149,5 +1285,70 @@ fn figures(opts: &ReportOptions) -> Section {
         tolerance: "–".into(),
         body,
         seconds: t0.elapsed().as_secs_f64(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn section(name: &'static str, verdict: Verdict, body: &str) -> Section {
+        Section {
+            name,
+            title: format!("Title of {name}"),
+            verdict,
+            headline: format!("{name} | measured"),
+            tolerance: "1e-12".into(),
+            body: body.into(),
+            seconds: 1.5,
+        }
+    }
+
+    fn whole(sections: &[Section]) -> String {
+        let rows: Vec<String> = sections.iter().map(summary_row).collect();
+        let mut md = format!(
+            "# wetfoam validation report\n\nGenerated by x, 9 s. {EVERY_NUMBER} Units.\n\n"
+        );
+        md.push_str(&summary(&rows));
+        sections.iter().for_each(|s| md.push_str(&section_text(s)));
+        md
+    }
+
+    /// A section put into a whole report replaces its namesake and its summary line, a new one
+    /// goes in at its place in the report's order, the rest is kept byte for byte, the failing
+    /// checks are recounted, and the header names the run.
+    #[test]
+    fn merge_replaces_and_inserts_in_order() {
+        let old = whole(&[
+            section("princen-energy", Verdict::Pass, "P body\n"),
+            section("extreme", Verdict::Fail, "E body\n"),
+            section("wet-disordered", Verdict::Pass, "D body\n"),
+        ]);
+        let done = [
+            section("extreme", Verdict::Pass, "E body, fixed\n"),
+            section("sweeps-1500", Verdict::Fail, "S body\n"),
+        ];
+        let md = merge_report(&old, &done, "cmd", 2.0).expect("a whole report");
+        assert!(md.contains(EVERY_NUMBER_BUT) && !md.contains(EVERY_NUMBER));
+        assert!(md.contains("Replaced since:\n* `cmd` (wetfoam"), "{md}");
+        let at = |s: &str| md.find(s).unwrap_or_else(|| panic!("{s} missing:\n{md}"));
+        assert!(at("P body") < at("E body, fixed") && at("E body, fixed") < at("D body"));
+        assert!(at("D body") < at("S body"), "sweeps-1500 follows wet-disordered");
+        assert!(!md.contains("E body\n"), "the old extreme section is gone");
+        assert_eq!(md.matches("](#extreme)").count(), 1);
+        assert!(md.contains("**Failing checks:** Title of sweeps-1500."), "{md}");
+        assert!(md.contains(&section_text(&section("princen-energy", Verdict::Pass, "P body\n"))));
+        // A second run adds a line to the list and keeps the rest.
+        let again = merge_report(&md, &done[1..], "cmd2", 1.0).expect("still whole");
+        assert!(again.contains("* `cmd` (") && again.contains("* `cmd2` ("), "{again}");
+        assert_eq!(again.matches("<a id=").count(), 4);
+    }
+
+    #[test]
+    fn merge_refuses_what_is_not_a_whole_report() {
+        let e = merge_report("# notes\n", &[], "cmd", 0.0).expect_err("no summary");
+        assert!(e.contains("## Summary"), "{e}");
+        let e = merge_report("# r\n\n## Summary\n", &[], "cmd", 0.0).expect_err("no header claim");
+        assert!(e.contains("not a whole wetfoam report"), "{e}");
     }
 }
