@@ -978,6 +978,16 @@ fn merge_report(
         return Err("the header does not say which run made it: not a whole wetfoam report".into());
     }
     let names: Vec<&str> = done.iter().map(|s| s.name).collect();
+    // An earlier run whose sections this run all replaces leaves the list.
+    let superseded = |line: &str| {
+        line.starts_with("* `")
+            && line
+                .rsplit("s: ")
+                .next()
+                .and_then(|l| l.strip_suffix('.'))
+                .is_some_and(|l| l.split(", ").all(|n| names.contains(&n)))
+    };
+    header = header.lines().filter(|l| !superseded(l)).collect::<Vec<_>>().join("\n");
     let _ = write!(
         header,
         "\n* `{command}` (wetfoam {}), {seconds:.0} s: {}.\n\n",
@@ -1338,10 +1348,14 @@ mod tests {
         assert_eq!(md.matches("](#extreme)").count(), 1);
         assert!(md.contains("**Failing checks:** Title of sweeps-1500."), "{md}");
         assert!(md.contains(&section_text(&section("princen-energy", Verdict::Pass, "P body\n"))));
-        // A second run adds a line to the list and keeps the rest.
+        // A second run adds a line to the list and keeps the rest; a run that replaces all the
+        // sections of an earlier one takes its line.
         let again = merge_report(&md, &done[1..], "cmd2", 1.0).expect("still whole");
         assert!(again.contains("* `cmd` (") && again.contains("* `cmd2` ("), "{again}");
         assert_eq!(again.matches("<a id=").count(), 4);
+        let third = merge_report(&again, &done[1..], "cmd3", 1.0).expect("still whole");
+        assert!(third.contains("* `cmd` (") && !third.contains("cmd2"), "{third}");
+        assert!(third.contains("* `cmd3` ("), "{third}");
     }
 
     #[test]
