@@ -77,6 +77,10 @@ enum Command {
         /// Baseline file.
         #[arg(long)]
         baselines: Option<PathBuf>,
+        /// Also rerun the first N rows of each 1500-bubble reference sweep
+        /// (reference-data/sweeps-1500/) and compare them row by row (5-20 s a row).
+        #[arg(long, value_name = "N", default_value_t = 0)]
+        sweep_rows: usize,
     },
     /// Run one scene and print its summary.
     Run {
@@ -261,19 +265,12 @@ fn main() -> ExitCode {
                 eprintln!("error: --from {from} --to {to} --step {step}: expected 0 < from <= to < 1 and step > 0");
                 return ExitCode::from(EXIT_BAD_INPUT);
             }
-            let solver = sc.sweep_solver.clone();
+            let params = sweep_cmd::sweep_params(&sc, from, to, step, !events_at_step_end);
             let job = sweep_cmd::SweepJob {
                 scene: sc,
                 scene_path: scene,
                 sets: user_sets,
-                params: wetfoam::sweep::SweepParams {
-                    phi_start: from,
-                    phi_end: to,
-                    step,
-                    locate_events: !events_at_step_end,
-                    solver,
-                    ..Default::default()
-                },
+                params,
                 out_dir: out.clone(),
                 save_at,
                 start,
@@ -319,7 +316,7 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Command::Regress { bless, reason, sets, baselines } => {
+        Command::Regress { bless, reason, sets, baselines, sweep_rows } => {
             let path = baselines.unwrap_or_else(regress::default_path);
             if bless {
                 let Some(reason) = reason else {
@@ -346,7 +343,13 @@ fn main() -> ExitCode {
                     return ExitCode::from(EXIT_BAD_INPUT);
                 }
             };
-            match regress::check(&b, &sets) {
+            let checks = regress::check(&b, &sets).and_then(|mut c| {
+                if sweep_rows > 0 {
+                    c.extend(regress::check_sweeps(sweep_rows, &sets)?);
+                }
+                Ok(c)
+            });
+            match checks {
                 Ok(checks) => {
                     print!("{}", regress::table(&checks));
                     let bad = checks.iter().filter(|c| !c.ok).count();

@@ -9,6 +9,7 @@
 use super::run;
 use super::scene;
 use crate::math::Real;
+use crate::sweep::SweepRow;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -128,6 +129,101 @@ pub fn check(b: &Baselines, extra: &[String]) -> Result<Vec<Check>, String> {
     Ok(out)
 }
 
+/// Relative tolerance of a rerun row's real columns against its reference row
+/// ([`check_sweeps`]): ten times the sweep's force tolerance (`sweep::SWEEP_TOLERANCE`,
+/// 1e-10), so that a solver change which finds the same states to its tolerance passes and one
+/// that moves the path does not. (The reference rows are what `main` computes bit for bit,
+/// reference-data/sweeps-1500/README.md.)
+pub const SWEEP_ROW_RTOL: Real = 1e-9;
+
+/// The first difference between a rerun `row` and its reference `base`: the column and the
+/// two values. Counts and flags must be equal; the real observables within
+/// [`SWEEP_ROW_RTOL`]; the areas within the gate's bound (1e-12). Residuals, iterations and
+/// times are not compared.
+fn row_difference(base: &SweepRow, row: &SweepRow) -> Option<String> {
+    let counts = [
+        ("step", base.step, row.step),
+        ("n_borders", base.n_borders, row.n_borders),
+        ("merges", base.merges, row.merges),
+        ("splits", base.splits, row.splits),
+        ("detachments", base.detachments, row.detachments),
+        ("holds", base.holds, row.holds),
+    ];
+    if let Some((k, a, b)) = counts.iter().find(|(_, a, b)| a != b) {
+        return Some(format!("{k} {a} -> {b}"));
+    }
+    if (base.converged, base.valid) != (row.converged, row.valid) {
+        return Some(format!(
+            "converged/valid {}/{} -> {}/{}",
+            base.converged, base.valid, row.converged, row.valid
+        ));
+    }
+    let reals = [
+        ("phi", base.phi, row.phi),
+        ("energy_per_bubble", base.energy_per_bubble, row.energy_per_bubble),
+        ("mean_border_area", base.mean_border_area, row.mean_border_area),
+        ("max_border_area", base.max_border_area, row.max_border_area),
+        ("pred_border_area", base.pred_border_area, row.pred_border_area),
+        ("min_film_length", base.min_film_length, row.min_film_length),
+    ];
+    let off = |a: Real, b: Real| !((a - b).abs() <= SWEEP_ROW_RTOL * a.abs());
+    if let Some((k, a, b)) = reals.iter().find(|(_, a, b)| off(*a, *b)) {
+        return Some(format!("{k} {a:e} -> {b:e}"));
+    }
+    if !(row.max_area_error <= super::sweeps_1500::AREA_RTOL) {
+        return Some(format!("max_area_error {:e}", row.max_area_error));
+    }
+    None
+}
+
+/// Rerun the first `steps` rows of each paper-size reference sweep
+/// (`reference-data/sweeps-1500/`, [`super::sweeps_1500`]) from its scene, with `extra`
+/// overrides, and compare them with the reference rows ([`row_difference`]): one check per
+/// row, E/N shown. The early rows hold the foam's first events (holds below phi = 0.03); at
+/// 1500 bubbles a row costs 5-20 s.
+pub fn check_sweeps(steps: usize, extra: &[String]) -> Result<Vec<Check>, String> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut out = Vec::new();
+    for r in super::sweeps_1500::references(root)? {
+        let Ok(Some(reference)) = r.rows else { continue };
+        let (Some(first), Some(second)) = (reference.first(), reference.get(1)) else { continue };
+        // The run's --from and --step, to the CSV's six digits (rows are at located phi).
+        let six = |x: Real| (x * 1e6).round() / 1e6;
+        let (from, step) = (six(first.phi), six(second.phi - first.phi));
+        let n = steps.min(reference.len());
+        let to = from + (n.max(1) - 1) as Real * step;
+        let mut sets = extra.to_vec();
+        sets.push(format!("physics.phi={from}"));
+        let sc = scene::load(&r.scene_path, &sets).map_err(|e| e.to_string())?;
+        let mut net = run::sweep_start(&sc).map_err(|e| format!("{}: {e}", r.stem))?;
+        let params = super::sweep_cmd::sweep_params(&sc, from, to, step, true);
+        let tensions = crate::energy::Tensions::from_theta(sc.theta());
+        let mut rows = Vec::new();
+        crate::sweep::sweep(&mut net, &tensions, &params, |row, _| rows.push(row.clone()));
+        for (k, base) in reference.iter().take(n).enumerate() {
+            let now = rows.get(k);
+            let diff = match now {
+                Some(row) => row_difference(base, row),
+                None => Some("the rerun stopped before this row".into()),
+            };
+            out.push(Check {
+                label: format!(
+                    "sweeps-1500/{}.csv row {k} (phi {:.3}){}",
+                    r.stem,
+                    base.phi,
+                    diff.as_ref().map_or(String::new(), |d| format!(": {d}"))
+                ),
+                baseline: serde_json::json!(base.energy_per_bubble),
+                now: now
+                    .map_or(serde_json::Value::Null, |r| serde_json::json!(r.energy_per_bubble)),
+                tolerance: Tolerance::Relative(SWEEP_ROW_RTOL),
+                ok: diff.is_none(),
+            });
+        }
+    }
+    Ok(out)
+}
+
 /// A printable table of checks.
 pub fn table(checks: &[Check]) -> String {
     let mut s = String::new();
@@ -183,4 +279,42 @@ pub fn bless(path: &Path, reason: &str) -> Result<usize, String> {
     );
     std::fs::write(&changes, log).map_err(|e| format!("{}: {e}", changes.display()))?;
     Ok(changed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rows() -> Vec<SweepRow> {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let path = root.join("reference-data/sweeps-1500/voronoi-sweep-theta15.9.csv");
+        super::super::sweeps_1500::read_rows(&path).expect("reference CSV")
+    }
+
+    /// A rerun row passes when it is the reference's to the tolerance, and the first column
+    /// that moves is named: a count, a flag, an observable, the area error.
+    #[test]
+    fn a_row_difference_names_its_column() {
+        let base = rows().swap_remove(100);
+        assert_eq!(row_difference(&base, &base), None);
+        let mut near = base.clone();
+        near.energy_per_bubble *= 1.0 + 0.5 * SWEEP_ROW_RTOL;
+        near.wall_time_s += 10.0;
+        near.iterations += 3;
+        assert_eq!(row_difference(&base, &near), None, "within the tolerance; times not compared");
+        let mut moved = base.clone();
+        moved.energy_per_bubble *= 1.0 + 2.0 * SWEEP_ROW_RTOL;
+        let d = row_difference(&base, &moved).unwrap_or_default();
+        assert!(d.starts_with("energy_per_bubble"), "{d}");
+        let mut counted = moved.clone();
+        counted.merges += 1;
+        let d = row_difference(&base, &counted).unwrap_or_default();
+        assert!(d.starts_with("merges"), "counts first: {d}");
+        let mut flagged = base.clone();
+        flagged.valid = false;
+        assert!(row_difference(&base, &flagged).unwrap_or_default().starts_with("converged/valid"));
+        let mut lost = base.clone();
+        lost.max_area_error = Real::NAN;
+        assert!(row_difference(&base, &lost).unwrap_or_default().starts_with("max_area_error"));
+    }
 }

@@ -63,6 +63,26 @@ pub struct SweepJob {
     pub start: Option<PathBuf>,
 }
 
+/// The parameters of `wetfoam sweep SCENE --from --to --step` (and `--events-at-step-end`
+/// when not `locate_events`): the sweep's solver from the scene's `[sweep]` keys, the rest
+/// default.
+pub fn sweep_params(
+    scene: &Scene,
+    from: Real,
+    to: Real,
+    step: Real,
+    locate_events: bool,
+) -> SweepParams {
+    SweepParams {
+        phi_start: from,
+        phi_end: to,
+        step,
+        locate_events,
+        solver: scene.sweep_solver.clone(),
+        ..Default::default()
+    }
+}
+
 /// The network of a `--start` file and its identity: a state file (`wetfoam-state`, as
 /// `--save-at` and a stopped sweep write) or a sweep's resume file (its last finished
 /// step). Its contact angle must be the scene's, bit for bit.

@@ -5,7 +5,8 @@
 //! (`reference-data/sweeps-1500/README.md`), so a scene without its CSV is listed as not run.
 
 use super::report::{e, put_figure, ReportOptions, Section, Verdict};
-use super::wet_report::{row_at, totals, Trends};
+use super::wet_report::{energy_rise, row_at, totals, Trends};
+use super::wet_report::{THETA0_ENERGY_RISE_TOL, WET_LIMIT_PRESSURE};
 use super::wet_report::{TREND_FALL, TREND_FLATTEN, TREND_MIN_R2, TREND_MIN_RATE};
 use super::{run, scene, svg};
 use crate::math::Real;
@@ -25,16 +26,19 @@ const SCENE_PREFIX: &str = "voronoi-sweep-theta";
 const DATA_DIR: &str = "reference-data/sweeps-1500";
 
 /// One scene's reference sweep.
-struct Reference {
+pub(super) struct Reference {
     /// The scene's file stem, also the CSV's.
-    stem: String,
-    theta_deg: Real,
+    pub(super) stem: String,
+    pub(super) scene_path: std::path::PathBuf,
+    pub(super) theta_deg: Real,
     gamma: Real,
-    /// The foam's polydispersity `p` (of its bubble areas, fixed along the sweep).
+    /// The foam's polydispersity `p` and mean bubble area (of its targets, fixed along the
+    /// sweep).
     p: Real,
+    mean_area: Real,
     /// The CSV's rows; `None` when the scene has no CSV (not run); an error names the file
     /// and the line.
-    rows: Result<Option<Vec<SweepRow>>, String>,
+    pub(super) rows: Result<Option<Vec<SweepRow>>, String>,
 }
 
 /// Read a sweep CSV (`wetfoam sweep`'s `sweep.csv`).
@@ -47,7 +51,7 @@ pub fn read_rows(path: &Path) -> Result<Vec<SweepRow>, String> {
 }
 
 /// The paper-size scenes (sorted by contact angle) with their CSVs under `root`.
-fn references(root: &Path) -> Result<Vec<Reference>, String> {
+pub(super) fn references(root: &Path) -> Result<Vec<Reference>, String> {
     let dir = root.join("validation/scenes");
     let entries = std::fs::read_dir(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let mut out = Vec::new();
@@ -60,17 +64,28 @@ fn references(root: &Path) -> Result<Vec<Reference>, String> {
             continue;
         }
         let sc = scene::load(&path, &[]).map_err(|e| e.to_string())?;
-        let p = crate::observe::foam_polydispersity(&run::voronoi_start(&sc)?);
+        let dry = run::voronoi_start(&sc)?;
+        let p = crate::observe::foam_polydispersity(&dry);
+        let targets = crate::observe::bubble_targets(&dry);
+        let mean_area = targets.iter().sum::<Real>() / targets.len().max(1) as Real;
         let csv = root.join(DATA_DIR).join(format!("{stem}.csv"));
         let rows = if csv.exists() { read_rows(&csv).map(Some) } else { Ok(None) };
-        out.push(Reference { stem, theta_deg: sc.theta_deg, gamma: sc.gamma(), p, rows });
+        let (theta_deg, gamma) = (sc.theta_deg, sc.gamma());
+        out.push(Reference { stem, scene_path: path, theta_deg, gamma, p, mean_area, rows });
     }
     out.sort_by(|a, b| a.theta_deg.total_cmp(&b.theta_deg));
     Ok(out)
 }
 
-/// What one sweep's checks found: the defects, empty when it passes.
-fn defects(rows: &[SweepRow], theta_deg: Real, tr: &Trends) -> Vec<String> {
+/// What one sweep's checks found: the defects, empty when it passes. `mean_area` is the
+/// foam's mean bubble area (for the reduced osmotic pressure of a theta = 0 sweep's end).
+///
+/// At a finite angle a sweep must reach 0.25 and show the paper's trends. At theta = 0, which
+/// the paper does not run, the report's 100-bubble rules apply instead
+/// (`wet_report::disordered`): the bubbles do not adhere, so E/N never rises (by at most
+/// [`THETA0_ENERGY_RISE_TOL`]), and the sweep may end early only at its wet limit, where the
+/// reduced osmotic pressure of its last row is below [`WET_LIMIT_PRESSURE`].
+fn defects(rows: &[SweepRow], theta_deg: Real, mean_area: Real, tr: &Trends) -> Vec<String> {
     let mut d = Vec::new();
     let bad = rows.iter().filter(|r| !(r.converged && r.valid)).count();
     if bad > 0 {
@@ -84,9 +99,27 @@ fn defects(rows: &[SweepRow], theta_deg: Real, tr: &Trends) -> Vec<String> {
             r.max_area_error, r.phi
         ));
     }
-    let last = rows.last().map_or(Real::NAN, |r| r.phi);
-    if theta_deg > 0.0 && (last.is_nan() || last < 0.25 - 1e-9) {
-        d.push(format!("stops at phi = {last:.3}, before 0.25"));
+    let Some(last) = rows.last() else {
+        d.push("no rows".into());
+        return d;
+    };
+    let short = last.phi.is_nan() || last.phi < 0.25 - 1e-9;
+    if theta_deg == 0.0 {
+        let pi = last.osmotic_pressure * mean_area.sqrt();
+        if short && over(pi, WET_LIMIT_PRESSURE) {
+            d.push(format!(
+                "stops at phi = {:.3} with Pi sqrt(<A>) = {pi:.1e}, above the wet limit's {WET_LIMIT_PRESSURE:e}",
+                last.phi
+            ));
+        }
+        let rise = energy_rise(rows);
+        if over(rise, THETA0_ENERGY_RISE_TOL) {
+            d.push(format!("E/N rises by {rise:.1e} > {THETA0_ENERGY_RISE_TOL:e}"));
+        }
+        return d;
+    }
+    if short {
+        d.push(format!("stops at phi = {:.3}, before 0.25", last.phi));
     }
     if !tr.grows_exponentially() {
         d.push(format!("A_pb^max: rate {:.2}, r^2 {:.3}", tr.rate, tr.r2));
@@ -211,7 +244,7 @@ the end | dE/dphi over 0.03-0.08 | dE/dphi at the end | checks |\n|---|---|---|-
         );
         let good: Vec<SweepRow> = rows.iter().filter(|r| r.converged && r.valid).cloned().collect();
         let tr = Trends::of(&good, (last.phi - 0.05, last.phi));
-        let found = defects(rows, th, &tr);
+        let found = defects(rows, th, r.mean_area, &tr);
         ok &= found.is_empty();
         let _ = writeln!(
             trends,
@@ -379,22 +412,42 @@ mod tests {
             let hi = rows.last().map_or(Real::NAN, |r| r.phi);
             Trends::of(rows, (hi - 0.05, hi))
         };
-        assert!(defects(&rows, 15.9, &tr(&rows)).is_empty());
+        assert!(defects(&rows, 15.9, 1.0, &tr(&rows)).is_empty());
         // A late slope of +0.175 against -0.309 early (a quarter of that is 0.077).
         let mut rising = rows.clone();
         for r in rising.iter_mut().filter(|r| r.phi > 0.2) {
             r.energy_per_bubble += 0.2 * (r.phi - 0.2);
         }
-        let d = defects(&rising, 15.9, &tr(&rising));
+        let d = defects(&rising, 15.9, 1.0, &tr(&rising));
         assert!(d.len() == 1 && d[0].contains("E/N slopes"), "{d:?}");
         let mut lost = rows.clone();
         lost[100].max_area_error = 1e-9;
         lost[101].converged = false;
-        let d = defects(&lost, 15.9, &tr(&lost));
+        let d = defects(&lost, 15.9, 1.0, &tr(&lost));
         assert!(d.iter().any(|x| x.contains("area error 1.0e-9")), "{d:?}");
         assert!(d.iter().any(|x| x.contains("1 rows not converged")), "{d:?}");
         let short = &rows[..200];
-        let d = defects(short, 15.9, &tr(short));
+        let d = defects(short, 15.9, 1.0, &tr(short));
         assert!(d.iter().any(|x| x.contains("before 0.25")), "{d:?}");
+    }
+
+    /// At theta = 0 a sweep may stop early at its wet limit only, and E/N may not rise; the
+    /// finite-angle trends are not asked for.
+    #[test]
+    fn theta_0_is_judged_by_its_wet_limit_and_its_energy() {
+        let mut rows: Vec<SweepRow> = reference_rows("voronoi-sweep-theta15.9")[..165].to_vec();
+        for r in rows.iter_mut() {
+            r.energy_per_bubble = 1.8 - 0.5 * r.phi;
+        }
+        let tr = Trends::of(&rows, (0.115, 0.165));
+        rows.last_mut().expect("rows").osmotic_pressure = 5e-3;
+        assert!(defects(&rows, 0.0, 1.0, &tr).is_empty(), "{:?}", defects(&rows, 0.0, 1.0, &tr));
+        rows.last_mut().expect("rows").osmotic_pressure = 0.2;
+        let d = defects(&rows, 0.0, 1.0, &tr);
+        assert!(d.len() == 1 && d[0].contains("above the wet limit"), "{d:?}");
+        rows.last_mut().expect("rows").osmotic_pressure = 5e-3;
+        rows[100].energy_per_bubble += 1e-5;
+        let d = defects(&rows, 0.0, 1.0, &tr);
+        assert!(d.len() == 1 && d[0].contains("E/N rises by 1.0e-5"), "{d:?}");
     }
 }
