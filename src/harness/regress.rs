@@ -8,6 +8,7 @@
 
 use super::run;
 use super::scene;
+use super::sweeps_1500::{over, AREA_RTOL};
 use crate::math::Real;
 use crate::sweep::SweepRow;
 use serde::{Deserialize, Serialize};
@@ -166,11 +167,11 @@ fn row_difference(base: &SweepRow, row: &SweepRow) -> Option<String> {
         ("pred_border_area", base.pred_border_area, row.pred_border_area),
         ("min_film_length", base.min_film_length, row.min_film_length),
     ];
-    let off = |a: Real, b: Real| !((a - b).abs() <= SWEEP_ROW_RTOL * a.abs());
+    let off = |a: Real, b: Real| over((a - b).abs(), SWEEP_ROW_RTOL * a.abs());
     if let Some((k, a, b)) = reals.iter().find(|(_, a, b)| off(*a, *b)) {
         return Some(format!("{k} {a:e} -> {b:e}"));
     }
-    if !(row.max_area_error <= super::sweeps_1500::AREA_RTOL) {
+    if over(row.max_area_error, AREA_RTOL) {
         return Some(format!("max_area_error {:e}", row.max_area_error));
     }
     None

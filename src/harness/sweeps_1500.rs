@@ -77,6 +77,12 @@ pub(super) fn references(root: &Path) -> Result<Vec<Reference>, String> {
     Ok(out)
 }
 
+/// `x` is above `bound` or NaN (a NaN error fails a check, where `Real::max` or a negated
+/// comparison would let it pass unseen).
+pub(super) fn over(x: Real, bound: Real) -> bool {
+    x.is_nan() || x > bound
+}
+
 /// What one sweep's checks found: the defects, empty when it passes. `mean_area` is the
 /// foam's mean bubble area (for the reduced osmotic pressure of a theta = 0 sweep's end).
 ///
@@ -91,8 +97,6 @@ fn defects(rows: &[SweepRow], theta_deg: Real, mean_area: Real, tr: &Trends) -> 
     if bad > 0 {
         d.push(format!("{bad} rows not converged or not valid"));
     }
-    // (A NaN error or phi fails: `Real::max` would skip it.)
-    let over = |x: Real, bound: Real| x.is_nan() || x > bound;
     if let Some(r) = rows.iter().find(|r| over(r.max_area_error, AREA_RTOL)) {
         d.push(format!(
             "area error {:.1e} > {AREA_RTOL:e} at phi = {:.3}",
