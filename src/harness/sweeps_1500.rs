@@ -450,7 +450,7 @@ mod tests {
         let d = defects(&rows, 0.0, 1.0, &tr);
         assert!(d.len() == 1 && d[0].contains("above the wet limit"), "{d:?}");
         rows.last_mut().expect("rows").osmotic_pressure = 5e-3;
-        rows[100].energy_per_bubble += 1e-5;
+        rows[100].energy_per_bubble = rows[99].energy_per_bubble + 1e-5;
         let d = defects(&rows, 0.0, 1.0, &tr);
         assert!(d.len() == 1 && d[0].contains("E/N rises by 1.0e-5"), "{d:?}");
     }
