@@ -995,7 +995,9 @@ fn merge_report(
         names.join(", ")
     );
     let rest = &old[at..];
-    let old_rows: Vec<&str> = rest.lines().filter(|l| l.starts_with("| [")).collect();
+    // (The summary table's rows only: a section's own tables may start with a link too.)
+    let old_summary = rest.split("<a id=\"").next().unwrap_or_default();
+    let old_rows: Vec<&str> = old_summary.lines().filter(|l| l.starts_with("| [")).collect();
     // The old sections by name, each from its anchor to the next.
     let old_sections: Vec<(String, &str)> = rest
         .split("<a id=\"")
