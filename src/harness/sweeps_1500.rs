@@ -25,6 +25,10 @@ const SCENE_PREFIX: &str = "voronoi-sweep-theta";
 /// Where the CSVs are, under the crate root.
 const DATA_DIR: &str = "reference-data/sweeps-1500";
 
+/// Where a sweep that did not finish in one session is kept, one directory per scene stem
+/// (`DIR/sweep.csv` and `DIR/resume.json` of `wetfoam sweep`), to go on with `--resume`.
+pub const IN_PROGRESS_DIR: &str = "reference-data/sweeps-1500/in-progress";
+
 /// One scene's reference sweep.
 pub(super) struct Reference {
     /// The scene's file stem, also the CSV's.
@@ -39,6 +43,8 @@ pub(super) struct Reference {
     /// The CSV's rows; `None` when the scene has no CSV (not run); an error names the file
     /// and the line.
     pub(super) rows: Result<Option<Vec<SweepRow>>, String>,
+    /// The rows of an unfinished run kept in [`IN_PROGRESS_DIR`], if any.
+    in_progress: Option<Result<Vec<SweepRow>, String>>,
 }
 
 /// Read a sweep CSV (`wetfoam sweep`'s `sweep.csv`).
@@ -70,8 +76,11 @@ pub(super) fn references(root: &Path) -> Result<Vec<Reference>, String> {
         let mean_area = targets.iter().sum::<Real>() / targets.len().max(1) as Real;
         let csv = root.join(DATA_DIR).join(format!("{stem}.csv"));
         let rows = if csv.exists() { read_rows(&csv).map(Some) } else { Ok(None) };
+        let partial = root.join(IN_PROGRESS_DIR).join(&stem).join("sweep.csv");
+        let in_progress = partial.exists().then(|| read_rows(&partial));
         let (theta_deg, gamma) = (sc.theta_deg, sc.gamma());
-        out.push(Reference { stem, scene_path: path, theta_deg, gamma, p, mean_area, rows });
+        let scene_path = path;
+        out.push(Reference { stem, scene_path, theta_deg, gamma, p, mean_area, rows, in_progress });
     }
     out.sort_by(|a, b| a.theta_deg.total_cmp(&b.theta_deg));
     Ok(out)
@@ -201,6 +210,7 @@ the end | dE/dphi over 0.03-0.08 | dE/dphi at the end | checks |\n|---|---|---|-
         .legend(svg::Legend::TopRight);
     let mut ok = true;
     let mut not_run = Vec::new();
+    let mut unfinished = Vec::new();
     // (theta, <A_pb>/pred at the end) of the sweeps that reached 0.25.
     let mut ends: Vec<(Real, Real)> = Vec::new();
     let mut read = Vec::new();
@@ -209,10 +219,28 @@ the end | dE/dphi over 0.03-0.08 | dE/dphi at the end | checks |\n|---|---|---|-
         let rows = match &r.rows {
             Ok(Some(rows)) if !rows.is_empty() => rows,
             Ok(_) => {
-                not_run.push(format!("{th:.2}"));
+                match r.in_progress {
+                    Some(_) => unfinished.push(format!("{th:.2}")),
+                    None => not_run.push(format!("{th:.2}")),
+                }
+                // An unfinished run is shown, not judged.
+                let status = match &r.in_progress {
+                    Some(Ok(p)) => p.last().map_or("not run".into(), |l| {
+                        format!(
+                            "in progress: {} rows to phi = {:.3} in {:.0} s (`{IN_PROGRESS_DIR}/{}/`, \
+goes on with `--resume`)",
+                            p.len(),
+                            l.phi,
+                            l.wall_time_s,
+                            r.stem
+                        )
+                    }),
+                    Some(Err(e)) => format!("in progress, unreadable: {e}"),
+                    None => "not run".into(),
+                };
                 let _ = writeln!(
                     body,
-                    "| {th:.2} | {:.4} | `{}` | not run | | | | | | | | | |",
+                    "| {th:.2} | {:.4} | `{}` | {status} | | | | | | | | | |",
                     r.gamma, r.stem
                 );
                 continue;
@@ -297,6 +325,14 @@ speed section says why they are not).",
             not_run.join(", ")
         );
     }
+    if !unfinished.is_empty() {
+        let _ = writeln!(
+            body,
+            "\n*In progress*: theta = {} deg, kept in `{IN_PROGRESS_DIR}/` to go on with \
+`wetfoam sweep SCENE --from 0.001 --to 0.25 --out DIR --resume` (its README); shown, not judged.",
+            unfinished.join(", ")
+        );
+    }
     let put = |name: &str, caption: &str, text: String, body: &mut String| {
         body.push('\n');
         put_figure(&opts.out_dir, name, caption, &text, body);
@@ -337,7 +373,11 @@ speed section says why they are not).",
             read.len(),
             refs.len(),
             read.join(", "),
-            if not_run.is_empty() { String::new() } else { format!("; not run: {}", not_run.join(", ")) },
+            [("in progress", &unfinished), ("not run", &not_run)]
+                .iter()
+                .filter(|(_, v)| !v.is_empty())
+                .map(|(k, v)| format!("; {k}: {}", v.join(", ")))
+                .collect::<String>(),
             if ok { "rows and trends as the paper's" } else { "see the table" }
         ),
         tolerance: format!(
@@ -375,6 +415,14 @@ mod tests {
         let s = section_at(&opts, root());
         assert_eq!(s.verdict, Verdict::Pass, "{}\n{}", s.headline, s.body);
         assert!(s.body.contains("| 6.26 | 0.5030 | `voronoi-sweep-theta6.26` | 250 | 0.250 |"));
+        // A run kept in progress is listed as such, with its directory.
+        let dirs = std::fs::read_dir(root().join(IN_PROGRESS_DIR)).into_iter().flatten();
+        for d in dirs.flatten().filter(|d| d.path().join("sweep.csv").exists()) {
+            let stem = d.file_name().to_string_lossy().to_string();
+            let line =
+                s.body.lines().find(|l| l.contains(&format!("`{stem}`"))).unwrap_or_default();
+            assert!(line.contains("in progress: "), "{stem}: {line}");
+        }
         for f in ["fig9-1500-pb-growth.svg", "fig10-1500-energy.svg", "fig-1500-borders.svg"] {
             assert!(out.join("figures").join(f).exists(), "{f}");
         }
