@@ -5,7 +5,7 @@
 //! (`reference-data/sweeps-1500/README.md`), so a scene without its CSV is listed as not run.
 
 use super::report::{e, put_figure, ReportOptions, Section, Verdict};
-use super::wet_report::{energy_rise, row_at, totals, Trends};
+use super::wet_report::{energy_rise, row_at, totals, PaperPlots, Trends};
 use super::wet_report::{THETA0_ENERGY_RISE_TOL, WET_LIMIT_PRESSURE};
 use super::wet_report::{TREND_FALL, TREND_FLATTEN, TREND_MIN_R2, TREND_MIN_RATE};
 use super::{run, scene, svg};
@@ -191,19 +191,11 @@ splits | detachments | holds | borders at 0.03 -> end | E/N at 0.03 -> end | run
 0.05):\n\n| theta (deg) | growth rate b of A_pb^max/pred ~ e^(b phi) | r^2 | <A_pb>/pred at \
 the end | dE/dphi over 0.03-0.08 | dE/dphi at the end | checks |\n|---|---|---|---|---|---|---|\n",
     );
-    let mut growth = svg::Plot::new("Largest Plateau border over the predicted mean, 1500 bubbles")
-        .x_label("liquid fraction phi")
-        .y_label("A_pb^max / <A_pb>_pred")
-        .y_log(true)
-        .legend(svg::Legend::TopLeft);
-    let mut mean = svg::Plot::new("Mean Plateau border over the predicted mean, 1500 bubbles")
-        .x_label("liquid fraction phi")
-        .y_label("<A_pb> / <A_pb>_pred")
-        .legend(svg::Legend::TopLeft);
-    let mut energy = svg::Plot::new("Energy per bubble rescaled by (1+p), 1500 bubbles")
-        .x_label("liquid fraction phi")
-        .y_label("(1+p) E/N")
-        .legend(svg::Legend::TopRight);
+    let mut plots = PaperPlots::new([
+        "Largest Plateau border over the predicted mean, 1500 bubbles",
+        "Mean Plateau border over the predicted mean, 1500 bubbles",
+        "Energy per bubble rescaled by (1+p), 1500 bubbles",
+    ]);
     let mut borders = svg::Plot::new("Number of Plateau borders, 1500 bubbles")
         .x_label("liquid fraction phi")
         .y_label("N_pb")
@@ -292,19 +284,9 @@ goes on with `--resume`)",
             ends.push((th, tr.mean));
         }
         let label = format!("theta {th:.2}");
-        let curve = |f: &dyn Fn(&SweepRow) -> Real| good.iter().map(|r| (r.phi, f(r))).collect();
-        growth = growth.series(svg::Series::line(
-            label.clone(),
-            curve(&|r| r.max_border_area / r.pred_border_area),
-        ));
-        mean = mean.series(svg::Series::line(
-            label.clone(),
-            curve(&|r| r.mean_border_area / r.pred_border_area),
-        ));
-        let scale = 1.0 + r.p;
-        energy = energy
-            .series(svg::Series::line(label.clone(), curve(&|q| scale * q.energy_per_bubble)));
-        borders = borders.series(svg::Series::line(label, curve(&|r| r.n_borders as Real)));
+        plots = plots.add(&label, &good, r.p);
+        let n_pb = good.iter().map(|r| (r.phi, r.n_borders as Real)).collect();
+        borders = borders.series(svg::Series::line(label, n_pb));
     }
     body.push_str(&trends);
     // The paper's ordering: the mean border rises faster at the smaller angle.
@@ -341,20 +323,20 @@ speed section says why they are not).",
         put(
             "fig9-1500-pb-growth.svg",
             "Largest border area over the predicted mean, log axis, 1500 bubbles (paper figure 9)",
-            growth.to_svg(760.0, 480.0),
+            plots.growth.to_svg(760.0, 480.0),
             &mut body,
         );
         put(
             "fig9-1500-inset-mean.svg",
             "Mean border area over the predicted mean, 1500 bubbles (paper figure 9, inset)",
-            mean.to_svg(760.0, 420.0),
+            plots.mean.to_svg(760.0, 420.0),
             &mut body,
         );
         let p = refs.first().map_or(Real::NAN, |r| r.p);
         put(
             "fig10-1500-energy.svg",
             &format!("Energy per bubble times (1+p) against phi, 1500 bubbles (paper figure 10; one foam, p = {p:.4})"),
-            energy.to_svg(760.0, 480.0),
+            plots.energy.to_svg(760.0, 480.0),
             &mut body,
         );
         put(

@@ -432,6 +432,42 @@ impl Trends {
     }
 }
 
+/// The paper's figure 9, its inset and figure 10 drawn from sweeps, one curve per sweep:
+/// `A_pb^max / <A_pb>_pred` (log axis), `<A_pb> / <A_pb>_pred` and `(1+p) E/N` against phi.
+pub(super) struct PaperPlots {
+    pub(super) growth: svg::Plot,
+    pub(super) mean: svg::Plot,
+    pub(super) energy: svg::Plot,
+}
+
+impl PaperPlots {
+    /// Empty plots with these titles (growth, mean, energy).
+    pub(super) fn new(titles: [&str; 3]) -> Self {
+        let plot = |t: &str, y: &str| svg::Plot::new(t).x_label("liquid fraction phi").y_label(y);
+        PaperPlots {
+            growth: plot(titles[0], "A_pb^max / <A_pb>_pred")
+                .y_log(true)
+                .legend(svg::Legend::TopLeft),
+            mean: plot(titles[1], "<A_pb> / <A_pb>_pred").legend(svg::Legend::TopLeft),
+            energy: plot(titles[2], "(1+p) E/N").legend(svg::Legend::TopRight),
+        }
+    }
+
+    /// Add the curves of `rows` (a sweep's converged rows) labelled `label`; `p` is the
+    /// foam's polydispersity.
+    pub(super) fn add(self, label: &str, rows: &[SweepRow], p: Real) -> Self {
+        let curve = |f: &dyn Fn(&SweepRow) -> Real| -> Vec<(Real, Real)> {
+            rows.iter().map(|r| (r.phi, f(r))).collect()
+        };
+        let line = |f: &dyn Fn(&SweepRow) -> Real| svg::Series::line(label, curve(f));
+        PaperPlots {
+            growth: self.growth.series(line(&|r| r.max_border_area / r.pred_border_area)),
+            mean: self.mean.series(line(&|r| r.mean_border_area / r.pred_border_area)),
+            energy: self.energy.series(line(&|r| (1.0 + p) * r.energy_per_bubble)),
+        }
+    }
+}
+
 /// Sweeps of decorated disordered foams at the paper's contact angles (and theta = 0):
 /// how far they get, Plateau-border growth (figure 9), cracks (figure 8), energy (figure 10).
 pub fn disordered(opts: &ReportOptions) -> Section {
@@ -469,20 +505,11 @@ largest rise of E/N | s | stop |\n|---|---|---|---|---|---|---|---|---|---|---|-
     let mut all_ok = true;
     // The rise of E/N at theta = 0 when it is over its tolerance.
     let mut theta0_rise: Option<Real> = None;
-    let mut growth =
-        svg::Plot::new("Largest Plateau border over the predicted mean (paper figure 9)")
-            .x_label("liquid fraction phi")
-            .y_label("A_pb^max / <A_pb>_pred")
-            .y_log(true)
-            .legend(svg::Legend::TopLeft);
-    let mut mean = svg::Plot::new("Mean Plateau border over the predicted mean (figure 9, inset)")
-        .x_label("liquid fraction phi")
-        .y_label("<A_pb> / <A_pb>_pred")
-        .legend(svg::Legend::TopLeft);
-    let mut energy = svg::Plot::new("Energy per bubble rescaled by (1+p) (paper figure 10)")
-        .x_label("liquid fraction phi")
-        .y_label("(1+p) E/N")
-        .legend(svg::Legend::TopRight);
+    let mut plots = PaperPlots::new([
+        "Largest Plateau border over the predicted mean (paper figure 9)",
+        "Mean Plateau border over the predicted mean (figure 9, inset)",
+        "Energy per bubble rescaled by (1+p) (paper figure 10)",
+    ]);
     let mut trends = String::from(
         "\n**Trends** (the paper's section 5, fitted over 0.03 <= phi <= the last row):\n\n| theta \
 (deg) | growth rate b of A_pb^max/pred ~ e^(b phi) | r^2 | <A_pb>/pred at the end | dE/dphi over \
@@ -544,18 +571,7 @@ largest rise of E/N | s | stop |\n|---|---|---|---|---|---|---|---|---|---|---|-
                         "| {theta:.2} | – | – | {end:.3} | – | – | (stopped at {hi:.3}) |"
                     );
                 }
-                growth = growth.series(svg::Series::line(
-                    label.clone(),
-                    good.iter().map(|r| (r.phi, r.max_border_area / r.pred_border_area)).collect(),
-                ));
-                mean = mean.series(svg::Series::line(
-                    label.clone(),
-                    good.iter().map(|r| (r.phi, r.mean_border_area / r.pred_border_area)).collect(),
-                ));
-                energy = energy.series(svg::Series::line(
-                    label,
-                    good.iter().map(|r| (r.phi, (1.0 + p) * r.energy_per_bubble)).collect(),
-                ));
+                plots = plots.add(&label, &good, p);
                 if !states.is_empty() {
                     pictures = states;
                 }
@@ -602,16 +618,16 @@ wet limit is ill-defined (the paper's conclusions) and every sweep must reach ph
     put(
         "fig9-pb-growth.svg",
         "Largest border area over the predicted mean, log axis (paper figure 9)",
-        growth.to_svg(760.0, 480.0),
+        plots.growth.to_svg(760.0, 480.0),
         &mut body,
     );
     put(
         "fig9-inset-mean.svg",
         "Mean border area over the predicted mean (figure 9, inset): above 1 once borders merge",
-        mean.to_svg(760.0, 420.0),
+        plots.mean.to_svg(760.0, 420.0),
         &mut body,
     );
-    put("fig10-energy.svg", "Energy per bubble times (1+p) against phi (paper figure 10; one foam, so p is the same for every curve)", energy.to_svg(760.0, 480.0), &mut body);
+    put("fig10-energy.svg", "Energy per bubble times (1+p) against phi (paper figure 10; one foam, so p is the same for every curve)", plots.energy.to_svg(760.0, 480.0), &mut body);
     let style = svg::FoamStyle { width_px: 420.0, ..svg::FoamStyle::default() };
     let theta0 = (0.5 / if opts.quick { 0.503 } else { PAPER_GAMMAS[0] }).acos().to_degrees();
     if let Some(net) = &fig1a {
