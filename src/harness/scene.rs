@@ -24,6 +24,9 @@
 //! [sweep]                   # the solves of `wetfoam sweep` (solver.* do not reach them)
 //! tolerance = 1e-10         # force residual relative to E / N (default 1e-10)
 //! max_iterations = 1000     # Newton steps of a solve (default 1000)
+//! corrections_after_poor_steps = 2   # second-order corrections in a solve after this many
+//!                           # poor steps (default: never; 8x faster on crawling solves at
+//!                           # 1500 bubbles, but other event paths: SolverParams)
 //! [topology]
 //! enabled = false           # hexagonal Princen scenes: a topological change is a failure
 //! ```
@@ -163,6 +166,7 @@ const KNOWN: &[&str] = &[
     "solver.certify",
     "sweep.tolerance",
     "sweep.max_iterations",
+    "sweep.corrections_after_poor_steps",
     "topology.enabled",
     "topology.critical_length",
 ];
@@ -563,6 +567,13 @@ pub fn parse(file: &str, text: &str, sets: &[String]) -> Result<Scene, SceneErro
     }
     if let Some(k) = r.max_iterations("sweep.max_iterations")? {
         sweep_solver.max_iterations = k;
+    }
+    if let Some(k) = r.int(
+        "sweep.corrections_after_poor_steps",
+        "an integer 1..=100000 (poor Newton steps before second-order corrections)",
+        |k| (1..=100_000).contains(&k),
+    )? {
+        sweep_solver.corrections_after_poor_steps = k as usize;
     }
     // A Voronoi foam relaxes with T1s unless told not to; a hexagonal one has none.
     let topology_default = matches!(foam, FoamSpec::Voronoi { .. });

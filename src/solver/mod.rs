@@ -146,11 +146,36 @@ pub struct SolverParams {
     /// first (the least-norm step back onto the linearised constraints at the trial point,
     /// with the same KKT matrix; Nocedal and Wright, section 18.3) before halving it: the
     /// remedy for the Maratos effect, where the curvature of the constraints along a long
-    /// step rejects a good one. Default false; the sweep turns it on only for a last try
-    /// where its whole-foam solve would otherwise end a sweep (see
-    /// [`crate::sweep::SweepParams`]).
+    /// step rejects a good one. Default false: the sweep turns them on from the first step
+    /// only for a last try where its whole-foam solve would otherwise end a sweep (see
+    /// [`crate::sweep::SweepParams`]); [`SolverParams::corrections_after_poor_steps`] turns
+    /// them on within a solve.
     pub second_order_correction: bool,
+    /// After this many poor steps (the line search cut a step below a tenth of its length) a
+    /// solve turns on [`SolverParams::second_order_correction`] for the rest of it: poor
+    /// steps again and again near a solution are the mark of the Maratos effect (the
+    /// constraints' curvature rejects the full step, and the regularisation that follows
+    /// every poor step shrinks the next ones). Default `usize::MAX`, never: on, it changes
+    /// the event paths of sweeps (see [`CORRECTIONS_AFTER_POOR_STEPS`]). Scene key
+    /// `sweep.corrections_after_poor_steps`.
+    pub corrections_after_poor_steps: usize,
 }
+
+/// See [`SolverParams::corrections_after_poor_steps`]. Measured on 1500 bubbles (theta =
+/// 3.62 deg, the sweep's step 0.213 -> 0.214 with its 4 merges and a split): without the
+/// corrections, three whole-foam solves after a merge whose local solve had converged crawled
+/// for 417-687 Newton iterations each (the step cut to 1/32 every third iteration, the
+/// residual falling by a tenth per cycle), 1601 iterations and 96 s for the step; with them
+/// after 1 / 2 / 3 poor steps 79 / 86 / 94 iterations and 12 s, the same events and E/N to
+/// 2e-15; after 10 / 20 poor steps, 157 / 247 iterations and 18 / 22 s. A solve with fewer
+/// poor steps is as before, bit for bit. But a sweep whose solves' paths change takes other
+/// event paths (a film held in the middle of a solve is held because a Newton iterate made it
+/// short), and the gate pins such paths: with 2, its 200-bubble snapshot parts at phi =
+/// 0.009 and the 300-bubble trends come out with a growth rate of 7.80 at 6.26 deg against
+/// the pinned 11.06 (band 25 %); with 10, the snapshot and the 100-bubble trends trip. Both
+/// paths converge at every row; nothing says which is right. So it is not the default: it is
+/// the value to set (`sweep.corrections_after_poor_steps`) for a large sweep's speed.
+pub const CORRECTIONS_AFTER_POOR_STEPS: usize = 2;
 
 /// See [`SolverParams::collapse_stop`].
 pub const COLLAPSE_STEP: Real = 0.5;
@@ -173,6 +198,7 @@ impl Default for SolverParams {
             free_vertices: None,
             border_inversion_stop: false,
             second_order_correction: false,
+            corrections_after_poor_steps: usize::MAX,
         }
     }
 }

@@ -664,6 +664,7 @@ pub fn minimise_with(
     let mut mu: Real = 0.0;
     let mut delta_prev: Real = 0.0;
     let mut delta_floor: Real = 0.0;
+    let mut poor_steps: usize = 0;
     let mut inverted = count_inverted(net);
     // The borders that can move (all of them but in a local solve).
     let borders: Vec<crate::network::FaceId> = {
@@ -1024,7 +1025,7 @@ pub fn minimise_with(
                 inverted = now;
                 break true;
             }
-            if params.second_order_correction
+            if (params.second_order_correction || poor_steps >= params.corrections_after_poor_steps)
                 && t == t_guard
                 && now <= inverted
                 && merit.is_finite()
@@ -1117,6 +1118,7 @@ pub fn minimise_with(
             // descent (a trust-region-like shrink). Steps limited only by the guard (a short
             // film shrinking by half) do not count.
             delta_floor = (10.0 * delta_floor).max(BLOCKED_DELTA);
+            poor_steps += 1;
         }
         if params.border_inversion_stop {
             if let Some((face, area)) = borders

@@ -896,9 +896,10 @@ fn paper_sweep_scenes_have_their_contact_angles() {
 /// solve with its holds had failed. Measured, with the event loop's settings: without the
 /// corrections the solve runs to the cap of 1000 Newton steps (residual 2.4e-3, the line
 /// search taking an eighth of nearly every step while up to 547 corner tangencies are held;
-/// 2158 steps to converge); with them it converges in 522. Asserted: it converges with the
-/// corrections, valid, with every area on target, in fewer steps than without (where it
-/// does not converge within the cap at all).
+/// 2158 steps to converge); with them it converges in 522, and in 519 with them turned on
+/// after 2 poor steps (`SolverParams::corrections_after_poor_steps`, measured December
+/// 2026). Asserted: it converges both ways with the corrections, valid, with every area on
+/// target, in fewer steps than without (where it does not converge within the cap at all).
 #[test]
 fn second_order_corrections_find_the_theta_0_state_past_a_fold() {
     let path =
@@ -909,11 +910,17 @@ fn second_order_corrections_find_the_theta_0_state_past_a_fold() {
         film_stop: LC,
         hold_new_films: sweep::HOLD_FACTOR * LC,
         side_collapse_stop: LC,
+        corrections_after_poor_steps: usize::MAX,
         ..SweepParams::default().solver
     };
     let soc = SolverParams { second_order_correction: true, ..base.clone() };
-    let [plain, corrected] = std::thread::scope(|s| {
-        [&base, &soc]
+    // The default: corrections after a few poor steps.
+    let after = SolverParams {
+        corrections_after_poor_steps: solver::CORRECTIONS_AFTER_POOR_STEPS,
+        ..base.clone()
+    };
+    let [plain, corrected, later] = std::thread::scope(|s| {
+        [&base, &soc, &after]
             .map(|p| {
                 let mut net = state.network.clone();
                 s.spawn(move || {
@@ -925,18 +932,25 @@ fn second_order_corrections_find_the_theta_0_state_past_a_fold() {
             })
             .map(|h| h.join().expect("solve thread"))
     });
-    let (rep, net) = &corrected;
     eprintln!(
-        "without corrections: {:?} after {} steps; with: {:?} after {}",
-        plain.0.termination, plain.0.iterations, rep.termination, rep.iterations
+        "without corrections: {:?} after {} steps; with: {:?} after {}; after {} poor steps: {:?} after {}",
+        plain.0.termination,
+        plain.0.iterations,
+        corrected.0.termination,
+        corrected.0.iterations,
+        solver::CORRECTIONS_AFTER_POOR_STEPS,
+        later.0.termination,
+        later.0.iterations
     );
-    assert!(rep.converged(), "{:?} residual {}", rep.termination, rep.max_force_residual);
-    assert!(validity::check(net).is_valid(), "valid state");
-    assert!(rep.max_area_error <= AREA_RTOL, "areas {}", rep.max_area_error);
-    assert!(
-        !plain.0.converged() || plain.0.iterations > rep.iterations,
-        "corrections cost steps: {} against {}",
-        rep.iterations,
-        plain.0.iterations
-    );
+    for (rep, net) in [&corrected, &later] {
+        assert!(rep.converged(), "{:?} residual {}", rep.termination, rep.max_force_residual);
+        assert!(validity::check(net).is_valid(), "valid state");
+        assert!(rep.max_area_error <= AREA_RTOL, "areas {}", rep.max_area_error);
+        assert!(
+            !plain.0.converged() || plain.0.iterations > rep.iterations,
+            "corrections cost steps: {} against {}",
+            rep.iterations,
+            plain.0.iterations
+        );
+    }
 }
