@@ -4,9 +4,11 @@
 //! * [`scene`]: scene files, overrides, validation with precise errors;
 //! * [`run`]: build a scene's foam, perturb, solve, check, and summarise as JSON;
 //! * [`report`]: regenerate `REPORT.md` ([`wet_report`]: its wet-sweep sections;
-//!   [`sweeps_1500`]: the paper-size sweeps of `reference-data/`);
+//!   [`sweeps_1500`]: the paper-size sweeps of `reference-data/`; [`corrections`]: one slow
+//!   step of them with and without second-order corrections);
 //! * [`sweep_cmd`], [`resume`]: `wetfoam sweep`, its CSV and its resume file.
 
+pub mod corrections;
 pub mod princen;
 pub mod regress;
 pub mod report;

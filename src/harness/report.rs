@@ -867,6 +867,7 @@ fn sections() -> Vec<(&'static str, SectionFn)> {
         ("wet-ordered", super::wet_report::ordered),
         ("wet-disordered", super::wet_report::disordered),
         ("sweeps-1500", super::sweeps_1500::section),
+        ("corrections", super::corrections::section),
         ("wet-polydisperse", super::wet_report::polydisperse),
         ("stiff-disordered", super::wet_report::stiff),
     ]
