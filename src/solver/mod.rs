@@ -168,13 +168,17 @@ pub struct SolverParams {
 /// residual falling by a tenth per cycle), 1601 iterations and 96 s for the step; with them
 /// after 1 / 2 / 3 poor steps 79 / 86 / 94 iterations and 12 s, the same events and E/N to
 /// 2e-15; after 10 / 20 poor steps, 157 / 247 iterations and 18 / 22 s. A solve with fewer
-/// poor steps is as before, bit for bit. But a sweep whose solves' paths change takes other
-/// event paths (a film held in the middle of a solve is held because a Newton iterate made it
-/// short), and the gate pins such paths: with 2, its 200-bubble snapshot parts at phi =
-/// 0.009 and the 300-bubble trends come out with a growth rate of 7.80 at 6.26 deg against
-/// the pinned 11.06 (band 25 %); with 10, the snapshot and the 100-bubble trends trip. Both
-/// paths converge at every row; nothing says which is right. So it is not the default: it is
-/// the value to set (`sweep.corrections_after_poor_steps`) for a large sweep's speed.
+/// poor steps is as before, bit for bit. But a sweep whose solves take other iterates takes
+/// other event paths: a merge's local solve stops at the first iterate that turns the merged
+/// border inside out, and the wet T1 starts from that iterate. Measured on 200 bubbles (6.26
+/// deg, `voronoi-sweep-theta6.26.toml` with 200 bubbles) at phi = 0.007: the same retried
+/// merge stopped at iteration 22 (border area -2.4e-6) without the corrections and at 13
+/// (-1.5e-3) with them, and only the second's T1 converged. The gate pins such paths: with
+/// 2, its 200-bubble snapshot parts at phi = 0.009 and the 300-bubble trends come out with a
+/// growth rate of 7.80 at 6.26 deg against the pinned 11.06 (band 25 %); with 10, the
+/// snapshot and the 100-bubble trends trip. Both paths converge at every row; nothing says
+/// which is right. So it is not the default: it is the value to set
+/// (`sweep.corrections_after_poor_steps`) for a large sweep's speed.
 pub const CORRECTIONS_AFTER_POOR_STEPS: usize = 2;
 
 /// See [`SolverParams::collapse_stop`].
