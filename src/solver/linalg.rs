@@ -760,7 +760,12 @@ fn lu_solve(
     }
     let a = SparseColMat::<usize, Real>::try_new_from_triplets(n, n, &full)
         .map_err(|e| LinalgError::Assembly(format!("{e:?}")))?;
+    // The triplets are not needed during the factorisation (the peak of a sweep's memory is
+    // in the LU steps): at 1500 bubbles the KKT matrix has about 256 000 lower triplets, so
+    // these are 12 MB.
+    drop(full);
     let lu = a.sp_lu().map_err(|e| LinalgError::Assembly(format!("LU: {e:?}")))?;
+    drop(a);
     Ok(refine(n, lower, b, REFINE_RTOL, |dx| *dx = lu.solve(&*dx)))
 }
 
