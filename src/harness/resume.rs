@@ -38,6 +38,7 @@ use super::scene;
 use crate::io::state::{self, State};
 use crate::math::Real;
 use crate::network::Network;
+use crate::solver::SolverParams;
 use crate::sweep::SweepParams;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -164,7 +165,7 @@ impl SweepIdentity {
             events_at_step_end: !params.locate_events,
             start,
             critical_length: exact(params.critical_length),
-            solver: format!("{:?}", params.solver),
+            solver: solver_identity(&params.solver),
             wetfoam_version: env!("CARGO_PKG_VERSION").to_string(),
         })
     }
@@ -237,6 +238,19 @@ impl SweepIdentity {
             }
         }
         None
+    }
+}
+
+/// The sweep's solver settings as a resume compares them: their `Debug` form, without the
+/// settings added since resume files were first written while they are at the value that
+/// behaves as before them (`corrections_after_poor_steps` never), so that a file written
+/// before such a setting existed still resumes, and one that set it differs.
+fn solver_identity(p: &SolverParams) -> String {
+    let full = format!("{p:?}");
+    if p.corrections_after_poor_steps == usize::MAX {
+        full.replace(&format!(", corrections_after_poor_steps: {}", usize::MAX), "")
+    } else {
+        full
     }
 }
 
@@ -417,6 +431,26 @@ mod tests {
         b.scene_text = "name = \"a\"\n".into();
         b.scene_file = "elsewhere/a.toml".into();
         assert_eq!(a.mismatch(&b), None);
+    }
+
+    /// A resume file written before `corrections_after_poor_steps` existed (its `solver` as
+    /// the 1500-bubble sweeps' files of December 2026 have it) resumes with the default, and
+    /// not with the corrections on.
+    #[test]
+    fn a_file_from_before_the_corrections_setting_resumes() {
+        let sweep = SweepParams::default().solver;
+        let now = SweepIdentity { solver: solver_identity(&sweep), ..identity(&[], 0.001) };
+        let before =
+            "SolverParams { tolerance: 1e-10, area_tolerance: 1e-13, max_iterations: 1000, \
+max_alpha_step: 0.5, max_chord_change: 0.5, certify: false, film_stop: 0.0, hold_films: [], \
+hold_new_films: 0.0, hold_new_only: None, collapse_stop: 0.0, side_collapse_stop: 0.0, \
+free_vertices: None, border_inversion_stop: false, second_order_correction: false }";
+        let old = SweepIdentity { solver: before.into(), ..now.clone() };
+        assert_eq!(old.mismatch(&now), None);
+        let on = SolverParams { corrections_after_poor_steps: 2, ..sweep };
+        let with = SweepIdentity { solver: solver_identity(&on), ..now };
+        let m = old.mismatch(&with).unwrap_or_default();
+        assert!(m.contains("`solver`") && m.contains("corrections_after_poor_steps: 2"), "{m}");
     }
 
     #[test]
