@@ -45,6 +45,23 @@ pub(super) struct Reference {
     pub(super) rows: Result<Option<Vec<SweepRow>>, String>,
     /// The rows of an unfinished run kept in [`IN_PROGRESS_DIR`], if any.
     in_progress: Option<Result<Vec<SweepRow>, String>>,
+    /// Why this program could not go on with that run (`--resume`), if it could not.
+    not_resumable: Option<String>,
+}
+
+/// Why `wetfoam sweep SCENE --from 0.001 --to 0.25 --resume` (the command of the in-progress
+/// README) would refuse the resume file `path`, if it would.
+fn resume_refusal(scene_path: &Path, sc: &scene::Scene, path: &Path) -> Option<String> {
+    let saved = match super::resume::Resume::load(path) {
+        Ok(r) => r,
+        Err(e) => return Some(e),
+    };
+    let params = super::sweep_cmd::sweep_params(sc, 0.001, 0.25, 0.001, true);
+    let now = match super::resume::SweepIdentity::new(scene_path, &[], &params, None) {
+        Ok(id) => id,
+        Err(e) => return Some(e),
+    };
+    saved.sweep.mismatch(&now).map(|why| format!("{}: {why}", path.display()))
 }
 
 /// Read a sweep CSV (`wetfoam sweep`'s `sweep.csv`).
@@ -78,9 +95,22 @@ pub(super) fn references(root: &Path) -> Result<Vec<Reference>, String> {
         let rows = if csv.exists() { read_rows(&csv).map(Some) } else { Ok(None) };
         let partial = root.join(IN_PROGRESS_DIR).join(&stem).join("sweep.csv");
         let in_progress = partial.exists().then(|| read_rows(&partial));
+        let resume_file = partial.with_file_name(super::resume::FILE_NAME);
+        let not_resumable =
+            in_progress.as_ref().and_then(|_| resume_refusal(&path, &sc, &resume_file));
         let (theta_deg, gamma) = (sc.theta_deg, sc.gamma());
         let scene_path = path;
-        out.push(Reference { stem, scene_path, theta_deg, gamma, p, mean_area, rows, in_progress });
+        out.push(Reference {
+            stem,
+            scene_path,
+            theta_deg,
+            gamma,
+            p,
+            mean_area,
+            rows,
+            in_progress,
+            not_resumable,
+        });
     }
     out.sort_by(|a, b| a.theta_deg.total_cmp(&b.theta_deg));
     Ok(out)
@@ -215,7 +245,17 @@ the end | dE/dphi over 0.03-0.08 | dE/dphi at the end | checks |\n|---|---|---|-
                     Some(_) => unfinished.push(format!("{th:.2}")),
                     None => not_run.push(format!("{th:.2}")),
                 }
-                // An unfinished run is shown, not judged.
+                // An unfinished run is shown, not judged; but one this program cannot go
+                // on with fails the section.
+                if let Some(why) = &r.not_resumable {
+                    ok = false;
+                    let _ = writeln!(
+                        body,
+                        "| {th:.2} | {:.4} | `{}` | in progress, but not resumable: {why} | | | | | | | | | |",
+                        r.gamma, r.stem
+                    );
+                    continue;
+                }
                 let status = match &r.in_progress {
                     Some(Ok(p)) => p.last().map_or("not run".into(), |l| {
                         format!(
@@ -408,6 +448,38 @@ mod tests {
         for f in ["fig9-1500-pb-growth.svg", "fig10-1500-energy.svg", "fig-1500-borders.svg"] {
             assert!(out.join("figures").join(f).exists(), "{f}");
         }
+        let _ = std::fs::remove_dir_all(out);
+    }
+
+    /// A kept run that this program would not resume is named with the reason; one it would
+    /// resume is not.
+    #[test]
+    fn an_unresumable_run_is_named() {
+        use super::super::resume::{Resume, Status, SweepIdentity};
+        let scene_path = root().join("validation/scenes/voronoi-sweep-theta2.56.toml");
+        let sc = scene::load(&scene_path, &[]).expect("scene");
+        let out = scratch("resumable");
+        let save = |to: Real| {
+            let params = super::super::sweep_cmd::sweep_params(&sc, 0.001, to, 0.001, true);
+            let sweep = SweepIdentity::new(&scene_path, &[], &params, None).expect("identity");
+            let r = Resume {
+                sweep,
+                status: Status::Running,
+                stop: None,
+                last: None,
+                wall_time_s: 0.0,
+                physics: crate::io::state::Physics::from_theta_deg(sc.theta_deg),
+                provenance: Default::default(),
+            };
+            let path = out.join(format!("resume-{to}.json"));
+            r.save(&path).expect("saved");
+            path
+        };
+        assert_eq!(resume_refusal(&scene_path, &sc, &save(0.25)), None);
+        let why = resume_refusal(&scene_path, &sc, &save(0.3)).unwrap_or_default();
+        assert!(why.contains("resume-0.3.json") && why.contains("--to"), "{why}");
+        let missing = resume_refusal(&scene_path, &sc, &out.join("none.json")).unwrap_or_default();
+        assert!(missing.contains("none.json"), "{missing}");
         let _ = std::fs::remove_dir_all(out);
     }
 
