@@ -278,8 +278,13 @@ fn main() -> ExitCode {
             let csv = out.join(sweep_cmd::CSV_NAME);
             match sweep_cmd::run_sweep(&job, resume) {
                 Ok(sweep_cmd::SweepEnd::Ran {
-                    stop: wetfoam::sweep::SweepStop::Completed, ..
-                }) => ExitCode::from(EXIT_OK),
+                    stop: wetfoam::sweep::SweepStop::Completed,
+                    costs: (costs, wall),
+                    ..
+                }) => {
+                    eprintln!("{}", sweep_cmd::cost_summary(&costs, wall));
+                    ExitCode::from(EXIT_OK)
+                }
                 Ok(sweep_cmd::SweepEnd::AlreadyComplete { last_step }) => {
                     eprintln!(
                         "{}: the sweep is already complete (last step {}), nothing to resume",
@@ -288,7 +293,8 @@ fn main() -> ExitCode {
                     );
                     ExitCode::from(EXIT_OK)
                 }
-                Ok(sweep_cmd::SweepEnd::Ran { stop, stopped_state, wet_limit }) => {
+                Ok(sweep_cmd::SweepEnd::Ran { stop, stopped_state, wet_limit, costs }) => {
+                    eprintln!("{}", sweep_cmd::cost_summary(&costs.0, costs.1));
                     eprintln!(
                         "error: {}: sweep stopped: {stop:?} (rows so far in {}{})",
                         job.scene.file,

@@ -80,9 +80,105 @@ thread_local! {
     static WORKSPACE: std::cell::RefCell<solver::Workspace> = Default::default();
 }
 
-/// [`solver::minimise`] with this thread's kept workspace.
+thread_local! {
+    /// What this thread's sweep solves have cost since the last [`take_solve_costs`].
+    static COSTS: std::cell::Cell<SolveCosts> = Default::default();
+    /// Whether the solves now running bisect a step ([`SolveCosts::bisection`]).
+    static BISECTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// [`solver::minimise`] with this thread's kept workspace, its cost added to this thread's
+/// [`SolveCosts`].
 fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -> solver::SolveReport {
-    WORKSPACE.with(|ws| solver::minimise_with(net, tensions, params, &mut ws.borrow_mut()))
+    let t0 = Instant::now();
+    let rep =
+        WORKSPACE.with(|ws| solver::minimise_with(net, tensions, params, &mut ws.borrow_mut()));
+    let seconds = t0.elapsed().as_secs_f64();
+    COSTS.with(|c| {
+        let mut costs = c.get();
+        let kind = if params.free_vertices.is_some() {
+            &mut costs.local
+        } else if BISECTING.with(|b| b.get()) {
+            &mut costs.bisection
+        } else {
+            &mut costs.whole
+        };
+        kind.solves += 1;
+        kind.iterations += rep.iterations;
+        kind.seconds += seconds;
+        c.set(costs);
+    });
+    rep
+}
+
+/// The cost of one kind of solve: how many, their Newton iterations, their wall time.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct SolveCost {
+    pub solves: usize,
+    pub iterations: usize,
+    pub seconds: Real,
+}
+
+impl SolveCost {
+    /// Wall time per Newton iteration (NaN without iterations).
+    pub fn seconds_per_iteration(&self) -> Real {
+        if self.iterations == 0 {
+            Real::NAN
+        } else {
+            self.seconds / self.iterations as Real
+        }
+    }
+}
+
+/// Where a sweep's solving time goes ([`take_solve_costs`]). The three kinds are disjoint and
+/// cover every solve of [`sweep`], [`solve_with_events`] and their callees; what a sweep
+/// spends besides (making the events, observing, the caller's writing) is its wall time less
+/// their sum.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct SolveCosts {
+    /// Whole-foam solves: a step's end, a located event and the re-solves after its events.
+    pub whole: SolveCost,
+    /// Whole-foam solves that bisect a step to locate its events (`SweepParams::event_bisections`).
+    pub bisection: SolveCost,
+    /// Solves of an event's neighbourhood, the rest of the foam held fixed
+    /// (`SweepParams::local_rings`).
+    pub local: SolveCost,
+}
+
+impl SolveCosts {
+    /// All three kinds together.
+    pub fn total(&self) -> SolveCost {
+        let [a, b, c] = [self.whole, self.bisection, self.local];
+        SolveCost {
+            solves: a.solves + b.solves + c.solves,
+            iterations: a.iterations + b.iterations + c.iterations,
+            seconds: a.seconds + b.seconds + c.seconds,
+        }
+    }
+}
+
+/// What this thread's sweep solves have cost since the last call (or since the thread
+/// started), by kind; the count starts again from zero. A sweep runs on its caller's thread,
+/// so sweeps on other threads are not counted here. Measured with it on 1500 bubbles (theta =
+/// 3.62 deg, five steps from the kept state at 0.213): see the report's timing section.
+pub fn take_solve_costs() -> SolveCosts {
+    COSTS.with(|c| c.take())
+}
+
+/// Marks the solves made while it lives as bisection solves ([`SolveCosts::bisection`]).
+struct Bisecting;
+
+impl Bisecting {
+    fn start() -> Bisecting {
+        BISECTING.with(|b| b.set(true));
+        Bisecting
+    }
+}
+
+impl Drop for Bisecting {
+    fn drop(&mut self) {
+        BISECTING.with(|b| b.set(false));
+    }
 }
 
 /// Force tolerance of a sweep's solves (relative to `E / N`, see [`SweepParams::default`]).
@@ -1232,7 +1328,10 @@ fn advance(
             let mut t = net.clone();
             set_liquid_fraction(&mut t, mid);
             let gap = ev.split_gap_factor * lc;
-            if solve_clean(&mut t, tensions, &bisect, lc, gap, &ev.known_holds).0 {
+            let bisecting = Bisecting::start();
+            let clean = solve_clean(&mut t, tensions, &bisect, lc, gap, &ev.known_holds).0;
+            drop(bisecting);
+            if clean {
                 *net = t;
                 phi_lo = mid;
             } else {

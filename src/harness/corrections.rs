@@ -35,6 +35,7 @@ struct Run {
     rows: Vec<SweepRow>,
     stop: SweepStop,
     seconds: Real,
+    costs: sweep::SolveCosts,
 }
 
 fn run(root: &Path, corrections_after: usize) -> Result<Run, String> {
@@ -46,8 +47,10 @@ fn run(root: &Path, corrections_after: usize) -> Result<Run, String> {
     let tensions = crate::energy::Tensions::from_theta(sc.theta());
     let mut rows = Vec::new();
     let t0 = Instant::now();
+    sweep::take_solve_costs();
     let stop = sweep::sweep(&mut net, &tensions, &params, |row, _| rows.push(row.clone()));
-    Ok(Run { rows, stop, seconds: t0.elapsed().as_secs_f64() })
+    let costs = sweep::take_solve_costs();
+    Ok(Run { rows, stop, seconds: t0.elapsed().as_secs_f64(), costs })
 }
 
 /// What differs between the two runs' rows, or why a run is not good (empty: nothing).
@@ -133,17 +136,21 @@ within {}. The times are one run each, measured, not judged.\n\n",
         }
     };
     body.push_str(
-        "| corrections | rows | E/N at the end | merges / splits / holds in the step | time (s) |\n|---|---|---|---|---|\n",
+        "| corrections | rows | E/N at the end | merges / splits / holds in the step | time (s) | whole-foam solves: s (solves, Newton iterations) | bisection solves | local solves |\n|---|---|---|---|---|---|---|---|\n",
     );
+    let cost = |c: &sweep::SolveCost| format!("{:.1} ({}, {})", c.seconds, c.solves, c.iterations);
     for (name, r) in [("never", &plain), ("after poor steps", &corrected)] {
         let last = r.rows.last();
         let _ = writeln!(
             body,
-            "| {name} | {} | {} | {} | {:.1} |",
+            "| {name} | {} | {} | {} | {:.1} | {} | {} | {} |",
             r.rows.len(),
             last.map_or("–".into(), |l| format!("{:.15}", l.energy_per_bubble)),
             last.map_or("–".into(), |l| format!("{} / {} / {}", l.merges, l.splits, l.holds)),
-            r.seconds
+            r.seconds,
+            cost(&r.costs.whole),
+            cost(&r.costs.bisection),
+            cost(&r.costs.local)
         );
     }
     let found = problems(&plain, &corrected);
@@ -180,7 +187,7 @@ mod tests {
     }
 
     fn done(rows: Vec<SweepRow>) -> Run {
-        Run { rows, stop: SweepStop::Completed, seconds: 1.0 }
+        Run { rows, stop: SweepStop::Completed, seconds: 1.0, costs: Default::default() }
     }
 
     #[test]

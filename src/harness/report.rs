@@ -503,8 +503,13 @@ fn step_scaling(quick: bool) -> String {
 relaxed dry, decorated at phi = 0.001 and solved there with its events, then stepped to 0.002; \
 theta = 6.26 deg, one core; medians of 3, one run at 10^4). The exponent is \
 `log(t / t_prev) / log(N / N_prev)` of the step's time. At this liquid fraction the events \
-are holds; the steps past phi = 0.03 make merges and splits and cost more (README, speed).\n\n\
-| bubbles | dry relaxation (s) | first solve at 0.001 (s) | step 0.001 -> 0.002 (s) | holds in the step | exponent |\n|---|---|---|---|---|---|\n",
+are holds; the steps past phi = 0.03 make merges and splits and cost more (README, speed). \
+The step's Newton iterations are counted by kind of solve (`sweep::take_solve_costs`: whole-foam \
+solves, those that bisect the step to locate its events, and the local solves of an event's \
+neighbourhood), and the last column is the wall time of one whole-foam iteration (of both whole-foam kinds; assembly, \
+factorisation, line search), so that a growth of the step's cost can be told apart into more \
+iterations and dearer ones.\n\n\
+| bubbles | dry relaxation (s) | first solve at 0.001 (s) | step 0.001 -> 0.002 (s) | holds in the step | exponent | Newton iterations: whole-foam / bisection / local | ms per whole-foam iteration |\n|---|---|---|---|---|---|---|---|\n",
     );
     let mut prev: Option<(usize, Real)> = None;
     for &nb in sizes {
@@ -514,15 +519,28 @@ are holds; the steps past phi = 0.03 make merges and splits and cost more (READM
                 let exponent = prev.map_or("–".to_string(), |(n0, t0)| {
                     format!("{:.2}", (m.step / t0).ln() / (nb as Real / n0 as Real).ln())
                 });
+                let c = &m.costs;
+                let whole = crate::sweep::SolveCost {
+                    solves: c.whole.solves + c.bisection.solves,
+                    iterations: c.whole.iterations + c.bisection.iterations,
+                    seconds: c.whole.seconds + c.bisection.seconds,
+                };
                 let _ = writeln!(
                     out,
-                    "| {nb} | {:.2} | {:.2} | {:.2} | {} | {exponent} |",
-                    m.relax, m.first, m.step, m.holds
+                    "| {nb} | {:.2} | {:.2} | {:.2} | {} | {exponent} | {} / {} / {} | {:.1} |",
+                    m.relax,
+                    m.first,
+                    m.step,
+                    m.holds,
+                    c.whole.iterations,
+                    c.bisection.iterations,
+                    c.local.iterations,
+                    1e3 * whole.seconds_per_iteration()
                 );
                 prev = Some((nb, m.step));
             }
             Err(e) => {
-                let _ = writeln!(out, "| {nb} | not measured: {e} | | | | |");
+                let _ = writeln!(out, "| {nb} | not measured: {e} | | | | | | |");
             }
         }
     }
@@ -535,6 +553,8 @@ struct StepTimes {
     first: Real,
     step: Real,
     holds: usize,
+    /// The solves of the step's last run.
+    costs: crate::sweep::SolveCosts,
 }
 
 /// Medians of `reps` of the dry relaxation of a seed-1 Poisson-Voronoi foam of `nb` bubbles,
@@ -575,15 +595,18 @@ fn sweep_step_time(nb: usize, reps: usize) -> Result<StepTimes, String> {
         return Err(format!("the start at 0.001 does not solve: {stop:?}"));
     }
     let mut holds = 0;
+    let mut costs = sweep::SolveCosts::default();
     let step = median_time(reps, || {
         let mut net = start.clone();
         let p = SweepParams { start_index: 1, ..params.clone() };
+        sweep::take_solve_costs();
         stop = sweep::sweep(&mut net, &t, &p, |row, _| holds = row.holds);
+        costs = sweep::take_solve_costs();
     });
     if stop != SweepStop::Completed {
         return Err(format!("the step stops: {stop:?}"));
     }
-    Ok(StepTimes { relax, first: first_t, step, holds })
+    Ok(StepTimes { relax, first: first_t, step, holds, costs })
 }
 
 /// One measured Surface Evolver point: `(method, iterations, cpu_s, |rel_error|)`.

@@ -131,6 +131,8 @@ pub enum SweepEnd {
         /// At theta = 0, a stop at the wet limit: the reduced osmotic pressure of the last
         /// converged row ([`super::wet_report::wet_limit`]).
         wet_limit: Option<(Real, Real)>,
+        /// What this run's solves cost, by kind, and its wall time (s): [`cost_summary`].
+        costs: (sweep::SolveCosts, Real),
     },
     /// `--resume` of a sweep that had already reached `--to`: nothing was done.
     AlreadyComplete { last_step: Option<usize> },
@@ -295,6 +297,8 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
     // last converged, valid row.
     let mut before: Option<(usize, Network, Real)> = None;
     let mut last_good: Option<SweepRow> = None;
+    let run_start = std::time::Instant::now();
+    sweep::take_solve_costs();
     let stop = sweep::sweep(&mut net, &tensions, &params, |row, net| {
         if row.converged && row.valid {
             last_good = Some(row.clone());
@@ -328,6 +332,7 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
         bar.inc(1);
     });
     bar.finish_and_clear();
+    let costs = (sweep::take_solve_costs(), run_start.elapsed().as_secs_f64());
     if let Some(e) = write_err {
         return Err(e);
     }
@@ -351,7 +356,30 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
         super::wet_report::wet_limit(job.scene.theta(), &stop, std::slice::from_ref(r), &net)
             .map(|pi| (r.phi, pi))
     });
-    Ok(SweepEnd::Ran { stop, stopped_state, wet_limit })
+    Ok(SweepEnd::Ran { stop, stopped_state, wet_limit, costs })
+}
+
+/// One line saying where a run's time went: each kind of solve with its count, Newton
+/// iterations, seconds and milliseconds per iteration, then the run's wall time (the rest is
+/// making the events, observing and writing).
+pub fn cost_summary(costs: &sweep::SolveCosts, wall_s: Real) -> String {
+    let kind = |name: &str, c: &sweep::SolveCost| {
+        format!(
+            "{name} {} ({} Newton iterations, {:.1} s, {:.1} ms each)",
+            c.solves,
+            c.iterations,
+            c.seconds,
+            1e3 * c.seconds_per_iteration()
+        )
+    };
+    format!(
+        "solves of this run: {}, {}, {}; {:.1} s in all, {:.1} s of it solving",
+        kind("whole-foam", &costs.whole),
+        kind("bisection", &costs.bisection),
+        kind("local", &costs.local),
+        wall_s,
+        costs.total().seconds
+    )
 }
 
 /// Write the state at `phi` and its picture (see [`SweepJob::save_at`]).

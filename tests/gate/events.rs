@@ -871,6 +871,46 @@ fn resumed_sweep_with_events_matches_the_uninterrupted_one() {
     assert!(again[0].merges > 0, "the first resumed step has merges");
 }
 
+/// `sweep::take_solve_costs` counts every solve of a sweep once, by kind: a 40-bubble foam
+/// (theta = 15.9 deg) swept 0.001 -> 0.07 with its events located. Asserted: at least one
+/// whole-foam solve per row; the rows' last-solve iterations within the count; bisection and
+/// local solves where the sweep made merges or splits; the solving time within the sweep's
+/// wall time; the count reset by taking it; and a sweep on another thread not counted here.
+#[test]
+fn solve_costs_count_every_solve_by_kind() {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let theta = 15.9;
+    let t = Tensions::from_theta(f64::to_radians(theta));
+    let params =
+        SweepParams { phi_start: 0.001, phi_end: 0.07, step: 0.002, ..SweepParams::default() };
+    let mut net = decorated(40, 1, theta, 0.001);
+    let mut rows = Vec::new();
+    sweep::take_solve_costs();
+    let t0 = std::time::Instant::now();
+    let stop = sweep::sweep(&mut net, &t, &params, |r, _| rows.push(r.clone()));
+    let wall = t0.elapsed().as_secs_f64();
+    let costs = sweep::take_solve_costs();
+    assert_eq!(stop, SweepStop::Completed);
+    eprintln!("{costs:?} in {wall:.2} s");
+    let [m, s, ..] = event_totals(&rows);
+    assert!(m + s > 0, "the sweep made no merge or split");
+    assert!(costs.whole.solves >= rows.len(), "{} whole-foam solves", costs.whole.solves);
+    let last: usize = rows.iter().map(|r| r.iterations).sum();
+    assert!(costs.total().iterations >= last, "{} < {last}", costs.total().iterations);
+    assert!(costs.bisection.solves > 0 && costs.local.solves > 0, "{costs:?}");
+    assert!(costs.total().seconds <= wall, "{} s of solving in {wall} s", costs.total().seconds);
+    assert_eq!(sweep::take_solve_costs(), sweep::SolveCosts::default(), "taken: reset");
+    std::thread::scope(|sc| {
+        sc.spawn(|| {
+            let mut other = decorated(40, 1, theta, 0.001);
+            let p = SweepParams { phi_end: 0.003, ..params.clone() };
+            sweep::sweep(&mut other, &t, &p, |_, _| {});
+            assert!(sweep::take_solve_costs().whole.solves > 0, "counted on its own thread");
+        });
+    });
+    assert_eq!(sweep::take_solve_costs(), sweep::SolveCosts::default(), "not this thread's");
+}
+
 /// The paper's six disordered sweeps (issue 4, item 4) are scenes: each parses, has 1500
 /// bubbles and the contact angle its name says (gamma = 0.5, 0.5005, 0.501, 0.503, 0.507,
 /// 0.52 with 2 gamma_f = 1), to the paper's 3 significant digits (gamma = 0.52 is 15.94 deg).
