@@ -833,6 +833,17 @@ fn sweep_passes_a_fold_of_its_held_films() {
     assert!(rows.last().expect("rows").phi > 0.1195);
 }
 
+/// The 40-bubble foam (seed 1, theta = 15.9 deg) swept 0.001 -> 0.07 in steps of 0.002 by
+/// the two tests below (sequential faer): its angle, tensions, parameters and start.
+fn small_sweep() -> (f64, Tensions, SweepParams, Network) {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let theta = 15.9;
+    let t = Tensions::from_theta(f64::to_radians(theta));
+    let params =
+        SweepParams { phi_start: 0.001, phi_end: 0.07, step: 0.002, ..SweepParams::default() };
+    (theta, t, params, decorated(40, 1, theta, 0.001))
+}
+
 /// A sweep resumed from a saved step (`SweepParams::start_index`, as `wetfoam sweep --resume`
 /// does) takes the same path as the uninterrupted one through steps with events: every row
 /// after the resume point is identical bit for bit (but its wall time). The resume point is
@@ -840,12 +851,7 @@ fn sweep_passes_a_fold_of_its_held_films() {
 /// was solved in place instead of advanced with bisection, and diverged at such steps.)
 #[test]
 fn resumed_sweep_with_events_matches_the_uninterrupted_one() {
-    faer::set_global_parallelism(faer::Par::Seq);
-    let theta = 15.9;
-    let t = Tensions::from_theta(f64::to_radians(theta));
-    let params =
-        SweepParams { phi_start: 0.001, phi_end: 0.07, step: 0.002, ..SweepParams::default() };
-    let mut net = decorated(40, 1, theta, 0.001);
+    let (_, t, params, mut net) = small_sweep();
     let mut rows = Vec::new();
     let mut states = Vec::new();
     let stop = sweep::sweep(&mut net, &t, &params, |r, n| {
@@ -878,12 +884,7 @@ fn resumed_sweep_with_events_matches_the_uninterrupted_one() {
 /// wall time; the count reset by taking it; and a sweep on another thread not counted here.
 #[test]
 fn solve_costs_count_every_solve_by_kind() {
-    faer::set_global_parallelism(faer::Par::Seq);
-    let theta = 15.9;
-    let t = Tensions::from_theta(f64::to_radians(theta));
-    let params =
-        SweepParams { phi_start: 0.001, phi_end: 0.07, step: 0.002, ..SweepParams::default() };
-    let mut net = decorated(40, 1, theta, 0.001);
+    let (theta, t, params, mut net) = small_sweep();
     let mut rows = Vec::new();
     sweep::take_solve_costs();
     let t0 = std::time::Instant::now();
