@@ -143,7 +143,33 @@ const EXIT_BAD_INPUT: u8 = 2;
 /// Exit status: the solve failed or the state is invalid.
 const EXIT_FAILED: u8 = 3;
 
+/// Allocations from this size up are mapped on their own and returned to the system when
+/// freed (glibc's `M_MMAP_THRESHOLD`). By default glibc raises this threshold to the size of
+/// each mapped block freed, up to 32 MB, after which the sparse LU's factor vectors (10-40 MB
+/// at 1500 bubbles) come from the heap and stay resident when freed. Measured on the 9.53 deg
+/// 1500-bubble sweep's step 0.199 -> 0.200 (13 LU fallbacks, from its state at 0.199): peak
+/// resident memory 213 MB with the default, 191 MB with 16 MB, 168 MB with 4 MB, 160 MB with
+/// 1 MB and 159 MB with 128 KB (that step then 15 % slower), the same rows bit for bit; on
+/// five ordinary steps of the 3.62 deg sweep from its state at 0.213, 4 MB changed neither
+/// the time (16.8-16.9 s against 16.6-17.1 s) nor the peak (125 MB against 126 MB).
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+const MMAP_THRESHOLD_BYTES: i32 = 4 << 20;
+
+/// Fix the allocator's mmap threshold at [`MMAP_THRESHOLD_BYTES`] unless the environment
+/// sets one (`MALLOC_MMAP_THRESHOLD_`, which glibc reads itself).
+fn set_allocator_policy() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    if std::env::var_os("MALLOC_MMAP_THRESHOLD_").is_none() {
+        // SAFETY: `mallopt` only changes a tuning parameter of glibc's allocator; it is
+        // called before any other thread exists.
+        unsafe {
+            libc::mallopt(libc::M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES);
+        }
+    }
+}
+
 fn main() -> ExitCode {
+    set_allocator_policy();
     faer::set_global_parallelism(faer::Par::Seq);
     let cli = Cli::parse();
     match cli.command {
