@@ -12,6 +12,8 @@ use std::process::ExitCode;
 use wetfoam::harness::{regress, report, run, scene, sweep_cmd};
 use wetfoam::io::{fe, state};
 
+/// `wetfoam sweep`'s default liquid-fraction step (the paper's).
+const DEFAULT_STEP: f64 = 0.001;
 #[derive(Parser)]
 #[command(
     name = "wetfoam",
@@ -42,7 +44,7 @@ enum Command {
         #[arg(long, default_value_t = 0.25)]
         to: f64,
         /// Step.
-        #[arg(long, default_value_t = 0.001)]
+        #[arg(long, default_value_t = DEFAULT_STEP)]
         step: f64,
         /// Go on from the last finished step of a killed sweep in DIR (DIR/resume.json), with
         /// the same scene and options; the CSV comes out as an uninterrupted run's.
@@ -319,7 +321,13 @@ fn main() -> ExitCode {
                     );
                     ExitCode::from(EXIT_OK)
                 }
-                Ok(sweep_cmd::SweepEnd::Ran { stop, stopped_state, wet_limit, costs }) => {
+                Ok(sweep_cmd::SweepEnd::Ran {
+                    stop,
+                    stopped_state,
+                    wet_limit,
+                    costs,
+                    round_off,
+                }) => {
                     eprintln!("{}", sweep_cmd::cost_summary(&costs.0, costs.1));
                     eprintln!(
                         "error: {}: sweep stopped: {stop:?} (rows so far in {}{})",
@@ -334,6 +342,27 @@ fn main() -> ExitCode {
                         eprintln!(
                             "note: at theta = 0 this is the wet limit: the last converged row (phi = {phi:.4}) has osmotic pressure Pi sqrt(<A>) / (2 gamma_f) = {pi:.2e}, below {:e}; the bubbles no longer press on each other and there is no unique equilibrium to follow",
                             wetfoam::harness::wet_report::WET_LIMIT_PRESSURE
+                        );
+                    }
+                    if let Some(h) = round_off {
+                        let next = h.from + job.params.step;
+                        let mut sets: String =
+                            job.sets.iter().map(|kv| format!(" --set {kv}")).collect();
+                        if step != DEFAULT_STEP {
+                            sets.push_str(&format!(" --step {step}"));
+                        }
+                        if events_at_step_end {
+                            sets.push_str(" --events-at-step-end");
+                        }
+                        eprintln!(
+                            "note: the solve stopped at the round-off floor of the geometry (its force residual {:.3e} E/N, the tolerance {:e} E/N): the forces on its shortest chord are known no better. To go on past this step, take it alone with a looser tolerance from the last finished one, then go on with the scene's:\n  wetfoam sweep {scene}{sets} --start {dir}/resume.json --from {:.6} --to {next:.6} --set sweep.tolerance={:.1e} --out DIR2\n  wetfoam sweep {scene}{sets} --start DIR2/resume.json --from {next:.6} --to {:.6} --out DIR3",
+                            h.relative_residual,
+                            job.params.solver.tolerance,
+                            h.from,
+                            h.tolerance,
+                            job.params.phi_end,
+                            scene = job.scene_path.display(),
+                            dir = out.display(),
                         );
                     }
                     ExitCode::from(EXIT_FAILED)

@@ -133,6 +133,9 @@ pub enum SweepEnd {
         wet_limit: Option<(Real, Real)>,
         /// What this run's solves cost, by kind, and its wall time (s): [`cost_summary`].
         costs: (sweep::SolveCosts, Real),
+        /// A stop at the round-off floor of the geometry: how to go on past it
+        /// ([`round_off_hint`]).
+        round_off: Option<RoundOffHint>,
     },
     /// `--resume` of a sweep that had already reached `--to`: nothing was done.
     AlreadyComplete { last_step: Option<usize> },
@@ -297,12 +300,14 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
     // last converged, valid row.
     let mut before: Option<(usize, Network, Real)> = None;
     let mut last_good: Option<SweepRow> = None;
+    let mut last_row: Option<SweepRow> = None;
     let run_start = std::time::Instant::now();
     sweep::take_solve_costs();
     let stop = sweep::sweep(&mut net, &tensions, &params, |row, net| {
         if row.converged && row.valid {
             last_good = Some(row.clone());
         }
+        last_row = Some(row.clone());
         if write_err.is_none() {
             let mut row = row.clone();
             row.wall_time_s += offset;
@@ -356,7 +361,56 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
         super::wet_report::wet_limit(job.scene.theta(), &stop, std::slice::from_ref(r), &net)
             .map(|pi| (r.phi, pi))
     });
-    Ok(SweepEnd::Ran { stop, stopped_state, wet_limit, costs })
+    let round_off = match (&before, &last_row) {
+        (Some((k, _, _)), Some(row)) => round_off_hint(
+            &stop,
+            row,
+            job.params.phi_start + *k as Real * job.params.step,
+            job.params.solver.tolerance,
+        ),
+        _ => None,
+    };
+    Ok(SweepEnd::Ran { stop, stopped_state, wet_limit, costs, round_off })
+}
+
+/// How to go on past a step whose whole-foam solve stopped at the round-off floor of the
+/// geometry (`Termination::RoundOffFloor`): from the resume file (the last finished step,
+/// at `from`), that one step with the force tolerance loosened to `tolerance`, then on with
+/// the scene's. Measured: the 1500-bubble sweep at 2.56 deg stopped so at phi = 0.18443 (residual
+/// 2.12e-10, 1.23e-10 E/N against the tolerance 1e-10 E/N, floor 2.13e-11), deterministically;
+/// the step went through at 2.5e-10.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RoundOffHint {
+    /// The liquid fraction of the resume file's step.
+    pub from: Real,
+    /// The stopped solve's force residual relative to `E / N` (the scale of the tolerance).
+    pub relative_residual: Real,
+    /// A tolerance that takes the step: twice the relative residual, rounded up to two digits.
+    pub tolerance: Real,
+}
+
+/// The [`RoundOffHint`] of a sweep that stopped with `stop` in `row`, the last finished step
+/// being at `from`, its tolerance `tolerance`; `None` unless the stop is a solve that ended at
+/// the round-off floor above the tolerance.
+pub fn round_off_hint(
+    stop: &SweepStop,
+    row: &SweepRow,
+    from: Real,
+    tolerance: Real,
+) -> Option<RoundOffHint> {
+    let SweepStop::SolveFailed { termination, .. } = stop else { return None };
+    let e = row.energy_per_bubble.abs();
+    if !termination.starts_with("RoundOffFloor") || !(e > 0.0) {
+        return None;
+    }
+    let relative_residual = row.max_force_residual / e;
+    if !(relative_residual.is_finite() && relative_residual > tolerance) {
+        return None;
+    }
+    // Two digits, rounded up: 2.46e-10 -> 2.5e-10.
+    let t = 2.0 * relative_residual;
+    let scale = 10.0_f64.powi(t.log10().floor() as i32 - 1);
+    Some(RoundOffHint { from, relative_residual, tolerance: (t / scale).ceil() * scale })
 }
 
 /// One line saying where a run's time went: each kind of solve with its count, Newton
@@ -524,5 +578,55 @@ impl CsvText {
         }
         write_atomic(path, s.as_bytes())
             .map_err(|e| SweepError::Failed(format!("{}: cannot write: {e}", path.display())))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(residual: Real) -> SweepRow {
+        SweepRow {
+            step: 184,
+            phi: 0.18443,
+            energy_per_bubble: 1.72,
+            n_borders: 2000,
+            mean_border_area: 0.1,
+            max_border_area: 1.0,
+            pred_border_area: 0.1,
+            merges: 0,
+            splits: 0,
+            detachments: 0,
+            holds: 0,
+            min_film_length: 1e-3,
+            osmotic_pressure: 0.0,
+            iterations: 542,
+            converged: false,
+            valid: true,
+            max_force_residual: residual,
+            max_area_error: 0.0,
+            max_event_area_error: 0.0,
+            wall_time_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn round_off_hint_only_for_a_floor_stop_above_the_tolerance() {
+        let floor = SweepStop::SolveFailed {
+            phi: 0.18443,
+            termination: "RoundOffFloor { residual: 2.12e-10, floor: 2.13e-11 }".into(),
+        };
+        // The 2.56 deg stop: 2.12e-10 / 1.72 = 1.233e-10 -> 2.466e-10 -> 2.5e-10.
+        let h = round_off_hint(&floor, &row(2.12e-10), 0.184, 1e-10).unwrap();
+        assert_eq!(h.from, 0.184);
+        assert!((h.relative_residual - 2.12e-10 / 1.72).abs() < 1e-24);
+        assert!((h.tolerance - 2.5e-10).abs() < 1e-22, "{}", h.tolerance);
+        assert!(h.tolerance > 2.0 * h.relative_residual);
+        // Not for other stops, nor for a residual within the tolerance.
+        let other = SweepStop::SolveFailed { phi: 0.1, termination: "MaxIterations".into() };
+        assert_eq!(round_off_hint(&other, &row(2.12e-10), 0.184, 1e-10), None);
+        assert_eq!(round_off_hint(&SweepStop::Completed, &row(2.12e-10), 0.184, 1e-10), None);
+        assert_eq!(round_off_hint(&floor, &row(1e-10), 0.184, 1e-10), None);
+        assert_eq!(round_off_hint(&floor, &row(Real::NAN), 0.184, 1e-10), None);
     }
 }
