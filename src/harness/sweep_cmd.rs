@@ -400,7 +400,7 @@ pub fn round_off_hint(
 ) -> Option<RoundOffHint> {
     let SweepStop::SolveFailed { termination, .. } = stop else { return None };
     let e = row.energy_per_bubble.abs();
-    if !termination.starts_with("RoundOffFloor") || !(e > 0.0) {
+    if !termination.starts_with("RoundOffFloor") || e.is_nan() || e <= 0.0 {
         return None;
     }
     let relative_residual = row.max_force_residual / e;
