@@ -47,6 +47,9 @@ pub(super) struct Reference {
     in_progress: Option<Result<Vec<SweepRow>, String>>,
     /// Why this program could not go on with that run (`--resume`), if it could not.
     not_resumable: Option<String>,
+    /// Why that run stopped, if its resume file says it stopped (a solve that failed, an
+    /// invalid state): it is shown as stopped, not as in progress, and not judged.
+    stopped: Option<String>,
 }
 
 /// Why `wetfoam sweep SCENE --from 0.001 --to 0.25 --resume` (the command of the in-progress
@@ -98,6 +101,11 @@ pub(super) fn references(root: &Path) -> Result<Vec<Reference>, String> {
         let resume_file = partial.with_file_name(super::resume::FILE_NAME);
         let not_resumable =
             in_progress.as_ref().and_then(|_| resume_refusal(&path, &sc, &resume_file));
+        let stopped = in_progress
+            .as_ref()
+            .and_then(|_| super::resume::Resume::load(&resume_file).ok())
+            .filter(|r| r.status == super::resume::Status::Stopped)
+            .map(|r| r.stop.unwrap_or_default());
         let (theta_deg, gamma) = (sc.theta_deg, sc.gamma());
         let scene_path = path;
         out.push(Reference {
@@ -110,6 +118,7 @@ pub(super) fn references(root: &Path) -> Result<Vec<Reference>, String> {
             rows,
             in_progress,
             not_resumable,
+            stopped,
         });
     }
     out.sort_by(|a, b| a.theta_deg.total_cmp(&b.theta_deg));
@@ -233,6 +242,7 @@ the end | dE/dphi over 0.03-0.08 | dE/dphi at the end | checks |\n|---|---|---|-
     let mut ok = true;
     let mut not_run = Vec::new();
     let mut unfinished = Vec::new();
+    let mut stopped = Vec::new();
     // (theta, <A_pb>/pred at the end) of the sweeps that reached 0.25.
     let mut ends: Vec<(Real, Real)> = Vec::new();
     let mut read = Vec::new();
@@ -241,9 +251,10 @@ the end | dE/dphi over 0.03-0.08 | dE/dphi at the end | checks |\n|---|---|---|-
         let rows = match &r.rows {
             Ok(Some(rows)) if !rows.is_empty() => rows,
             Ok(_) => {
-                match r.in_progress {
-                    Some(_) => unfinished.push(format!("{th:.2}")),
-                    None => not_run.push(format!("{th:.2}")),
+                match (&r.in_progress, &r.stopped) {
+                    (Some(_), Some(_)) => stopped.push(format!("{th:.2}")),
+                    (Some(_), None) => unfinished.push(format!("{th:.2}")),
+                    (None, _) => not_run.push(format!("{th:.2}")),
                 }
                 // An unfinished run is shown, not judged; but one this program cannot go
                 // on with fails the section.
@@ -257,6 +268,14 @@ the end | dE/dphi over 0.03-0.08 | dE/dphi at the end | checks |\n|---|---|---|-
                     continue;
                 }
                 let status = match &r.in_progress {
+                    Some(Ok(p)) if r.stopped.is_some() => format!(
+                        "stopped: {} rows to phi = {:.5} in {:.0} s, {} (`{IN_PROGRESS_DIR}/{}/`, see its README)",
+                        p.len(),
+                        p.last().map_or(Real::NAN, |l| l.phi),
+                        p.last().map_or(Real::NAN, |l| l.wall_time_s),
+                        r.stopped.as_deref().unwrap_or_default(),
+                        r.stem
+                    ),
                     Some(Ok(p)) => p.last().map_or("not run".into(), |l| {
                         format!(
                             "in progress: {} rows to phi = {:.3} in {:.0} s (`{IN_PROGRESS_DIR}/{}/`, \
@@ -355,6 +374,15 @@ speed section says why they are not).",
             unfinished.join(", ")
         );
     }
+    if !stopped.is_empty() {
+        let _ = writeln!(
+            body,
+            "\n*Stopped*: theta = {} deg: the sweep stopped before 0.25 (why, in the table), its rows \
+and resume file kept in `{IN_PROGRESS_DIR}/`, whose README says what was tried past the stop; \
+shown, not judged, and not a reference until it runs to 0.25.",
+            stopped.join(", ")
+        );
+    }
     let put = |name: &str, caption: &str, text: String, body: &mut String| {
         body.push('\n');
         put_figure(&opts.out_dir, name, caption, &text, body);
@@ -395,7 +423,7 @@ speed section says why they are not).",
             read.len(),
             refs.len(),
             read.join(", "),
-            [("in progress", &unfinished), ("not run", &not_run)]
+            [("stopped", &stopped), ("in progress", &unfinished), ("not run", &not_run)]
                 .iter()
                 .filter(|(_, v)| !v.is_empty())
                 .map(|(k, v)| format!("; {k}: {}", v.join(", ")))
@@ -437,13 +465,20 @@ mod tests {
         let s = section_at(&opts, root());
         assert_eq!(s.verdict, Verdict::Pass, "{}\n{}", s.headline, s.body);
         assert!(s.body.contains("| 6.26 | 0.5030 | `voronoi-sweep-theta6.26` | 250 | 0.250 |"));
-        // A run kept in progress is listed as such, with its directory.
+        // A run kept in progress is listed as such, with its directory ...
         let dirs = std::fs::read_dir(root().join(IN_PROGRESS_DIR)).into_iter().flatten();
         for d in dirs.flatten().filter(|d| d.path().join("sweep.csv").exists()) {
             let stem = d.file_name().to_string_lossy().to_string();
             let line =
                 s.body.lines().find(|l| l.contains(&format!("`{stem}`"))).unwrap_or_default();
-            assert!(line.contains("in progress: "), "{stem}: {line}");
+            // ... or, when its resume file says it stopped, as stopped, with why.
+            let saved = super::super::resume::Resume::load(&d.path().join("resume.json"));
+            match saved.expect("resume file").stop {
+                Some(why) => {
+                    assert!(line.contains("stopped: ") && line.contains(&why), "{stem}: {line}")
+                }
+                None => assert!(line.contains("in progress: "), "{stem}: {line}"),
+            }
         }
         for f in ["fig9-1500-pb-growth.svg", "fig10-1500-energy.svg", "fig-1500-borders.svg"] {
             assert!(out.join("figures").join(f).exists(), "{f}");
