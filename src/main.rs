@@ -12,8 +12,6 @@ use std::process::ExitCode;
 use wetfoam::harness::{regress, report, run, scene, sweep_cmd};
 use wetfoam::io::{fe, state};
 
-/// `wetfoam sweep`'s default liquid-fraction step (the paper's).
-const DEFAULT_STEP: f64 = 0.001;
 #[derive(Parser)]
 #[command(
     name = "wetfoam",
@@ -44,7 +42,7 @@ enum Command {
         #[arg(long, default_value_t = 0.25)]
         to: f64,
         /// Step.
-        #[arg(long, default_value_t = DEFAULT_STEP)]
+        #[arg(long, default_value_t = 0.001)]
         step: f64,
         /// Go on from the last finished step of a killed sweep in DIR (DIR/resume.json), with
         /// the same scene and options; the CSV comes out as an uninterrupted run's.
@@ -345,25 +343,7 @@ fn main() -> ExitCode {
                         );
                     }
                     if let Some(h) = round_off {
-                        let next = h.from + job.params.step;
-                        let mut sets: String =
-                            job.sets.iter().map(|kv| format!(" --set {kv}")).collect();
-                        if step != DEFAULT_STEP {
-                            sets.push_str(&format!(" --step {step}"));
-                        }
-                        if events_at_step_end {
-                            sets.push_str(" --events-at-step-end");
-                        }
-                        eprintln!(
-                            "note: the solve stopped at the round-off floor of the geometry (its force residual {:.3e} E/N, the tolerance {:e} E/N): the forces on its shortest chord are known no better. To go on past this step, take it alone with a looser tolerance from the last finished one, then go on with the scene's:\n  wetfoam sweep {scene}{sets} --start {dir}/resume.json --from {:.6} --to {next:.6} --set sweep.tolerance={:.1e} --out DIR2\n  wetfoam sweep {scene}{sets} --start DIR2/resume.json --from {next:.6} --to {:.6} --out DIR3",
-                            h.relative_residual,
-                            job.params.solver.tolerance,
-                            h.from,
-                            h.tolerance,
-                            job.params.phi_end,
-                            scene = job.scene_path.display(),
-                            dir = out.display(),
-                        );
+                        eprintln!("{}", h.note(&job));
                     }
                     ExitCode::from(EXIT_FAILED)
                 }

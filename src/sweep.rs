@@ -145,15 +145,32 @@ pub struct SolveCosts {
     pub local: SolveCost,
 }
 
+impl std::ops::Add for SolveCost {
+    type Output = SolveCost;
+    fn add(self, o: SolveCost) -> SolveCost {
+        SolveCost {
+            solves: self.solves + o.solves,
+            iterations: self.iterations + o.iterations,
+            seconds: self.seconds + o.seconds,
+        }
+    }
+}
+
+impl std::ops::Add for SolveCosts {
+    type Output = SolveCosts;
+    fn add(self, o: SolveCosts) -> SolveCosts {
+        SolveCosts {
+            whole: self.whole + o.whole,
+            bisection: self.bisection + o.bisection,
+            local: self.local + o.local,
+        }
+    }
+}
+
 impl SolveCosts {
     /// All three kinds together.
     pub fn total(&self) -> SolveCost {
-        let [a, b, c] = [self.whole, self.bisection, self.local];
-        SolveCost {
-            solves: a.solves + b.solves + c.solves,
-            iterations: a.iterations + b.iterations + c.iterations,
-            seconds: a.seconds + b.seconds + c.seconds,
-        }
+        self.whole + self.bisection + self.local
     }
 }
 
@@ -163,6 +180,17 @@ impl SolveCosts {
 /// 3.62 deg, five steps from the kept state at 0.213): see the report's timing section.
 pub fn take_solve_costs() -> SolveCosts {
     COSTS.with(|c| c.take())
+}
+
+/// Run `f` and return what its sweep solves cost ([`SolveCosts`]), leaving in this thread's
+/// count what was there before plus them (so that a caller counting around it still counts
+/// them).
+pub fn measure_solves<R>(f: impl FnOnce() -> R) -> (R, SolveCosts) {
+    let before = take_solve_costs();
+    let r = f();
+    let costs = take_solve_costs();
+    COSTS.with(|c| c.set(before + costs));
+    (r, costs)
 }
 
 /// Marks the solves made while it lives as bisection solves ([`SolveCosts::bisection`]).
@@ -276,6 +304,14 @@ pub struct SweepParams {
     /// a resumed sweep passes the index after its last finished row, so that every `phi` is
     /// computed by the same expression as in an uninterrupted run (bit for bit).
     pub start_index: usize,
+}
+
+impl SweepParams {
+    /// The liquid fraction step `k` is asked for (the one expression of it, see
+    /// [`SweepParams::start_index`]).
+    pub fn phi(&self, k: usize) -> Real {
+        self.phi_start + k as Real * self.step
+    }
 }
 
 impl Default for SweepParams {
@@ -1244,7 +1280,7 @@ pub enum SweepStop {
     Completed,
     /// A solve did not converge (its residuals are in the last row). Here and below, `phi` is
     /// the liquid fraction of the state the sweep stopped in, the last row's.
-    SolveFailed { phi: Real, termination: String },
+    SolveFailed { phi: Real, termination: Termination },
     /// The state became invalid (crossing arcs, ...).
     Invalid { phi: Real, defects: Vec<String> },
     /// A film fell below the critical length and topological changes are off.
@@ -1429,7 +1465,7 @@ pub fn sweep(
     let ev = EventParams { deadline, ..EventParams::from_sweep(params) };
     let trace = std::env::var_os("WETFOAM_TRACE_EVENTS").is_some();
     for k in params.start_index..=n_steps {
-        let phi = params.phi_start + k as Real * params.step;
+        let phi = params.phi(k);
         if trace {
             eprintln!("step {k} to phi {phi:.6} at {:.3} s", t0.elapsed().as_secs_f64());
         }
@@ -1479,10 +1515,7 @@ pub fn sweep(
             return SweepStop::Topology { phi: at, error };
         }
         if !rep.converged() {
-            return SweepStop::SolveFailed {
-                phi: at,
-                termination: format!("{:?}", rep.termination),
-            };
+            return SweepStop::SolveFailed { phi: at, termination: rep.termination.clone() };
         }
         if !val.is_valid() {
             return SweepStop::Invalid {

@@ -47,9 +47,9 @@ fn run(root: &Path, corrections_after: usize) -> Result<Run, String> {
     let tensions = crate::energy::Tensions::from_theta(sc.theta());
     let mut rows = Vec::new();
     let t0 = Instant::now();
-    sweep::take_solve_costs();
-    let stop = sweep::sweep(&mut net, &tensions, &params, |row, _| rows.push(row.clone()));
-    let costs = sweep::take_solve_costs();
+    let (stop, costs) = sweep::measure_solves(|| {
+        sweep::sweep(&mut net, &tensions, &params, |row, _| rows.push(row.clone()))
+    });
     Ok(Run { rows, stop, seconds: t0.elapsed().as_secs_f64(), costs })
 }
 

@@ -520,11 +520,7 @@ iterations and dearer ones.\n\n\
                     format!("{:.2}", (m.step / t0).ln() / (nb as Real / n0 as Real).ln())
                 });
                 let c = &m.costs;
-                let whole = crate::sweep::SolveCost {
-                    solves: c.whole.solves + c.bisection.solves,
-                    iterations: c.whole.iterations + c.bisection.iterations,
-                    seconds: c.whole.seconds + c.bisection.seconds,
-                };
+                let whole = c.whole + c.bisection;
                 let _ = writeln!(
                     out,
                     "| {nb} | {:.2} | {:.2} | {:.2} | {} | {exponent} | {} / {} / {} | {:.1} |",
@@ -599,9 +595,8 @@ fn sweep_step_time(nb: usize, reps: usize) -> Result<StepTimes, String> {
     let step = median_time(reps, || {
         let mut net = start.clone();
         let p = SweepParams { start_index: 1, ..params.clone() };
-        sweep::take_solve_costs();
-        stop = sweep::sweep(&mut net, &t, &p, |row, _| holds = row.holds);
-        costs = sweep::take_solve_costs();
+        (stop, costs) =
+            sweep::measure_solves(|| sweep::sweep(&mut net, &t, &p, |row, _| holds = row.holds));
     });
     if stop != SweepStop::Completed {
         return Err(format!("the step stops: {stop:?}"));

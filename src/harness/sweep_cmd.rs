@@ -32,6 +32,7 @@ use crate::energy::Tensions;
 use crate::io::{state, write_atomic};
 use crate::math::Real;
 use crate::network::Network;
+use crate::solver::Termination;
 use crate::sweep::{self, SweepParams, SweepRow, SweepStop};
 use std::path::{Path, PathBuf};
 
@@ -300,44 +301,48 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
     // last converged, valid row.
     let mut before: Option<(usize, Network, Real)> = None;
     let mut last_good: Option<SweepRow> = None;
-    let mut last_row: Option<SweepRow> = None;
+    // E/N of the last row (the stopped one, for a stop's [`round_off_hint`]).
+    let mut last_energy = Real::NAN;
     let run_start = std::time::Instant::now();
-    sweep::take_solve_costs();
-    let stop = sweep::sweep(&mut net, &tensions, &params, |row, net| {
-        if row.converged && row.valid {
-            last_good = Some(row.clone());
-        }
-        last_row = Some(row.clone());
-        if write_err.is_none() {
-            let mut row = row.clone();
-            row.wall_time_s += offset;
-            let r = csv.push(&csv_path, &row).and_then(|()| csv.write(&csv_path)).and_then(|()| {
-                // Step `prev` is finished for good now that the sweep has gone past it.
-                if prev.is_some() {
-                    save_point(Status::Running, None, &prev)?;
-                }
-                before = prev.replace((row.step, net.clone(), row.wall_time_s));
-                Ok(())
-            });
-            write_err = r.err();
-        }
-        if write_err.is_none() {
-            if let Some(&p) = job.save_at.iter().find(|&&p| (row.phi - p).abs() < 0.5 * params.step)
-            {
-                write_err = save_snapshot(out_dir, p, net, &physics, &provenance).err();
+    let (stop, solve_costs) = sweep::measure_solves(|| {
+        sweep::sweep(&mut net, &tensions, &params, |row, net| {
+            if row.converged && row.valid {
+                last_good = Some(row.clone());
             }
-        }
-        bar.set_message(format!(
-            "phi {:.4} E/N {:.6} borders {} events {}",
-            row.phi,
-            row.energy_per_bubble,
-            row.n_borders,
-            row.merges + row.splits + row.detachments
-        ));
-        bar.inc(1);
+            last_energy = row.energy_per_bubble;
+            if write_err.is_none() {
+                let mut row = row.clone();
+                row.wall_time_s += offset;
+                let r =
+                    csv.push(&csv_path, &row).and_then(|()| csv.write(&csv_path)).and_then(|()| {
+                        // Step `prev` is finished for good now that the sweep has gone past it.
+                        if prev.is_some() {
+                            save_point(Status::Running, None, &prev)?;
+                        }
+                        before = prev.replace((row.step, net.clone(), row.wall_time_s));
+                        Ok(())
+                    });
+                write_err = r.err();
+            }
+            if write_err.is_none() {
+                if let Some(&p) =
+                    job.save_at.iter().find(|&&p| (row.phi - p).abs() < 0.5 * params.step)
+                {
+                    write_err = save_snapshot(out_dir, p, net, &physics, &provenance).err();
+                }
+            }
+            bar.set_message(format!(
+                "phi {:.4} E/N {:.6} borders {} events {}",
+                row.phi,
+                row.energy_per_bubble,
+                row.n_borders,
+                row.merges + row.splits + row.detachments
+            ));
+            bar.inc(1);
+        })
     });
     bar.finish_and_clear();
-    let costs = (sweep::take_solve_costs(), run_start.elapsed().as_secs_f64());
+    let costs = (solve_costs, run_start.elapsed().as_secs_f64());
     if let Some(e) = write_err {
         return Err(e);
     }
@@ -361,15 +366,9 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
         super::wet_report::wet_limit(job.scene.theta(), &stop, std::slice::from_ref(r), &net)
             .map(|pi| (r.phi, pi))
     });
-    let round_off = match (&before, &last_row) {
-        (Some((k, _, _)), Some(row)) => round_off_hint(
-            &stop,
-            row,
-            job.params.phi_start + *k as Real * job.params.step,
-            job.params.solver.tolerance,
-        ),
-        _ => None,
-    };
+    let round_off = before.as_ref().and_then(|(k, _, _)| {
+        round_off_hint(&stop, last_energy, job.params.phi(*k), job.params.solver.tolerance)
+    });
     Ok(SweepEnd::Ran { stop, stopped_state, wet_limit, costs, round_off })
 }
 
@@ -389,21 +388,21 @@ pub struct RoundOffHint {
     pub tolerance: Real,
 }
 
-/// The [`RoundOffHint`] of a sweep that stopped with `stop` in `row`, the last finished step
-/// being at `from`, its tolerance `tolerance`; `None` unless the stop is a solve that ended at
-/// the round-off floor above the tolerance.
+/// The [`RoundOffHint`] of a sweep that stopped with `stop` in a state of energy per bubble
+/// `energy_per_bubble`, the last finished step being at `from`, its tolerance `tolerance`;
+/// `None` unless the stop is a solve that ended at the round-off floor above the tolerance.
 pub fn round_off_hint(
     stop: &SweepStop,
-    row: &SweepRow,
+    energy_per_bubble: Real,
     from: Real,
     tolerance: Real,
 ) -> Option<RoundOffHint> {
-    let SweepStop::SolveFailed { termination, .. } = stop else { return None };
-    let e = row.energy_per_bubble.abs();
-    if !termination.starts_with("RoundOffFloor") || e.is_nan() || e <= 0.0 {
+    let SweepStop::SolveFailed { termination: Termination::RoundOffFloor { residual, .. }, .. } =
+        stop
+    else {
         return None;
-    }
-    let relative_residual = row.max_force_residual / e;
+    };
+    let relative_residual = residual / energy_per_bubble.abs();
     if !(relative_residual.is_finite() && relative_residual > tolerance) {
         return None;
     }
@@ -411,6 +410,30 @@ pub fn round_off_hint(
     let t = 2.0 * relative_residual;
     let scale = 10.0_f64.powi(t.log10().floor() as i32 - 1);
     Some(RoundOffHint { from, relative_residual, tolerance: (t / scale).ceil() * scale })
+}
+
+impl RoundOffHint {
+    /// What `wetfoam sweep` says after such a stop of `job`: why, and the two commands that go
+    /// on past it (with the job's own `--set` keys, step and event mode).
+    pub fn note(&self, job: &SweepJob) -> String {
+        let p = &job.params;
+        let next = self.from + p.step;
+        let mut opts: String = job.sets.iter().map(|kv| format!(" --set {kv}")).collect();
+        opts.push_str(&format!(" --step {}", p.step));
+        if !p.locate_events {
+            opts.push_str(" --events-at-step-end");
+        }
+        let scene = job.scene_path.display();
+        format!(
+            "note: the solve stopped at the round-off floor of the geometry (its force residual {:.3e} E/N, the tolerance {:e} E/N): the forces on its shortest chord are known no better. To go on past this step, take it alone with a looser tolerance from the last finished one, then go on with the scene's:\n  wetfoam sweep {scene}{opts} --start {dir}/resume.json --from {:.6} --to {next:.6} --set sweep.tolerance={:.1e} --out DIR2\n  wetfoam sweep {scene}{opts} --start DIR2/resume.json --from {next:.6} --to {:.6} --out DIR3",
+            self.relative_residual,
+            p.solver.tolerance,
+            self.from,
+            self.tolerance,
+            p.phi_end,
+            dir = job.out_dir.display(),
+        )
+    }
 }
 
 /// One line saying where a run's time went: each kind of solve with its count, Newton
@@ -585,48 +608,25 @@ impl CsvText {
 mod tests {
     use super::*;
 
-    fn row(residual: Real) -> SweepRow {
-        SweepRow {
-            step: 184,
-            phi: 0.18443,
-            energy_per_bubble: 1.72,
-            n_borders: 2000,
-            mean_border_area: 0.1,
-            max_border_area: 1.0,
-            pred_border_area: 0.1,
-            merges: 0,
-            splits: 0,
-            detachments: 0,
-            holds: 0,
-            min_film_length: 1e-3,
-            osmotic_pressure: 0.0,
-            iterations: 542,
-            converged: false,
-            valid: true,
-            max_force_residual: residual,
-            max_area_error: 0.0,
-            max_event_area_error: 0.0,
-            wall_time_s: 0.0,
-        }
-    }
-
     #[test]
     fn round_off_hint_only_for_a_floor_stop_above_the_tolerance() {
-        let floor = SweepStop::SolveFailed {
+        let stop = |residual: Real| SweepStop::SolveFailed {
             phi: 0.18443,
-            termination: "RoundOffFloor { residual: 2.12e-10, floor: 2.13e-11 }".into(),
+            termination: Termination::RoundOffFloor { residual, floor: 2.13e-11 },
         };
         // The 2.56 deg stop: 2.12e-10 / 1.72 = 1.233e-10 -> 2.466e-10 -> 2.5e-10.
-        let h = round_off_hint(&floor, &row(2.12e-10), 0.184, 1e-10).unwrap();
+        let h = round_off_hint(&stop(2.12e-10), 1.72, 0.184, 1e-10).unwrap();
         assert_eq!(h.from, 0.184);
         assert!((h.relative_residual - 2.12e-10 / 1.72).abs() < 1e-24);
         assert!((h.tolerance - 2.5e-10).abs() < 1e-22, "{}", h.tolerance);
         assert!(h.tolerance > 2.0 * h.relative_residual);
-        // Not for other stops, nor for a residual within the tolerance.
-        let other = SweepStop::SolveFailed { phi: 0.1, termination: "MaxIterations".into() };
-        assert_eq!(round_off_hint(&other, &row(2.12e-10), 0.184, 1e-10), None);
-        assert_eq!(round_off_hint(&SweepStop::Completed, &row(2.12e-10), 0.184, 1e-10), None);
-        assert_eq!(round_off_hint(&floor, &row(1e-10), 0.184, 1e-10), None);
-        assert_eq!(round_off_hint(&floor, &row(Real::NAN), 0.184, 1e-10), None);
+        // Not for other stops, nor for a residual within the tolerance, nor without an energy.
+        let other = SweepStop::SolveFailed { phi: 0.1, termination: Termination::MaxIterations };
+        assert_eq!(round_off_hint(&other, 1.72, 0.184, 1e-10), None);
+        assert_eq!(round_off_hint(&SweepStop::Completed, 1.72, 0.184, 1e-10), None);
+        assert_eq!(round_off_hint(&stop(1e-10), 1.72, 0.184, 1e-10), None);
+        assert_eq!(round_off_hint(&stop(Real::NAN), 1.72, 0.184, 1e-10), None);
+        assert_eq!(round_off_hint(&stop(2.12e-10), 0.0, 0.184, 1e-10), None);
+        assert_eq!(round_off_hint(&stop(2.12e-10), Real::NAN, 0.184, 1e-10), None);
     }
 }

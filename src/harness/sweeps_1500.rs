@@ -53,11 +53,16 @@ pub(super) struct Reference {
 }
 
 /// Why `wetfoam sweep SCENE --from 0.001 --to 0.25 --resume` (the command of the in-progress
-/// README) would refuse the resume file `path`, if it would.
-fn resume_refusal(scene_path: &Path, sc: &scene::Scene, path: &Path) -> Option<String> {
-    let saved = match super::resume::Resume::load(path) {
+/// README) would refuse the resume file `path` (`saved`, as read), if it would.
+fn resume_refusal(
+    scene_path: &Path,
+    sc: &scene::Scene,
+    path: &Path,
+    saved: &Result<super::resume::Resume, String>,
+) -> Option<String> {
+    let saved = match saved {
         Ok(r) => r,
-        Err(e) => return Some(e),
+        Err(e) => return Some(e.clone()),
     };
     let params = super::sweep_cmd::sweep_params(sc, 0.001, 0.25, 0.001, true);
     let now = match super::resume::SweepIdentity::new(scene_path, &[], &params, None) {
@@ -99,11 +104,11 @@ pub(super) fn references(root: &Path) -> Result<Vec<Reference>, String> {
         let partial = root.join(IN_PROGRESS_DIR).join(&stem).join("sweep.csv");
         let in_progress = partial.exists().then(|| read_rows(&partial));
         let resume_file = partial.with_file_name(super::resume::FILE_NAME);
+        let saved = in_progress.as_ref().map(|_| super::resume::Resume::load(&resume_file));
         let not_resumable =
-            in_progress.as_ref().and_then(|_| resume_refusal(&path, &sc, &resume_file));
-        let stopped = in_progress
-            .as_ref()
-            .and_then(|_| super::resume::Resume::load(&resume_file).ok())
+            saved.as_ref().and_then(|r| resume_refusal(&path, &sc, &resume_file, r));
+        let stopped = saved
+            .and_then(Result::ok)
             .filter(|r| r.status == super::resume::Status::Stopped)
             .map(|r| r.stop.unwrap_or_default());
         let (theta_deg, gamma) = (sc.theta_deg, sc.gamma());
@@ -510,10 +515,11 @@ mod tests {
             r.save(&path).expect("saved");
             path
         };
-        assert_eq!(resume_refusal(&scene_path, &sc, &save(0.25)), None);
-        let why = resume_refusal(&scene_path, &sc, &save(0.3)).unwrap_or_default();
+        let refusal = |p: &Path| resume_refusal(&scene_path, &sc, p, &Resume::load(p));
+        assert_eq!(refusal(&save(0.25)), None);
+        let why = refusal(&save(0.3)).unwrap_or_default();
         assert!(why.contains("resume-0.3.json") && why.contains("--to"), "{why}");
-        let missing = resume_refusal(&scene_path, &sc, &out.join("none.json")).unwrap_or_default();
+        let missing = refusal(&out.join("none.json")).unwrap_or_default();
         assert!(missing.contains("none.json"), "{missing}");
         let _ = std::fs::remove_dir_all(out);
     }

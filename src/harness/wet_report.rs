@@ -1102,7 +1102,10 @@ mod tests {
     fn a_theta_0_stop_is_the_wet_limit_only_at_a_vanishing_osmotic_pressure() {
         // Bubbles of area 4: Pi sqrt(<A>) is twice Pi.
         let net = crate::network::hex::dry_network(4.0, 2, 2);
-        let failed = SweepStop::SolveFailed { phi: 0.165, termination: "MaxIterations".into() };
+        let failed = SweepStop::SolveFailed {
+            phi: 0.165,
+            termination: crate::solver::Termination::MaxIterations,
+        };
         let rows = [row(0.163, 0.004, true), row(0.164, 0.003, true), row(0.1645, -0.002, false)];
         // The last converged row counts, not the failed one: 2 * 0.003.
         assert_eq!(wet_limit(0.0, &failed, &rows, &net), Some(0.006));

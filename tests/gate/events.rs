@@ -881,7 +881,8 @@ fn resumed_sweep_with_events_matches_the_uninterrupted_one() {
 /// (theta = 15.9 deg) swept 0.001 -> 0.07 with its events located. Asserted: at least one
 /// whole-foam solve per row; the rows' last-solve iterations within the count; bisection and
 /// local solves where the sweep made merges or splits; the solving time within the sweep's
-/// wall time; the count reset by taking it; and a sweep on another thread not counted here.
+/// wall time; the count reset by taking it; and a sweep on another thread not counted here
+/// (there, `measure_solves` returns its solves and leaves them counted).
 #[test]
 fn solve_costs_count_every_solve_by_kind() {
     let (theta, t, params, mut net) = small_sweep();
@@ -905,8 +906,10 @@ fn solve_costs_count_every_solve_by_kind() {
         sc.spawn(|| {
             let mut other = decorated(40, 1, theta, 0.001);
             let p = SweepParams { phi_end: 0.003, ..params.clone() };
-            sweep::sweep(&mut other, &t, &p, |_, _| {});
-            assert!(sweep::take_solve_costs().whole.solves > 0, "counted on its own thread");
+            // measure_solves returns the solves of its closure and leaves them counted.
+            let (_, inner) = sweep::measure_solves(|| sweep::sweep(&mut other, &t, &p, |_, _| {}));
+            assert!(inner.whole.solves > 0, "counted on its own thread");
+            assert_eq!(sweep::take_solve_costs(), inner, "measured and still counted");
         });
     });
     assert_eq!(sweep::take_solve_costs(), sweep::SolveCosts::default(), "not this thread's");
