@@ -46,6 +46,17 @@
 //! borders touch and fails, and without the retry every such film stays held). A pair that
 //! still cycles ends with [`TopologyError::Cycle`], never with a silent wrong state.
 //!
+//! **A film re-laid.** A merge that splits back across its own pair normally goes back to
+//! the state before it and holds the film. If that state is not valid, it is not gone back
+//! to: the film the split laid over the overlap of the merged border's two sides is kept and
+//! the solve goes on (a merge and a split in the counts). Such a state is a held film on the
+//! wrong branch: at a contact angle of a few degrees a film held at its floor can be pressed
+//! so hard (floor force above `2 gamma_f`) that its borders' corners turn inside out, the
+//! two bubbles' arcs overlapping past the film's ends. Measured on 1500 bubbles at 2.56 deg,
+//! phi 0.215 -> 0.216 (`reference-data/sweeps-1500/known-stops/`): the film 951 | 1428 was
+//! held at 2e-4 with hold force 2.0005 and the sweep stopped on that state as invalid; with
+//! the film re-laid the step converges to a valid state.
+//!
 //! **Merges one at a time.** A film that falls below `L_c` during a solve is held at its
 //! floor and the solve goes on ([`SolverParams::hold_new_films`]); from the converged state
 //! the films pressing on their floors are merged one by one, each followed by a converged
@@ -299,6 +310,14 @@ pub struct SweepParams {
     /// Stop with [`SweepStop::TimeLimit`] after the first step that ends past this many
     /// seconds of wall time (0: no limit, the default).
     pub time_limit_s: Real,
+    /// A step whose solve stops at the round-off floor of the geometry above the tolerance,
+    /// but within [`ROUND_OFF_RETRY_MAX`] times it, is taken again from the state before it
+    /// at the looser tolerance [`round_off_tolerance`] (the row's `tolerance` says so); the
+    /// next step goes on at `solver.tolerance` (default true; false: such a step stops the
+    /// sweep, [`SweepStop::SolveFailed`]). Measured on the 1500-bubble sweep at 2.56 deg:
+    /// two such stops, at phi = 0.18443 (1.24 times the tolerance) and 0.24363 (2.9 times),
+    /// each deterministic, and each taken past by hand in this way before this setting.
+    pub round_off_retry: bool,
     pub solver: SolverParams,
     /// Index of the first step to run (`phi = phi_start + k * step` for `k >= start_index`):
     /// a resumed sweep passes the index after its last finished row, so that every `phi` is
@@ -333,6 +352,7 @@ impl Default for SweepParams {
             holds_at_step_end: true,
             locate_events: true,
             time_limit_s: 0.0,
+            round_off_retry: true,
             // Films held at or merged near L_c put the round-off floor of the forces at
             // eps X / L_c ~ 1e-11 (box X ~ 10) to 4e-11 (1500 bubbles): a sweep asks for
             // 1e-10 E/N, above it, instead of the single solve's 1e-12.
@@ -379,6 +399,28 @@ pub struct SweepRow {
     /// re-solve (0 without events).
     pub max_event_area_error: Real,
     pub wall_time_s: Real,
+    /// The solver's relative force tolerance in this step: `solver.tolerance`, or looser
+    /// where the step was taken again past the round-off floor
+    /// ([`SweepParams::round_off_retry`]). NaN in a CSV from before this column.
+    #[serde(default = "not_recorded")]
+    pub tolerance: Real,
+}
+
+/// [`SweepParams::round_off_retry`] takes a step again at the round-off floor only when the
+/// floor stop's relative force residual is at most this many times the tolerance: a floor
+/// far above the tolerance says the state is ill-posed there (a film about to vanish), not
+/// that the last digits are out of reach. The two stops measured were at 1.24 and 2.9 times.
+pub const ROUND_OFF_RETRY_MAX: Real = 10.0;
+
+/// The tolerance at which a solve that stopped at the round-off floor with relative force
+/// residual `relative_residual` (force residual over E/N) is taken again: twice it, to two
+/// digits rounded up (1.233e-10 -> 2.5e-10), so that the same floor converges.
+pub fn round_off_tolerance(relative_residual: Real) -> Real {
+    let t = 2.0 * relative_residual;
+    let e = t.log10().floor() as i32 - 1;
+    let digits = (t / 10.0_f64.powi(e)).ceil();
+    // The double nearest to "25e-11", as a user would type it (not 25 * 1e-11's rounding).
+    format!("{digits}e{e}").parse().unwrap_or(t)
 }
 
 /// A column that an older sweep CSV does not have.
@@ -796,10 +838,12 @@ fn event_loop(
             keep_at_floor(net, lc, &mut candidates);
             if trace {
                 eprintln!(
-                    "solve: {:?} ({} it, {:.3} s), {} held, {} candidates",
+                    "solve: {:?} ({} it, {:.3} s, area error {:.1e}, {} contacts held), {} held, {} candidates",
                     rep.termination,
                     rep.iterations,
                     rep.wall_time_s,
+                    rep.max_area_error,
+                    rep.active_contacts,
                     net.held_films.len(),
                     candidates.len()
                 );
@@ -1314,6 +1358,19 @@ pub enum SweepStop {
     TimeLimit { phi: Real, seconds: Real },
 }
 
+/// The looser tolerance at which [`SweepParams::round_off_retry`] takes the step `out` again
+/// (`net` the state it ended in, `tolerance` the one it was taken at), if it stopped at the
+/// round-off floor above `tolerance` and within [`ROUND_OFF_RETRY_MAX`] times it.
+fn round_off_retry(out: &EventSolve, net: &Network, tolerance: Real) -> Option<Real> {
+    let Termination::RoundOffFloor { residual, .. } = out.report.termination else { return None };
+    let relative = residual / (out.report.energy.abs() / net.n_bubbles() as Real);
+    (out.error.is_none()
+        && relative.is_finite()
+        && relative > tolerance
+        && relative <= ROUND_OFF_RETRY_MAX * tolerance)
+        .then(|| round_off_tolerance(relative))
+}
+
 /// Move a clean state at its liquid fraction to `phi_to`, bisecting back to locate events
 /// (see the module doc). Returns the last solve and the events of the whole move.
 fn advance(
@@ -1485,26 +1542,45 @@ pub fn sweep(
     let n_steps = ((params.phi_end - params.phi_start) / params.step).round().max(0.0) as usize;
     let deadline = (params.time_limit_s > 0.0)
         .then(|| t0 + std::time::Duration::from_secs_f64(params.time_limit_s));
-    let ev = EventParams { deadline, ..EventParams::from_sweep(params) };
     let trace = std::env::var_os("WETFOAM_TRACE_EVENTS").is_some();
     for k in params.start_index..=n_steps {
         let phi = params.phi(k);
         if trace {
             eprintln!("step {k} to phi {phi:.6} at {:.3} s", t0.elapsed().as_secs_f64());
         }
-        let out = if !params.topology {
-            set_liquid_fraction(net, phi);
-            let report = minimise(net, tensions, &params.solver);
-            EventSolve { report, events: EventCounts::default(), error: None, event_due: false }
-        } else if k == 0 {
-            // The first step solves the start where it is; every later one (also the first of
-            // a resumed sweep, whose state is step `start_index - 1`'s) moves there by
-            // `advance`, so a resumed sweep takes the same path as an uninterrupted one.
-            set_liquid_fraction(net, phi);
-            solve_with_events(net, tensions, &params.solver, &ev)
-        } else {
-            advance(net, tensions, params, phi, deadline)
+        let take = |net: &mut Network, params: &SweepParams| {
+            if !params.topology {
+                set_liquid_fraction(net, phi);
+                let report = minimise(net, tensions, &params.solver);
+                EventSolve { report, events: EventCounts::default(), error: None, event_due: false }
+            } else if k == 0 {
+                // The first step solves the start where it is; every later one (also the first
+                // of a resumed sweep, whose state is step `start_index - 1`'s) moves there by
+                // `advance`, so a resumed sweep takes the same path as an uninterrupted one.
+                set_liquid_fraction(net, phi);
+                let ev = EventParams { deadline, ..EventParams::from_sweep(params) };
+                solve_with_events(net, tensions, &params.solver, &ev)
+            } else {
+                advance(net, tensions, params, phi, deadline)
+            }
         };
+        let before = params.round_off_retry.then(|| net.clone());
+        let mut out = take(net, params);
+        let mut tolerance = params.solver.tolerance;
+        if let Some(loose) =
+            before.and_then(|b| round_off_retry(&out, net, tolerance).map(|t| (b, t)))
+        {
+            let (before, t) = loose;
+            if trace {
+                eprintln!(
+                    "step {k}: the solve stopped at the round-off floor; taken again at tolerance {t:e}"
+                );
+            }
+            *net = before;
+            tolerance = t;
+            let solver = SolverParams { tolerance, ..params.solver.clone() };
+            out = take(net, &SweepParams { solver, ..params.clone() });
+        }
         let rep = &out.report;
         let val = validity::check(net);
         let obs = observe(net, tensions, &rep.pressures);
@@ -1529,6 +1605,7 @@ pub fn sweep(
             max_area_error: rep.max_area_error,
             max_event_area_error: out.events.max_event_area_error,
             wall_time_s: t0.elapsed().as_secs_f64(),
+            tolerance,
         };
         // A stop names the liquid fraction of the state it stopped in (the row's): inside the
         // step when an event was located there, not the step's end that was asked for.

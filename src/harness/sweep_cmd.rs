@@ -406,10 +406,8 @@ pub fn round_off_hint(
     if !(relative_residual.is_finite() && relative_residual > tolerance) {
         return None;
     }
-    // Two digits, rounded up: 2.46e-10 -> 2.5e-10.
-    let t = 2.0 * relative_residual;
-    let scale = 10.0_f64.powi(t.log10().floor() as i32 - 1);
-    Some(RoundOffHint { from, relative_residual, tolerance: (t / scale).ceil() * scale })
+    let tolerance = crate::sweep::round_off_tolerance(relative_residual);
+    Some(RoundOffHint { from, relative_residual, tolerance })
 }
 
 impl RoundOffHint {
@@ -618,7 +616,9 @@ mod tests {
         let h = round_off_hint(&stop(2.12e-10), 1.72, 0.184, 1e-10).unwrap();
         assert_eq!(h.from, 0.184);
         assert!((h.relative_residual - 2.12e-10 / 1.72).abs() < 1e-24);
-        assert!((h.tolerance - 2.5e-10).abs() < 1e-22, "{}", h.tolerance);
+        assert_eq!(h.tolerance, 2.5e-10, "the double of \"2.5e-10\" itself");
+        assert_eq!(crate::sweep::round_off_tolerance(1.21e-12), 2.5e-12);
+        assert_eq!(crate::sweep::round_off_tolerance(4.01e-13), 8.1e-13);
         assert!(h.tolerance > 2.0 * h.relative_residual);
         // Not for other stops, nor for a residual within the tolerance, nor without an energy.
         let other = SweepStop::SolveFailed { phi: 0.1, termination: Termination::MaxIterations };

@@ -1095,6 +1095,7 @@ mod tests {
             max_area_error: 0.0,
             max_event_area_error: 0.0,
             wall_time_s: 0.0,
+            tolerance: 1e-10,
         }
     }
 

@@ -33,7 +33,7 @@ use wetfoam::energy::Tensions;
 use wetfoam::harness::wet_report::{Trends, TREND_MIN_R2, TREND_MIN_RATE};
 use wetfoam::harness::{run, theory};
 use wetfoam::network::{merge, split, EdgeId, EdgeKind, Network};
-use wetfoam::solver::{self, validity, SolverParams};
+use wetfoam::solver::{self, validity, SolverParams, Termination};
 use wetfoam::sweep::{self, SweepParams, SweepStop};
 
 /// After a re-solve the areas are on target to the solver's area tolerance (1e-13), with
@@ -997,4 +997,51 @@ fn second_order_corrections_find_the_theta_0_state_past_a_fold() {
             plain.0.iterations
         );
     }
+}
+
+/// A step that stops at the round-off floor within `ROUND_OFF_RETRY_MAX` times the tolerance
+/// is taken again from the state before it at `round_off_tolerance` of its residual, its row
+/// saying so, and the sweep goes on at the scene's tolerance; without the retry it stops
+/// there. The 40-bubble foam at a tolerance of 2e-13 (below the round-off floor of its short
+/// films, measured: the step to 0.011 stops at 1.9e-12 / 2 relative, within 10 times).
+#[test]
+fn a_round_off_stop_is_taken_again_at_a_looser_tolerance() {
+    let (_, t, params, start) = small_sweep();
+    let tol = 2e-13;
+    let solver = SolverParams { tolerance: tol, ..params.solver.clone() };
+    let params = SweepParams { phi_end: 0.013, solver, ..params };
+    let run = |retry: bool| {
+        let mut net = start.clone();
+        let mut rows = Vec::new();
+        let p = SweepParams { round_off_retry: retry, ..params.clone() };
+        let stop = sweep::sweep(&mut net, &t, &p, |r, _| rows.push(r.clone()));
+        (stop, rows)
+    };
+    let (stop, without) = run(false);
+    let SweepStop::SolveFailed { termination: Termination::RoundOffFloor { residual, .. }, .. } =
+        stop
+    else {
+        panic!("without the retry the sweep stops at the floor: {stop:?}");
+    };
+    let last = without.last().expect("rows");
+    let relative = residual / last.energy_per_bubble;
+    assert!(relative > tol && relative <= sweep::ROUND_OFF_RETRY_MAX * tol, "{relative:e}");
+    let (stop, with) = run(true);
+    assert_eq!(stop, SweepStop::Completed);
+    let k = last.step;
+    let key = |r: &sweep::SweepRow| {
+        let mut v = serde_json::to_value(r).expect("row");
+        v.as_object_mut().expect("object").remove("wall_time_s");
+        v
+    };
+    for (a, b) in without[..k].iter().zip(&with[..k]) {
+        assert_eq!(key(a), key(b), "the rows before the retry are the same");
+    }
+    let retried = &with[k];
+    assert_eq!(retried.tolerance, sweep::round_off_tolerance(relative));
+    assert!(retried.tolerance > tol);
+    assert!(retried.converged && retried.valid);
+    assert!(retried.max_force_residual <= retried.tolerance * retried.energy_per_bubble);
+    assert!(with.iter().filter(|r| r.step != k).all(|r| r.tolerance == tol));
+    assert_eq!(with.last().expect("rows").step, 6);
 }
