@@ -578,6 +578,18 @@ impl CsvText {
         match &self.header {
             None => self.header = Some(header.to_string()),
             Some(h) if h == header => {}
+            Some(h) if header.trim_end().starts_with(&format!("{},", h.trim_end())) => {
+                // A CSV from before this wetfoam's last columns were added (they are added at
+                // the end): its rows get them as NaN, "not recorded", as the report reads them.
+                let added = header.trim_end().len() - h.trim_end().len();
+                let missing = header.trim_end()[header.trim_end().len() - added..].matches(',');
+                let nan: String = missing.map(|_| ",NaN").collect();
+                for r in &mut self.rows {
+                    let body = r.trim_end_matches(['\r', '\n']).len();
+                    r.insert_str(body, &nan);
+                }
+                self.header = Some(header.to_string());
+            }
             Some(h) => {
                 return Err(SweepError::Input(format!(
                     "{}: cannot resume: its columns ({}) are not this wetfoam's ({}); rerun without --resume",
@@ -605,6 +617,38 @@ impl CsvText {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Resuming a CSV written before the last columns were added: its rows get them as NaN
+    /// and the file reads back whole; a CSV with other columns is refused, naming both.
+    #[test]
+    fn a_csv_without_the_last_columns_goes_on_with_them() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let reference = root.join("reference-data/sweeps-1500/voronoi-sweep-theta15.9.csv");
+        let rows = super::super::sweeps_1500::read_rows(&reference).expect("reference rows");
+        let dir = std::env::temp_dir().join(format!("wetfoam-csv-columns-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("scratch");
+        let path = dir.join(CSV_NAME);
+        let mut full = CsvText::default();
+        full.push(&path, &rows[0]).expect("a first row");
+        let header = full.header.clone().expect("header");
+        let old_header = header.replace(",tolerance", "");
+        assert_ne!(old_header, header, "tolerance is a column");
+        let n_old = old_header.trim_end().split(',').count();
+        let old_row: Vec<&str> = full.rows[0].trim_end().split(',').take(n_old).collect();
+        let mut old = CsvText { header: Some(old_header), rows: vec![old_row.join(",") + "\n"] };
+        let next = SweepRow { tolerance: 1e-10, ..rows[1].clone() };
+        old.push(&path, &next).expect("goes on");
+        old.write(&path).expect("written");
+        let back = super::super::sweeps_1500::read_rows(&path).expect("reads back");
+        assert_eq!(back.len(), 2);
+        assert!(back[0].tolerance.is_nan(), "not recorded in the old row");
+        assert_eq!(back[1].tolerance, 1e-10);
+        assert_eq!(back[0].energy_per_bubble, rows[0].energy_per_bubble);
+        let mut other = CsvText { header: Some("step,phi,foo\n".into()), rows: vec![] };
+        let err = other.push(&path, &rows[1]).expect_err("other columns").to_string();
+        assert!(err.contains("step,phi,foo") && err.contains("cannot resume"), "{err}");
+        let _ = std::fs::remove_dir_all(dir);
+    }
 
     #[test]
     fn round_off_hint_only_for_a_floor_stop_above_the_tolerance() {
