@@ -81,6 +81,10 @@ enum Command {
         /// (reference-data/sweeps-1500/) and compare them row by row (5-20 s a row).
         #[arg(long, value_name = "N", default_value_t = 0)]
         sweep_rows: usize,
+        /// Also rerun, from each state in reference-data/sweeps-1500/known-stops/, the step
+        /// of its reference sweep that once stopped there, and compare the row (minutes each).
+        #[arg(long)]
+        known_stops: bool,
     },
     /// Run one scene and print its summary.
     Run {
@@ -357,7 +361,7 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Command::Regress { bless, reason, sets, baselines, sweep_rows } => {
+        Command::Regress { bless, reason, sets, baselines, sweep_rows, known_stops } => {
             let path = baselines.unwrap_or_else(regress::default_path);
             if bless {
                 let Some(reason) = reason else {
@@ -387,6 +391,9 @@ fn main() -> ExitCode {
             let checks = regress::check(&b, &sets).and_then(|mut c| {
                 if sweep_rows > 0 {
                     c.extend(regress::check_sweeps(sweep_rows, &sets)?);
+                }
+                if known_stops {
+                    c.extend(regress::check_known_stops(&sets)?);
                 }
                 Ok(c)
             });

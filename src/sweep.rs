@@ -885,29 +885,13 @@ fn event_loop(
                     let (faces, key) = split_around(&sp);
                     around = Some(faces);
                     let back = trying.as_ref().filter(|t| t.key == key);
-                    if back.is_some_and(|t| !validity::check(&t.net).is_valid()) {
-                        // Split back, but the state before the merge is not valid (its
-                        // film's bubbles overlap past the film's ends, the film held short
-                        // on the branch where its borders' corners turn inside out): the
-                        // film is re-laid over the overlap and the solve goes on. If that
-                        // fails, the merge is undone and the film held, as below.
-                        if trace {
-                            eprintln!(
-                                "bubbles {key:?}: split back after their merge; the state before it is not valid: film re-laid"
-                            );
-                        }
-                        if holds_only {
-                            return due(rep, events);
-                        }
-                        let areas = &bubble_before;
-                        if let Err(e) =
-                            split_made(net, &mut events, &mut split_pairs, key, areas, trace)
-                        {
-                            return done(rep, events, Some(e));
-                        }
-                        continue;
-                    }
-                    if back.is_some() {
+                    // Split back, but the state before the merge is not valid (its film's
+                    // bubbles overlap past the film's ends, the film held short on the branch
+                    // where its borders' corners turn inside out): the film is re-laid over
+                    // the overlap and the solve goes on, as after any split. If that fails,
+                    // the merge is undone and the film held, as below.
+                    let relaid = back.is_some_and(|t| !validity::check(&t.net).is_valid());
+                    if back.is_some() && !relaid {
                         // Merged, then split back: the merged border has no valid
                         // equilibrium (its new sides cross) and the film had none either:
                         // two borders touching at a point. Undo the merge, hold the film.
@@ -915,6 +899,11 @@ fn event_loop(
                         let why = "split back";
                         resume = Some(undo_merge(net, &mut events, &mut candidates, t, trace, why));
                         continue;
+                    }
+                    if relaid && trace {
+                        eprintln!(
+                            "bubbles {key:?}: split back after their merge; the state before it is not valid: film re-laid"
+                        );
                     }
                     if holds_only {
                         return due(rep, events);

@@ -225,6 +225,82 @@ pub fn check_sweeps(steps: usize, extra: &[String]) -> Result<Vec<Check>, String
     Ok(out)
 }
 
+/// Where the states are kept from which a paper-size reference sweep once stopped
+/// (`<stem>/*.json`: a resume or state file at one of `<stem>.csv`'s rows, see
+/// [`check_known_stops`]).
+pub const KNOWN_STOPS_DIR: &str = "reference-data/sweeps-1500/known-stops";
+
+/// Rerun, from each state kept in [`KNOWN_STOPS_DIR`], the one step of its reference sweep
+/// that once stopped there, and compare the row with the reference's ([`row_difference`]):
+/// a solver change that brings such a stop back fails here, in minutes, not hours into a
+/// sweep. The state's liquid fraction names its row (to the CSV's six digits); the step is
+/// run as the reference ran it (`--start FILE --from phi --to phi + step`).
+pub fn check_known_stops(extra: &[String]) -> Result<Vec<Check>, String> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let six = |x: Real| (x * 1e6).round() / 1e6;
+    let mut out = Vec::new();
+    for r in super::sweeps_1500::references(root)? {
+        let dir = root.join(KNOWN_STOPS_DIR).join(&r.stem);
+        if !dir.is_dir() {
+            continue;
+        }
+        let reference = match r.rows {
+            Ok(Some(rows)) => rows,
+            Ok(None) => return Err(format!("{}: no reference CSV for its states", dir.display())),
+            Err(e) => return Err(e),
+        };
+        let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+            .map_err(|e| format!("{}: {e}", dir.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "json"))
+            .collect();
+        files.sort();
+        let sc = scene::load(&r.scene_path, extra).map_err(|e| e.to_string())?;
+        for file in files {
+            let (net, _) =
+                super::sweep_cmd::start_network(&file, &sc).map_err(|e| e.to_string())?;
+            let phi = six(crate::sweep::liquid_fraction(&net));
+            let k = reference.iter().position(|row| six(row.phi) == phi).ok_or_else(|| {
+                format!("{}: phi = {phi}: no row of {}.csv at it", file.display(), r.stem)
+            })?;
+            let Some(base) = reference.get(k + 1) else {
+                return Err(format!(
+                    "{}: phi = {phi} is {}.csv's last row",
+                    file.display(),
+                    r.stem
+                ));
+            };
+            let step = six(base.phi - reference[k].phi);
+            let params = super::sweep_cmd::sweep_params(&sc, phi, phi + step, step, true);
+            let tensions = crate::energy::Tensions::from_theta(sc.theta());
+            let mut rows = Vec::new();
+            let mut net = net;
+            let stop =
+                crate::sweep::sweep(&mut net, &tensions, &params, |row, _| rows.push(row.clone()));
+            let now = rows.get(1).map(|row| SweepRow { step: base.step, ..row.clone() });
+            let diff = match &now {
+                Some(row) => row_difference(base, row),
+                None => Some(format!("the rerun stopped: {stop:?}")),
+            };
+            let name = file.strip_prefix(root).unwrap_or(&file).display().to_string();
+            out.push(Check {
+                label: format!(
+                    "{name} -> row {} (phi {:.3}){}",
+                    base.step,
+                    base.phi,
+                    diff.as_ref().map_or(String::new(), |d| format!(": {d}"))
+                ),
+                baseline: serde_json::json!(base.energy_per_bubble),
+                now: now
+                    .map_or(serde_json::Value::Null, |r| serde_json::json!(r.energy_per_bubble)),
+                tolerance: Tolerance::Relative(SWEEP_ROW_RTOL),
+                ok: diff.is_none(),
+            });
+        }
+    }
+    Ok(out)
+}
+
 /// A printable table of checks.
 pub fn table(checks: &[Check]) -> String {
     let mut s = String::new();
