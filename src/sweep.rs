@@ -1556,10 +1556,9 @@ pub fn sweep(
         let before = params.round_off_retry.then(|| net.clone());
         let mut out = take(net, params);
         let mut tolerance = params.solver.tolerance;
-        if let Some(loose) =
+        if let Some((before, t)) =
             before.and_then(|b| round_off_retry(&out, net, tolerance).map(|t| (b, t)))
         {
-            let (before, t) = loose;
             if trace {
                 eprintln!(
                     "step {k}: the solve stopped at the round-off floor; taken again at tolerance {t:e}"

@@ -10,7 +10,8 @@ use super::run;
 use super::scene;
 use super::sweeps_1500::{over, AREA_RTOL};
 use crate::math::Real;
-use crate::sweep::SweepRow;
+use crate::network::Network;
+use crate::sweep::{SweepRow, SweepStop};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -188,41 +189,59 @@ pub fn check_sweeps(steps: usize, extra: &[String]) -> Result<Vec<Check>, String
     for r in super::sweeps_1500::references(root)? {
         let Ok(Some(reference)) = r.rows else { continue };
         let (Some(first), Some(second)) = (reference.first(), reference.get(1)) else { continue };
-        // The run's --from and --step, to the CSV's six digits (rows are at located phi).
-        let six = |x: Real| (x * 1e6).round() / 1e6;
         let (from, step) = (six(first.phi), six(second.phi - first.phi));
         let n = steps.min(reference.len());
         let to = from + (n.max(1) - 1) as Real * step;
         let mut sets = extra.to_vec();
         sets.push(format!("physics.phi={from}"));
         let sc = scene::load(&r.scene_path, &sets).map_err(|e| e.to_string())?;
-        let mut net = run::sweep_start(&sc).map_err(|e| format!("{}: {e}", r.stem))?;
-        let params = super::sweep_cmd::sweep_params(&sc, from, to, step, true);
-        let tensions = crate::energy::Tensions::from_theta(sc.theta());
-        let mut rows = Vec::new();
-        crate::sweep::sweep(&mut net, &tensions, &params, |row, _| rows.push(row.clone()));
+        let net = run::sweep_start(&sc).map_err(|e| format!("{}: {e}", r.stem))?;
+        let (_, rows) = rerun(&sc, net, from, to, step);
         for (k, base) in reference.iter().take(n).enumerate() {
-            let now = rows.get(k);
-            let diff = match now {
-                Some(row) => row_difference(base, row),
-                None => Some("the rerun stopped before this row".into()),
-            };
-            out.push(Check {
-                label: format!(
-                    "sweeps-1500/{}.csv row {k} (phi {:.3}){}",
-                    r.stem,
-                    base.phi,
-                    diff.as_ref().map_or(String::new(), |d| format!(": {d}"))
-                ),
-                baseline: serde_json::json!(base.energy_per_bubble),
-                now: now
-                    .map_or(serde_json::Value::Null, |r| serde_json::json!(r.energy_per_bubble)),
-                tolerance: Tolerance::Relative(SWEEP_ROW_RTOL),
-                ok: diff.is_none(),
-            });
+            let what = format!("sweeps-1500/{}.csv row {k}", r.stem);
+            out.push(row_check(what, base, rows.get(k), "the rerun stopped before this row"));
         }
     }
     Ok(out)
+}
+
+/// A liquid fraction to the CSV's six digits: the `--from` and `--step` of the run that
+/// wrote a row (rows are at the located phi, not the asked one).
+fn six(x: Real) -> Real {
+    (x * 1e6).round() / 1e6
+}
+
+/// Sweep `net` as `wetfoam sweep SCENE --from --to --step` does (events located, the scene's
+/// sweep solver): how it ended and its rows.
+fn rerun(
+    sc: &scene::Scene,
+    mut net: Network,
+    from: Real,
+    to: Real,
+    step: Real,
+) -> (SweepStop, Vec<SweepRow>) {
+    let params = super::sweep_cmd::sweep_params(sc, from, to, step, true);
+    let tensions = crate::energy::Tensions::from_theta(sc.theta());
+    let mut rows = Vec::new();
+    let stop = crate::sweep::sweep(&mut net, &tensions, &params, |row, _| rows.push(row.clone()));
+    (stop, rows)
+}
+
+/// The check of the rerun row `now` (`None`: the rerun ended before it, saying `missing`)
+/// against the reference row `base` ([`row_difference`]), labelled `what`, E/N shown.
+fn row_check(what: String, base: &SweepRow, now: Option<&SweepRow>, missing: &str) -> Check {
+    let diff = match now {
+        Some(row) => row_difference(base, row),
+        None => Some(missing.to_string()),
+    };
+    let why = diff.as_ref().map_or(String::new(), |d| format!(": {d}"));
+    Check {
+        label: format!("{what} (phi {:.3}){why}", base.phi),
+        baseline: serde_json::json!(base.energy_per_bubble),
+        now: now.map_or(serde_json::Value::Null, |r| serde_json::json!(r.energy_per_bubble)),
+        tolerance: Tolerance::Relative(SWEEP_ROW_RTOL),
+        ok: diff.is_none(),
+    }
 }
 
 /// Where the states are kept from which a paper-size reference sweep once stopped
@@ -237,7 +256,6 @@ pub const KNOWN_STOPS_DIR: &str = "reference-data/sweeps-1500/known-stops";
 /// run as the reference ran it (`--start FILE --from phi --to phi + step`).
 pub fn check_known_stops(extra: &[String]) -> Result<Vec<Check>, String> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let six = |x: Real| (x * 1e6).round() / 1e6;
     let mut out = Vec::new();
     for r in super::sweeps_1500::references(root)? {
         let dir = root.join(KNOWN_STOPS_DIR).join(&r.stem);
@@ -271,31 +289,12 @@ pub fn check_known_stops(extra: &[String]) -> Result<Vec<Check>, String> {
                 ));
             };
             let step = six(base.phi - reference[k].phi);
-            let params = super::sweep_cmd::sweep_params(&sc, phi, phi + step, step, true);
-            let tensions = crate::energy::Tensions::from_theta(sc.theta());
-            let mut rows = Vec::new();
-            let mut net = net;
-            let stop =
-                crate::sweep::sweep(&mut net, &tensions, &params, |row, _| rows.push(row.clone()));
+            let (stop, rows) = rerun(&sc, net, phi, phi + step, step);
+            // The rerun's step 1 is the reference's step k + 1.
             let now = rows.get(1).map(|row| SweepRow { step: base.step, ..row.clone() });
-            let diff = match &now {
-                Some(row) => row_difference(base, row),
-                None => Some(format!("the rerun stopped: {stop:?}")),
-            };
             let name = file.strip_prefix(root).unwrap_or(&file).display().to_string();
-            out.push(Check {
-                label: format!(
-                    "{name} -> row {} (phi {:.3}){}",
-                    base.step,
-                    base.phi,
-                    diff.as_ref().map_or(String::new(), |d| format!(": {d}"))
-                ),
-                baseline: serde_json::json!(base.energy_per_bubble),
-                now: now
-                    .map_or(serde_json::Value::Null, |r| serde_json::json!(r.energy_per_bubble)),
-                tolerance: Tolerance::Relative(SWEEP_ROW_RTOL),
-                ok: diff.is_none(),
-            });
+            let what = format!("{name} -> row {}", base.step);
+            out.push(row_check(what, base, now.as_ref(), &format!("the rerun stopped: {stop:?}")));
         }
     }
     Ok(out)

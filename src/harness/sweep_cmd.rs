@@ -581,9 +581,8 @@ impl CsvText {
             Some(h) if header.trim_end().starts_with(&format!("{},", h.trim_end())) => {
                 // A CSV from before this wetfoam's last columns were added (they are added at
                 // the end): its rows get them as NaN, "not recorded", as the report reads them.
-                let added = header.trim_end().len() - h.trim_end().len();
-                let missing = header.trim_end()[header.trim_end().len() - added..].matches(',');
-                let nan: String = missing.map(|_| ",NaN").collect();
+                let added = &header.trim_end()[h.trim_end().len()..];
+                let nan: String = added.matches(',').map(|_| ",NaN").collect();
                 for r in &mut self.rows {
                     let body = r.trim_end_matches(['\r', '\n']).len();
                     r.insert_str(body, &nan);
