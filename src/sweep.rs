@@ -57,6 +57,13 @@
 //! held at 2e-4 with hold force 2.0005 and the sweep stopped on that state as invalid; with
 //! the film re-laid the step converges to a valid state.
 //!
+//! **A split back seen early.** A merge whose local solve converges to a state that the
+//! split check would split back across the merge's own pair is undone there, without the
+//! whole-foam solve ([`SweepParams::trust_local_split_back`]): the undo restores the state
+//! before the merge, so the outcome is the one that solve would have reached wherever it
+//! split back too. Measured on 1500 bubbles at theta = 0, phi 0.010 -> 0.011: the same row
+//! bit for bit, 90 whole-foam solves against 250, the step 340 s against 453 s.
+//!
 //! **Merges one at a time.** A film that falls below `L_c` during a solve is held at its
 //! floor and the solve goes on ([`SolverParams::hold_new_films`]); from the converged state
 //! the films pressing on their floors are merged one by one, each followed by a converged
@@ -287,6 +294,14 @@ pub struct SweepParams {
     /// 122 local solves of one step failed their line search (step 1e-12), the whole-foam
     /// solve after each then turned a border inside out (71 times), and the step took 57 s.
     pub trust_local_failure: bool,
+    /// A merge whose local solve converges to a state that the whole-foam solve's split check
+    /// would split back across the merge's own pair is undone at once (default true; false:
+    /// the whole foam is solved first, and the same check made there). Undoing restores the
+    /// state before the merge, so where the whole-foam solve would also have ended in an undo
+    /// the sweep is the same bit for bit, without that solve. Measured on 1500 bubbles at
+    /// theta = 0 (phi 0.010 -> 0.011, 14 merges and 14 splits standing): 160 merges split
+    /// back, and the whole-foam solves before them took 198 s of the step's 536 s.
+    pub trust_local_split_back: bool,
     /// A held film's merge is tried again once the film presses on its floor this many
     /// times as hard as at its last trial (default [`RETRY_FORCE_FACTOR`]; infinite: never).
     /// Measured on the report's 100-bubble foam (seed 1) to 0.25: without retries theta = 0
@@ -348,6 +363,7 @@ impl Default for SweepParams {
             split_gap_factor: 0.0,
             local_rings: 2,
             trust_local_failure: true,
+            trust_local_split_back: true,
             retry_force_factor: RETRY_FORCE_FACTOR,
             holds_at_step_end: true,
             locate_events: true,
@@ -513,6 +529,8 @@ pub struct EventParams {
     pub local_rings: usize,
     /// A merge whose local solve fails has no valid outcome (no whole-foam solve is tried).
     pub trust_local_failure: bool,
+    /// See [`SweepParams::trust_local_split_back`].
+    pub trust_local_split_back: bool,
     /// See [`SweepParams::retry_force_factor`].
     pub retry_force_factor: Real,
     /// Bubble pairs whose merge had no valid outcome at the end of the step being located
@@ -538,6 +556,7 @@ impl EventParams {
             max_events: MAX_EVENTS_PER_SOLVE,
             local_rings: p.local_rings,
             trust_local_failure: p.trust_local_failure,
+            trust_local_split_back: p.trust_local_split_back,
             retry_force_factor: p.retry_force_factor,
             known_holds: Vec::new(),
         }
@@ -776,6 +795,16 @@ fn event_loop(
                     resume = Some(set_aside(net, &mut events, &mut candidates, &mut stood, t));
                     continue;
                 } else if local.converged() {
+                    if ev.trust_local_split_back
+                        && trying.as_ref().is_some_and(|t| splits_back(net, ev, t))
+                    {
+                        // What the whole-foam solve's split check would find below (see
+                        // `SweepParams::trust_local_split_back`).
+                        let t = trying.take().expect("checked");
+                        let why = "split back (local solve)";
+                        resume = Some(undo_merge(net, &mut events, &mut candidates, t, trace, why));
+                        continue;
+                    }
                     add_candidates(net, &local.new_holds, &stood, &mut candidates);
                 } else if ev.trust_local_failure
                     && trying.is_some()
@@ -1018,6 +1047,20 @@ fn event_loop(
             return done(rep, events, Some(e));
         }
     }
+}
+
+/// Whether the merge `tried` would be undone as split back if `net` were the converged
+/// state of its whole-foam solve: the first of its side contacts (the one the split check
+/// splits first) is split across the merge's own pair, and the state before the merge is
+/// valid (else the film would be re-laid, not undone).
+fn splits_back(net: &Network, ev: &EventParams, tried: &Tried) -> bool {
+    let lc = ev.critical_length;
+    let contacts = split::side_contacts(net, ev.split_gap_factor * lc + Real::MIN_POSITIVE);
+    let Some(c) = contacts.first() else { return false };
+    let mut t = net.clone();
+    let back = split::wet_split(&mut t, c, ev.split_film_factor * lc)
+        .is_ok_and(|sp| split_around(&sp).1 == tried.key);
+    back && validity::check(&tried.net).is_valid()
 }
 
 /// Add the bubble pairs of the films `held` (a solve's new holds) to `candidates`, except

@@ -1045,3 +1045,46 @@ fn a_round_off_stop_is_taken_again_at_a_looser_tolerance() {
     assert!(with.iter().filter(|r| r.step != k).all(|r| r.tolerance == tol));
     assert_eq!(with.last().expect("rows").step, 6);
 }
+
+/// A merge whose local solve converges already split back across its own pair is undone
+/// there, without the whole-foam solve (`SweepParams::trust_local_split_back`): undoing
+/// restores the state before the merge, so where that solve would also have split back the
+/// sweep is unchanged. Measured on 1500 bubbles at theta = 0 (phi 0.010 -> 0.011): the same
+/// row bit for bit, 90 whole-foam solves against 250 (145 s against 339 s of them), the step
+/// 340 s against 453 s. Here the 100-bubble theta = 0 foam of [`theta_0_merges_stand`] is
+/// swept 0.001 -> 0.01 with and without it (in parallel). Asserted: every row equal but its
+/// wall time, and fewer whole-foam solves with it.
+#[test]
+fn a_merge_split_back_at_its_local_solve_is_undone_there() {
+    let base = SweepParams { phi_start: 0.001, phi_end: 0.01, ..SweepParams::default() };
+    assert!(base.trust_local_split_back, "on by default");
+    let without = SweepParams { trust_local_split_back: false, ..base.clone() };
+    let [(rows_w, costs_w), (rows_n, costs_n)] = std::thread::scope(|s| {
+        [&base, &without]
+            .map(|p| {
+                s.spawn(move || {
+                    faer::set_global_parallelism(faer::Par::Seq);
+                    let ((rows, _), costs) =
+                        sweep::measure_solves(|| checked_sweep_with(100, 1, 0.0, p));
+                    (rows, costs)
+                })
+            })
+            .map(|h| h.join().expect("sweep thread"))
+    });
+    eprintln!("whole-foam solves: {:?} with, {:?} without", costs_w.whole, costs_n.whole);
+    let key = |r: &sweep::SweepRow| {
+        let mut v = serde_json::to_value(r).expect("row");
+        v.as_object_mut().expect("object").remove("wall_time_s");
+        v
+    };
+    assert_eq!(rows_w.len(), rows_n.len());
+    for (a, b) in rows_w.iter().zip(&rows_n) {
+        assert_eq!(key(a), key(b), "step {}", a.step);
+    }
+    assert!(
+        costs_w.whole.solves < costs_n.whole.solves,
+        "whole-foam solves {} with, {} without",
+        costs_w.whole.solves,
+        costs_n.whole.solves
+    );
+}
