@@ -434,6 +434,14 @@ fn add_chord_hessian(
 }
 
 impl Contact {
+    /// The half-edge pair of a tangency (`None` for a film floor).
+    fn tangency(&self) -> Option<(HalfEdgeId, HalfEdgeId)> {
+        match *self {
+            Contact::Tangency { a, b } => Some((a, b)),
+            Contact::FilmFloor { .. } => None,
+        }
+    }
+
     /// Tangency: `t_a - t_b - gap`, wrapped to `(-pi, pi]`; film floor: `|chord| - length`.
     fn value(&self, net: &Network) -> Real {
         match *self {
@@ -755,7 +763,11 @@ pub fn minimise_with(
     let mut asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
     loop {
         // Hold arcs that are about to touch at a vertex (a border corner closing into a cusp
-        // at theta = 0): their opening mode is degenerate there.
+        // at theta = 0): their opening mode is degenerate there. (`tangencies`: those in
+        // `contacts`, for the test of membership; searching `contacts` itself for each
+        // closing corner took 16 % of a 1500-bubble sweep at theta = 0, 8863 contacts held.)
+        let mut tangencies: std::collections::HashSet<(HalfEdgeId, HalfEdgeId)> =
+            contacts.iter().filter_map(Contact::tangency).collect();
         for rot in &rotations {
             if dofs.vertex[net.origin(rot[0]).idx()].is_none() && local.is_some() {
                 // A held vertex of a local solve: its arcs' tangents barely move (only
@@ -765,7 +777,9 @@ pub fn minimise_with(
                 continue;
             }
             if let Some(c) = closing_pair(net, rot) {
-                if !contacts.contains(&c) && c.moves(net, &dofs) {
+                let new = c.tangency().is_some_and(|k| !tangencies.contains(&k));
+                if new && c.moves(net, &dofs) {
+                    tangencies.extend(c.tangency());
                     contacts.push(c);
                     p.push(0.0);
                     last_change = report.iterations;
