@@ -434,14 +434,6 @@ fn add_chord_hessian(
 }
 
 impl Contact {
-    /// The half-edge pair of a tangency (`None` for a film floor).
-    fn tangency(&self) -> Option<(HalfEdgeId, HalfEdgeId)> {
-        match *self {
-            Contact::Tangency { a, b } => Some((a, b)),
-            Contact::FilmFloor { .. } => None,
-        }
-    }
-
     /// Tangency: `t_a - t_b - gap`, wrapped to `(-pi, pi]`; film floor: `|chord| - length`.
     fn value(&self, net: &Network) -> Real {
         match *self {
@@ -763,11 +755,11 @@ pub fn minimise_with(
     let mut asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
     loop {
         // Hold arcs that are about to touch at a vertex (a border corner closing into a cusp
-        // at theta = 0): their opening mode is degenerate there. (`tangencies`: those in
+        // at theta = 0): their opening mode is degenerate there. (`keys`: those of
         // `contacts`, for the test of membership; searching `contacts` itself for each
         // closing corner took 16 % of a 1500-bubble sweep at theta = 0, 8863 contacts held.)
-        let mut tangencies: std::collections::HashSet<(HalfEdgeId, HalfEdgeId)> =
-            contacts.iter().filter_map(Contact::tangency).collect();
+        let mut keys: std::collections::HashSet<(u32, u32)> =
+            contacts.iter().map(contact_key).collect();
         for rot in &rotations {
             if dofs.vertex[net.origin(rot[0]).idx()].is_none() && local.is_some() {
                 // A held vertex of a local solve: its arcs' tangents barely move (only
@@ -777,9 +769,9 @@ pub fn minimise_with(
                 continue;
             }
             if let Some(c) = closing_pair(net, rot) {
-                let new = c.tangency().is_some_and(|k| !tangencies.contains(&k));
-                if new && c.moves(net, &dofs) {
-                    tangencies.extend(c.tangency());
+                // (`c` is a tangency, and no film floor's key is a tangency's.)
+                if !keys.contains(&contact_key(&c)) && c.moves(net, &dofs) {
+                    keys.insert(contact_key(&c));
                     contacts.push(c);
                     p.push(0.0);
                     last_change = report.iterations;
