@@ -57,12 +57,13 @@
 //! held at 2e-4 with hold force 2.0005 and the sweep stopped on that state as invalid; with
 //! the film re-laid the step converges to a valid state.
 //!
-//! **A split back seen early.** A merge whose local solve converges to a state that the
-//! split check would split back across the merge's own pair is undone there, without the
-//! whole-foam solve ([`SweepParams::trust_local_split_back`]): the undo restores the state
-//! before the merge, so the outcome is the one that solve would have reached wherever it
-//! split back too. Measured on 1500 bubbles at theta = 0, phi 0.010 -> 0.011: the same row
-//! bit for bit, 90 whole-foam solves against 250, the step 340 s against 453 s.
+//! **A split back seen early** (off by default, [`SweepParams::trust_local_split_back`]): a
+//! merge whose local solve converges to a state that the split check would split back across
+//! the merge's own pair can be undone there, without the whole-foam solve. Where that solve
+//! would have split back too the outcome is the same (the undo restores the state before the
+//! merge), and the step is faster (1500 bubbles at theta = 0: 340 s against 453 s, the same
+//! row). But relaxing the rest of the foam can uncross the merged border's sides, and the
+//! merge then stands: on 100 bubbles at theta = 0 the sweeps part at phi = 0.026.
 //!
 //! **Merges one at a time.** A film that falls below `L_c` during a solve is held at its
 //! floor and the solve goes on ([`SolverParams::hold_new_films`]); from the converged state
@@ -295,12 +296,17 @@ pub struct SweepParams {
     /// solve after each then turned a border inside out (71 times), and the step took 57 s.
     pub trust_local_failure: bool,
     /// A merge whose local solve converges to a state that the whole-foam solve's split check
-    /// would split back across the merge's own pair is undone at once (default true; false:
-    /// the whole foam is solved first, and the same check made there). Undoing restores the
-    /// state before the merge, so where the whole-foam solve would also have ended in an undo
-    /// the sweep is the same bit for bit, without that solve. Measured on 1500 bubbles at
-    /// theta = 0 (phi 0.010 -> 0.011, 14 merges and 14 splits standing): 160 merges split
-    /// back, and the whole-foam solves before them took 198 s of the step's 536 s.
+    /// would split back across the merge's own pair is undone at once, without that solve
+    /// (default false: the whole foam is solved first and the check made there). Undoing
+    /// restores the state before the merge, so where the whole-foam solve would have split
+    /// back too the sweep is the same bit for bit. But it does not always: relaxing the rest
+    /// of the foam can uncross the merged border's sides, and the merge then stands (a T1).
+    /// Measured on 1500 bubbles at theta = 0 (phi 0.010 -> 0.011, 14 merges and 14 splits
+    /// standing): the same row bit for bit, 90 whole-foam solves against 250, the step 340 s
+    /// against 453 s. On 100 bubbles at theta = 0 (seed 1, 0.001 -> 0.06) the rows part at
+    /// 0.026, where without it a merge stands and a split follows, and with it the film is
+    /// held (82 merges against 111 at 0.06, E/N 1.760205 against 1.757718, 91 s against
+    /// 137 s). So it is off: the whole-foam equilibrium decides whether a merge stands.
     pub trust_local_split_back: bool,
     /// A held film's merge is tried again once the film presses on its floor this many
     /// times as hard as at its last trial (default [`RETRY_FORCE_FACTOR`]; infinite: never).
@@ -363,7 +369,7 @@ impl Default for SweepParams {
             split_gap_factor: 0.0,
             local_rings: 2,
             trust_local_failure: true,
-            trust_local_split_back: true,
+            trust_local_split_back: false,
             retry_force_factor: RETRY_FORCE_FACTOR,
             holds_at_step_end: true,
             locate_events: true,

@@ -1046,19 +1046,21 @@ fn a_round_off_stop_is_taken_again_at_a_looser_tolerance() {
     assert_eq!(with.last().expect("rows").step, 6);
 }
 
-/// A merge whose local solve converges already split back across its own pair is undone
-/// there, without the whole-foam solve (`SweepParams::trust_local_split_back`): undoing
-/// restores the state before the merge, so where that solve would also have split back the
-/// sweep is unchanged. Measured on 1500 bubbles at theta = 0 (phi 0.010 -> 0.011): the same
-/// row bit for bit, 90 whole-foam solves against 250 (145 s against 339 s of them), the step
-/// 340 s against 453 s. Here the 100-bubble theta = 0 foam of [`theta_0_merges_stand`] is
-/// swept 0.001 -> 0.01 with and without it (in parallel). Asserted: every row equal but its
-/// wall time, and fewer whole-foam solves with it.
+/// A merge whose local solve converges already split back across its own pair can be undone
+/// there, without the whole-foam solve (`SweepParams::trust_local_split_back`, off by
+/// default): undoing restores the state before the merge, so where that solve would have
+/// split back too the sweep is unchanged. Measured on 1500 bubbles at theta = 0 (phi 0.010
+/// -> 0.011): the same row bit for bit, 90 whole-foam solves against 250, the step 340 s
+/// against 453 s. (Not always the same: on this foam swept on to 0.06 the rows part at
+/// 0.026, so it is off by default.) Here the 100-bubble theta = 0 foam of
+/// [`theta_0_merges_stand`] is swept 0.001 -> 0.01 with and without it (in parallel); measured
+/// 68 whole-foam solves against 103. Asserted: every row equal but its wall time, and fewer
+/// whole-foam solves with it.
 #[test]
-fn a_merge_split_back_at_its_local_solve_is_undone_there() {
-    let base = SweepParams { phi_start: 0.001, phi_end: 0.01, ..SweepParams::default() };
-    assert!(base.trust_local_split_back, "on by default");
-    let without = SweepParams { trust_local_split_back: false, ..base.clone() };
+fn a_merge_split_back_at_its_local_solve_can_be_undone_there() {
+    let without = SweepParams { phi_start: 0.001, phi_end: 0.01, ..SweepParams::default() };
+    assert!(!without.trust_local_split_back, "off by default");
+    let base = SweepParams { trust_local_split_back: true, ..without.clone() };
     let [(rows_w, costs_w), (rows_n, costs_n)] = std::thread::scope(|s| {
         [&base, &without]
             .map(|p| {
