@@ -804,8 +804,8 @@ fn event_loop(
                     if ev.trust_local_split_back
                         && trying.as_ref().is_some_and(|t| splits_back(net, ev, t))
                     {
-                        // What the whole-foam solve's split check would find below (see
-                        // `SweepParams::trust_local_split_back`).
+                        // What the whole-foam solve's split check would most often find
+                        // below, not always (see `SweepParams::trust_local_split_back`).
                         let t = trying.take().expect("checked");
                         let why = "split back (local solve)";
                         resume = Some(undo_merge(net, &mut events, &mut candidates, t, trace, why));
