@@ -900,7 +900,7 @@ fn event_loop(
             return done(rep, events, None);
         }
         // Converged. Crossing sides first: split them.
-        let contacts = split::side_contacts(net, ev.split_gap_factor * lc + Real::MIN_POSITIVE);
+        let contacts = contacts_to_split(net, ev);
         if holds_only && trying.is_none() && !contacts.is_empty() {
             return due(rep, events);
         }
@@ -919,14 +919,7 @@ fn event_loop(
                 Ok(sp) => {
                     let (faces, key) = split_around(&sp);
                     around = Some(faces);
-                    let back = trying.as_ref().filter(|t| t.key == key);
-                    // Split back, but the state before the merge is not valid (its film's
-                    // bubbles overlap past the film's ends, the film held short on the branch
-                    // where its borders' corners turn inside out): the film is re-laid over
-                    // the overlap and the solve goes on, as after any split. If that fails,
-                    // the merge is undone and the film held, as below.
-                    let relaid = back.is_some_and(|t| !validity::check(&t.net).is_valid());
-                    if back.is_some() && !relaid {
+                    if trying.as_ref().is_some_and(|t| undoes(t, key)) {
                         // Merged, then split back: the merged border has no valid
                         // equilibrium (its new sides cross) and the film had none either:
                         // two borders touching at a point. Undo the merge, hold the film.
@@ -935,7 +928,11 @@ fn event_loop(
                         resume = Some(undo_merge(net, &mut events, &mut candidates, t, trace, why));
                         continue;
                     }
-                    if relaid && trace {
+                    // Split back, but the state before the merge is not valid (see
+                    // `undoes`): the film is re-laid over the overlap and the solve goes on,
+                    // as after any split. If that solve fails, the merge is undone and the
+                    // film held.
+                    if trace && trying.as_ref().is_some_and(|t| t.key == key) {
                         eprintln!(
                             "bubbles {key:?}: split back after their merge; the state before it is not valid: film re-laid"
                         );
@@ -1055,18 +1052,27 @@ fn event_loop(
     }
 }
 
+/// The side contacts that the split check of a converged state splits, nearest first.
+fn contacts_to_split(net: &Network, ev: &EventParams) -> Vec<split::SideContact> {
+    split::side_contacts(net, ev.split_gap_factor * ev.critical_length + Real::MIN_POSITIVE)
+}
+
+/// Whether a split that lays a film between the bubble pair `key` undoes the merge `tried`
+/// (split back): it is the merge's own pair, and the state before the merge is valid. If
+/// that state is not valid (its film's bubbles overlap past the film's ends, the film held
+/// short on the branch where its borders' corners turn inside out), going back to it is no
+/// outcome: the film the split laid over the overlap is kept instead.
+fn undoes(tried: &Tried, key: [u32; 2]) -> bool {
+    tried.key == key && validity::check(&tried.net).is_valid()
+}
+
 /// Whether the merge `tried` would be undone as split back if `net` were the converged
-/// state of its whole-foam solve: the first of its side contacts (the one the split check
-/// splits first) is split across the merge's own pair, and the state before the merge is
-/// valid (else the film would be re-laid, not undone).
+/// state of its whole-foam solve: the first contact the split check splits ([`undoes`]).
 fn splits_back(net: &Network, ev: &EventParams, tried: &Tried) -> bool {
-    let lc = ev.critical_length;
-    let contacts = split::side_contacts(net, ev.split_gap_factor * lc + Real::MIN_POSITIVE);
-    let Some(c) = contacts.first() else { return false };
+    let Some(c) = contacts_to_split(net, ev).into_iter().next() else { return false };
     let mut t = net.clone();
-    let back = split::wet_split(&mut t, c, ev.split_film_factor * lc)
-        .is_ok_and(|sp| split_around(&sp).1 == tried.key);
-    back && validity::check(&tried.net).is_valid()
+    split::wet_split(&mut t, &c, ev.split_film_factor * ev.critical_length)
+        .is_ok_and(|sp| undoes(tried, split_around(&sp).1))
 }
 
 /// Add the bubble pairs of the films `held` (a solve's new holds) to `candidates`, except

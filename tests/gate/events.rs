@@ -554,6 +554,13 @@ fn event_totals(rows: &[sweep::SweepRow]) -> [usize; 4] {
     })
 }
 
+/// A row as JSON without its wall time: what two runs of one sweep must give alike.
+fn without_time(r: &sweep::SweepRow) -> serde_json::Value {
+    let mut v = serde_json::to_value(r).expect("row");
+    v.as_object_mut().expect("object").remove("wall_time_s");
+    v
+}
+
 /// Sweep a decorated foam from 0.001 with the sweep defaults, checking every row and state
 /// (converged, valid, areas on target, exact through events, invariants, targets, liquid).
 fn checked_sweep(n: usize, seed: u64, theta: f64, to: f64, step: f64) -> Vec<sweep::SweepRow> {
@@ -865,14 +872,9 @@ fn resumed_sweep_with_events_matches_the_uninterrupted_one() {
     let p = SweepParams { start_index: k + 1, ..params.clone() };
     let stop = sweep::sweep(&mut resumed, &t, &p, |r, _| again.push(r.clone()));
     assert_eq!(stop, SweepStop::Completed);
-    let key = |r: &sweep::SweepRow| {
-        let mut v = serde_json::to_value(r).expect("row");
-        v.as_object_mut().expect("object").remove("wall_time_s");
-        v
-    };
     assert_eq!(again.len(), rows.len() - k - 1);
     for (a, b) in rows[k + 1..].iter().zip(&again) {
-        assert_eq!(key(a), key(b), "step {}", a.step);
+        assert_eq!(without_time(a), without_time(b), "step {}", a.step);
     }
     assert!(again[0].merges > 0, "the first resumed step has merges");
 }
@@ -1029,13 +1031,8 @@ fn a_round_off_stop_is_taken_again_at_a_looser_tolerance() {
     let (stop, with) = run(true);
     assert_eq!(stop, SweepStop::Completed);
     let k = last.step;
-    let key = |r: &sweep::SweepRow| {
-        let mut v = serde_json::to_value(r).expect("row");
-        v.as_object_mut().expect("object").remove("wall_time_s");
-        v
-    };
     for (a, b) in without[..k].iter().zip(&with[..k]) {
-        assert_eq!(key(a), key(b), "the rows before the retry are the same");
+        assert_eq!(without_time(a), without_time(b), "the rows before the retry are the same");
     }
     let retried = &with[k];
     assert_eq!(retried.tolerance, sweep::round_off_tolerance(relative));
@@ -1074,14 +1071,9 @@ fn a_merge_split_back_at_its_local_solve_can_be_undone_there() {
             .map(|h| h.join().expect("sweep thread"))
     });
     eprintln!("whole-foam solves: {:?} with, {:?} without", costs_w.whole, costs_n.whole);
-    let key = |r: &sweep::SweepRow| {
-        let mut v = serde_json::to_value(r).expect("row");
-        v.as_object_mut().expect("object").remove("wall_time_s");
-        v
-    };
     assert_eq!(rows_w.len(), rows_n.len());
     for (a, b) in rows_w.iter().zip(&rows_n) {
-        assert_eq!(key(a), key(b), "step {}", a.step);
+        assert_eq!(without_time(a), without_time(b), "step {}", a.step);
     }
     assert!(
         costs_w.whole.solves < costs_n.whole.solves,
