@@ -261,14 +261,30 @@ impl Assembly {
 /// Assemble energy, areas and (by `level`) derivatives at the network's current state.
 /// `p` (pressures per constraint row) is needed only for [`Level::Hessian`].
 pub fn assemble(net: &Network, dofs: &Dofs, level: Level, p: Option<&[Real]>) -> Assembly {
-    let mut out = Assembly {
-        areas: dofs.bubbles.iter().map(|&f| net.face_area(f)).collect(),
-        ..Default::default()
-    };
+    assemble_into(Assembly::default(), net, dofs, level, p)
+}
+
+/// [`assemble`] into the storage of `old` (an earlier assembly, whose contents are dropped):
+/// the same result, bit for bit, without a fresh allocation of the Jacobian and Hessian
+/// triplets (tens of MB at 1500 wet bubbles, page-faulted in anew each time they are fresh).
+pub fn assemble_into(
+    old: Assembly,
+    net: &Network,
+    dofs: &Dofs,
+    level: Level,
+    p: Option<&[Real]>,
+) -> Assembly {
+    let Assembly { mut areas, mut grad, mut jac, mut hess, .. } = old;
+    areas.clear();
+    areas.extend(dofs.bubbles.iter().map(|&f| net.face_area(f)));
+    grad.clear();
+    jac.clear();
+    hess.clear();
+    let mut out = Assembly { energy: 0.0, areas, grad, jac, hess };
     // (Sized by the moving edges: a local solve's region is a few % of the foam.)
     let moving = dofs.moving.as_ref().map_or(net.n_edges(), |m| m.len());
     if level >= Level::Gradient {
-        out.grad = vec![0.0; dofs.n];
+        out.grad.resize(dofs.n, 0.0);
         out.jac.reserve(20 * moving);
     }
     if level == Level::Hessian {

@@ -391,6 +391,30 @@ impl Pattern {
         SparseColMat::new_from_argsort(self.matrix.clone(), &self.order, &vals)
             .map_err(|e| LinalgError::Assembly(format!("{e:?}")))
     }
+
+    /// [`Self::numeric`] without copying the pattern's structure: it is moved into the matrix
+    /// (the pattern holds an empty one meanwhile) and [`Self::give_back`] returns it; `vals`
+    /// is scratch for the values. The same matrix, bit for bit (the same structure, values
+    /// and sums of duplicates); at 1500 wet bubbles the structure and the values are each
+    /// several MB, faulted in anew at every Newton iteration when fresh. On an error the
+    /// structure is lost and the pattern must be dropped.
+    fn take_numeric(
+        &mut self,
+        lower: &[(usize, usize, Real)],
+        vals: &mut Vec<Real>,
+    ) -> Result<SparseColMat<usize, Real>, LinalgError> {
+        vals.clear();
+        vals.extend(lower.iter().map(|t| t.2));
+        let empty = SymbolicSparseColMat::new_checked(0, 0, vec![0], None, Vec::new());
+        let matrix = std::mem::replace(&mut self.matrix, empty);
+        SparseColMat::new_from_argsort(matrix, &self.order, vals)
+            .map_err(|e| LinalgError::Assembly(format!("{e:?}")))
+    }
+
+    /// Puts back the structure that [`Self::take_numeric`] moved into `a`.
+    fn give_back(&mut self, a: SparseColMat<usize, Real>) {
+        self.matrix = a.into_parts().0;
+    }
 }
 
 /// A symmetric indefinite solver with a cached symbolic analysis and the storage of the
@@ -410,6 +434,8 @@ pub struct SymmetricSolver {
     /// `cache_triplets` triplets), the one in use first.
     cached: Vec<Pattern>,
     l_vals: Vec<Real>,
+    /// Scratch for the matrix's values ([`Pattern::take_numeric`]).
+    vals: Vec<Real>,
     /// The scratch memory and the requirement it was made for.
     mem: Option<(StackReq, MemBuffer)>,
     /// `Some` when the ordering is reused (`None` inside until the first AMD analysis).
@@ -426,6 +452,7 @@ impl Default for SymmetricSolver {
         SymmetricSolver {
             cached: Vec::new(),
             l_vals: Vec::new(),
+            vals: Vec::new(),
             mem: None,
             kept: None,
             refine_rtol: REFINE_RTOL,
@@ -556,6 +583,7 @@ impl SymmetricSolver {
         if self.kept.is_none() {
             self.cached = Vec::new();
             self.l_vals = Vec::new();
+            self.vals = Vec::new();
             self.mem = None;
         }
     }
@@ -588,6 +616,13 @@ impl SymmetricSolver {
             Some(0) => {}
             Some(i) => self.cached[..=i].rotate_right(1),
             None => {
+                if std::env::var_os("WETFOAM_TRACE").is_some() {
+                    eprintln!(
+                        "  KKT analysis: pattern {:016x}, {n} unknowns, {} triplets",
+                        key.0,
+                        lower.len()
+                    );
+                }
                 let pattern = self.analyse(n, lower)?;
                 self.cached.insert(0, pattern);
                 // (A solver that keeps orderings analyses a pattern anew each time it comes
@@ -622,13 +657,19 @@ impl SymmetricSolver {
                 self.mem = Some((req, MemBuffer::new(req)));
             }
         }
-        let a = pattern.numeric(lower)?;
+        let a = match self.cached[0].take_numeric(lower, &mut self.vals) {
+            Ok(a) => a,
+            Err(e) => {
+                // (Its structure went with the failed matrix.)
+                self.cached.remove(0);
+                return Err(e);
+            }
+        };
 
-        let sym = &pattern.cholesky;
         let par = faer::get_global_parallelism();
         let l_vals = &mut self.l_vals;
         let mem = &mut self.mem.as_mut().expect("allocated with the pattern").1;
-        if !matches!(sym.raw(), SymbolicCholeskyRaw::Supernodal(_)) {
+        if !matches!(self.cached[0].cholesky.raw(), SymbolicCholeskyRaw::Supernodal(_)) {
             // The supernodal factorisation clears its storage itself.
             l_vals.fill(0.0);
         }
@@ -642,7 +683,7 @@ impl SymmetricSolver {
             dynamic_regularization_delta: 1e-10,
             dynamic_regularization_epsilon: 1e-13,
         };
-        let factored = sym.factorize_numeric_ldlt(
+        let factored = self.cached[0].cholesky.factorize_numeric_ldlt(
             l_vals,
             a.as_ref(),
             Side::Lower,
@@ -651,13 +692,22 @@ impl SymmetricSolver {
             MemStack::new(mem),
             Default::default(),
         );
-        if let Err(faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index }) = factored
-        {
+        let zero_pivot = match factored {
+            Err(faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index }) => {
+                Some(index)
+            }
+            _ => None,
+        };
+        self.cached[0].give_back(a);
+        if let Some(index) = zero_pivot {
             // A pivot vanished in AMD order: LU with partial pivoting instead.
             return self
                 .lu_fallback(n, lower, b)
                 .map_err(|_| LinalgError::ZeroPivot { pivot: index });
         }
+        let sym = &self.cached[0].cholesky;
+        let l_vals = &self.l_vals;
+        let mem = &mut self.mem.as_mut().expect("allocated with the pattern").1;
         let ldlt = LdltRef::new(sym, l_vals);
         let (x, info) = refine(n, lower, b, self.refine_rtol, |dx| {
             ldlt.solve_in_place_with_conj(Conj::No, dx.as_mut(), par, MemStack::new(mem))

@@ -41,6 +41,8 @@ pub struct Workspace {
     local_kkt: linalg::SymmetricSolver,
     /// The start pressures' normal equations (of the whole foam).
     normal: linalg::NormalSolver,
+    /// The Newton iterations' storage ([`newton::Scratch`]).
+    scratch: newton::Scratch,
 }
 
 impl Workspace {
@@ -58,6 +60,7 @@ impl Workspace {
             kkt: linalg::SymmetricSolver::relaxation(),
             local_kkt: Default::default(),
             normal: linalg::NormalSolver::relaxation(),
+            scratch: Default::default(),
         }
     }
 }

@@ -2,7 +2,7 @@
 
 use super::linalg::sym_matvec;
 use super::{certify, SolveReport, SolverParams, Termination, Workspace};
-use crate::energy::{assemble, Assembly, Dofs, Level, Tensions};
+use crate::energy::{assemble, assemble_into, Assembly, Dofs, Level, Tensions};
 use crate::math::Real;
 use crate::network::order::{repair_rotations, swapped_in};
 use crate::network::{tangents_in_order, HalfEdgeId, Network, VertexId};
@@ -136,7 +136,24 @@ pub fn kkt_triplets(
     nc: usize,
     delta: Real,
 ) -> Vec<(usize, usize, Real)> {
-    let mut t = Vec::with_capacity(hess.len() + jac.len() + n + nc);
+    let mut t = Vec::new();
+    kkt_triplets_into(&mut t, hess, jac, n, nc, delta);
+    t
+}
+
+/// [`kkt_triplets`] written into `t` (cleared first), whose storage is reused: the Newton
+/// loop's KKT triplets are tens of MB at 1500 wet bubbles, and a fresh allocation of that
+/// size is mapped anew and page-faulted in at every iteration (see [`minimise_with`]).
+pub fn kkt_triplets_into(
+    t: &mut Vec<(usize, usize, Real)>,
+    hess: &[(usize, usize, Real)],
+    jac: &[(usize, usize, Real)],
+    n: usize,
+    nc: usize,
+    delta: Real,
+) {
+    t.clear();
+    t.reserve(hess.len() + jac.len() + n + nc);
     t.extend_from_slice(hess);
     for i in 0..n {
         t.push((i, i, delta));
@@ -147,7 +164,6 @@ pub fn kkt_triplets(
     for r in 0..nc {
         t.push((n + r, n + r, 0.0));
     }
-    t
 }
 
 /// Least-squares multipliers `p = argmin |grad E - J^T p|` of the `rows` constraint rows
@@ -564,11 +580,35 @@ fn closing_pair(net: &Network, rot: &[HalfEdgeId]) -> Option<Contact> {
 }
 
 /// Constraint values and Jacobian of areas and active contacts.
+#[derive(Default)]
 struct Constraints {
     /// `A_i - A_i^0` then contact values.
     viol: Vec<Real>,
     /// Triplets `(row, col, value)`: the area rows then the contact rows.
     jac: Vec<(usize, usize, Real)>,
+}
+
+/// Storage that [`minimise_with`] reuses from one Newton iteration and one solve to the next
+/// (in [`Workspace`]): the assembly, the constraints, `W` with the contacts' terms and the
+/// KKT triplets. Each is cleared before it is filled, so it holds no numbers of a solution,
+/// and a solve gives the same result bit for bit with a used workspace as with a fresh one.
+/// At 1500 wet bubbles each is several MB (up to about 20 MB at theta = 0, with its 9000
+/// held corners); freshly allocated above glibc's mmap threshold (4 MB, set at `wetfoam`'s
+/// start-up) each was mapped anew and faulted in page by page at every iteration. Measured
+/// on the 1500-bubble theta = 0 foam (its state at 0.010 solved at 0.0102 with its events:
+/// 115 whole-foam and 203 local Newton iterations, the same row bit for bit): 1.71 million
+/// page faults and 27.0-27.4 s of CPU (4.5-5.4 s of it system time) before, 0.64 million and
+/// 22.9-23.4 s (2.0 s) with this storage, peak memory 152 MB against 161 MB. Most of the
+/// faults left are the AMD analyses' own (a new contact set is a new KKT pattern: 177
+/// analyses in that solve). At a finite angle (3.62 deg, 1500 bubbles, the step 0.213 ->
+/// 0.214) the faults went from 169 000 to 67 000 and the peak from 121 to 109 MB, the time
+/// the same within the noise (10.4-10.6 s against 10.1-11.2 s).
+#[derive(Default)]
+pub struct Scratch {
+    assembly: Assembly,
+    cons: Constraints,
+    with_contacts: Vec<(usize, usize, Real)>,
+    kkt: Vec<(usize, usize, Real)>,
 }
 
 fn constraints(
@@ -578,9 +618,24 @@ fn constraints(
     targets: &[Real],
     contacts: &[Contact],
 ) -> Constraints {
+    constraints_into(Constraints::default(), net, dofs, asm, targets, contacts)
+}
+
+/// [`constraints`] into the storage of `old` (whose contents are dropped; see [`Scratch`]).
+fn constraints_into(
+    old: Constraints,
+    net: &Network,
+    dofs: &Dofs,
+    asm: &Assembly,
+    targets: &[Real],
+    contacts: &[Contact],
+) -> Constraints {
     let m = dofs.m();
-    let mut viol: Vec<Real> = asm.areas.iter().zip(targets).map(|(a, t)| a - t).collect();
-    let mut jac = asm.jac.clone();
+    let Constraints { mut viol, mut jac } = old;
+    viol.clear();
+    viol.extend(asm.areas.iter().zip(targets).map(|(a, t)| a - t));
+    jac.clear();
+    jac.extend_from_slice(&asm.jac);
     for (k, c) in contacts.iter().enumerate() {
         viol.push(c.value(net));
         for (i, v) in c.gradient(net, dofs) {
@@ -752,7 +807,11 @@ pub fn minimise_with(
             *h = true;
         }
     }
-    let mut asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
+    // The iterations' large arrays keep their storage from one iteration and one solve to the
+    // next (`workspace.scratch`, see [`Scratch`]).
+    let Scratch { assembly, mut cons, mut with_contacts, mut kkt } =
+        std::mem::take(&mut workspace.scratch);
+    let mut asm = assemble_into(assembly, net, &dofs, Level::Hessian, Some(&p[..m]));
     loop {
         // Hold arcs that are about to touch at a vertex (a border corner closing into a cusp
         // at theta = 0): their opening mode is degenerate there. (`keys`: those of
@@ -779,7 +838,7 @@ pub fn minimise_with(
             }
         }
         // A changed set of contacts changes the KKT pattern: the solver redoes its analysis.
-        let cons = constraints(net, &dofs, &asm, &targets, &contacts);
+        cons = constraints_into(std::mem::take(&mut cons), net, &dofs, &asm, &targets, &contacts);
         let nc = cons.viol.len();
         let r = residual(&asm.grad, &cons.jac, &p);
         report.energy = asm.energy;
@@ -835,7 +894,13 @@ pub fn minimise_with(
                 let open: Vec<bool> = keep.iter().map(|k| !k).collect();
                 release_contacts(net, &mut contacts, &mut p, m, &open, &mut released);
                 z = dofs.gather(net);
-                asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
+                asm = assemble_into(
+                    std::mem::take(&mut asm),
+                    net,
+                    &dofs,
+                    Level::Hessian,
+                    Some(&p[..m]),
+                );
                 continue;
             }
         }
@@ -866,15 +931,14 @@ pub fn minimise_with(
         let mut rhs: Vec<Real> = r.iter().map(|v| -v).collect();
         rhs.extend(cons.viol.iter().map(|v| -v));
         // W with the contacts' curvature terms (a copy only when there are contacts).
-        let with_contacts: Vec<(usize, usize, Real)>;
         let hess: &[(usize, usize, Real)] = if contacts.is_empty() {
             &asm.hess
         } else {
-            let mut h = asm.hess.clone();
+            with_contacts.clear();
+            with_contacts.extend_from_slice(&asm.hess);
             for (k, c) in contacts.iter().enumerate() {
-                c.add_hessian(net, &dofs, -p[m + k], &mut h);
+                c.add_hessian(net, &dofs, -p[m + k], &mut with_contacts);
             }
-            with_contacts = h;
             &with_contacts
         };
         // First try: no regularisation unless a poor step asked for a floor (which decays).
@@ -884,10 +948,10 @@ pub fn minimise_with(
         }
         let mut delta = delta_floor;
         let (dz, p_new, refinements) = loop {
-            let t = kkt_triplets(hess, &cons.jac, n, nc, delta);
+            kkt_triplets_into(&mut kkt, hess, &cons.jac, n, nc, delta);
             // LU with pivoting only once a regularised LDL^T has failed too: near convergence
             // an unpivoted LDL^T can lose accuracy, and a small `delta` (cheaper) restores it.
-            match solver.solve_kkt(n + nc, n, &t, &rhs, delta >= LU_DELTA) {
+            match solver.solve_kkt(n + nc, n, &kkt, &rhs, delta >= LU_DELTA) {
                 Ok((x, info)) => {
                     let dz = x[..n].to_vec();
                     let wdz = sym_matvec(n, hess, &dz);
@@ -1043,8 +1107,8 @@ pub fn minimise_with(
                 // point, so `z` is `z0 + t dz` to go back to.)
                 let mut rhs_soc = vec![0.0; n];
                 rhs_soc.extend(viol.iter().map(|v| -v));
-                let tri = kkt_triplets(hess, &cons.jac, n, nc, delta);
-                if let Ok((x, _)) = solver.solve_kkt(n + nc, n, &tri, &rhs_soc, delta >= LU_DELTA) {
+                kkt_triplets_into(&mut kkt, hess, &cons.jac, n, nc, delta);
+                if let Ok((x, _)) = solver.solve_kkt(n + nc, n, &kkt, &rhs_soc, delta >= LU_DELTA) {
                     if max_abs(&x[..n]) <= t * max_abs(&dz) {
                         for (zi, xi) in z.iter_mut().zip(&x[..n]) {
                             *zi += xi;
@@ -1110,7 +1174,13 @@ pub fn minimise_with(
                 last_change = report.iterations;
                 release_contacts(net, &mut contacts, &mut p, m, &open, &mut released);
                 z = dofs.gather(net);
-                asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
+                asm = assemble_into(
+                    std::mem::take(&mut asm),
+                    net,
+                    &dofs,
+                    Level::Hessian,
+                    Some(&p[..m]),
+                );
                 continue;
             }
             report.termination = Termination::LineSearchFailed { step: t };
@@ -1198,8 +1268,11 @@ pub fn minimise_with(
             contacts.push(c);
             p.push(0.0);
         }
-        asm = assemble(net, &dofs, Level::Hessian, Some(&p[..m]));
+        asm = assemble_into(std::mem::take(&mut asm), net, &dofs, Level::Hessian, Some(&p[..m]));
     }
+    workspace.scratch.cons = cons;
+    workspace.scratch.with_contacts = with_contacts;
+    workspace.scratch.kkt = kkt;
     // The floors' multipliers where the solve ended (of a converged solve: how hard each
     // held film presses on its floor).
     report.floor_forces = contacts
@@ -1214,6 +1287,7 @@ pub fn minimise_with(
         let cons = constraints(net, &dofs, &asm, &targets, &contacts);
         report.certification = Some(certify::certify(&dofs, &asm.hess, &cons.jac, cons.viol.len()));
     }
+    workspace.scratch.assembly = asm;
     report.wall_time_s = start.elapsed().as_secs_f64();
     report
 }
