@@ -812,6 +812,10 @@ pub fn minimise_with(
     let Scratch { assembly, mut cons, mut with_contacts, mut kkt } =
         std::mem::take(&mut workspace.scratch);
     let mut asm = assemble_into(assembly, net, &dofs, Level::Hessian, Some(&p[..m]));
+    // The Hessian-level assembly again, after the state or the pressures changed.
+    let reassemble = |asm: &mut Assembly, net: &Network, p: &[Real]| {
+        *asm = assemble_into(std::mem::take(asm), net, &dofs, Level::Hessian, Some(&p[..m]));
+    };
     loop {
         // Hold arcs that are about to touch at a vertex (a border corner closing into a cusp
         // at theta = 0): their opening mode is degenerate there. (`keys`: those of
@@ -894,13 +898,7 @@ pub fn minimise_with(
                 let open: Vec<bool> = keep.iter().map(|k| !k).collect();
                 release_contacts(net, &mut contacts, &mut p, m, &open, &mut released);
                 z = dofs.gather(net);
-                asm = assemble_into(
-                    std::mem::take(&mut asm),
-                    net,
-                    &dofs,
-                    Level::Hessian,
-                    Some(&p[..m]),
-                );
+                reassemble(&mut asm, net, &p);
                 continue;
             }
         }
@@ -1174,13 +1172,7 @@ pub fn minimise_with(
                 last_change = report.iterations;
                 release_contacts(net, &mut contacts, &mut p, m, &open, &mut released);
                 z = dofs.gather(net);
-                asm = assemble_into(
-                    std::mem::take(&mut asm),
-                    net,
-                    &dofs,
-                    Level::Hessian,
-                    Some(&p[..m]),
-                );
+                reassemble(&mut asm, net, &p);
                 continue;
             }
             report.termination = Termination::LineSearchFailed { step: t };
@@ -1268,7 +1260,7 @@ pub fn minimise_with(
             contacts.push(c);
             p.push(0.0);
         }
-        asm = assemble_into(std::mem::take(&mut asm), net, &dofs, Level::Hessian, Some(&p[..m]));
+        reassemble(&mut asm, net, &p);
     }
     workspace.scratch.cons = cons;
     workspace.scratch.with_contacts = with_contacts;
