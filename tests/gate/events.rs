@@ -1001,6 +1001,58 @@ fn second_order_corrections_find_the_theta_0_state_past_a_fold() {
     }
 }
 
+/// A solve with a used workspace gives the result of one with a fresh workspace
+/// (`solver::Workspace` keeps the KKT analyses and the Newton iterations' storage, never a
+/// number of a solution; `solver::newton::Scratch`). Checked on the theta = 0 fixture above,
+/// whose solve holds hundreds of corner tangencies (so `W` with the contacts' terms is built
+/// every step): first with a fresh workspace; then with one that has solved a foam of
+/// another size (a perturbed 3 x 3 wet hexagonal lattice at 2.6 deg) and the fixture itself
+/// once. Each solve stops after 40 Newton steps (the fixture needs about 500): the report
+/// (but its wall time) and the state must be equal.
+#[test]
+fn a_used_workspace_solves_as_a_fresh_one() {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let path =
+        concat!(env!("CARGO_MANIFEST_DIR"), "/reference-data/states/theta0-fold-phi0.040008.json");
+    let state = wetfoam::io::state::load(std::path::Path::new(path)).expect("fixture loads");
+    let t = state.physics.tensions();
+    let params = SolverParams {
+        film_stop: LC,
+        hold_new_films: sweep::HOLD_FACTOR * LC,
+        side_collapse_stop: LC,
+        max_iterations: 40,
+        ..SweepParams::default().solver
+    };
+    let solve = |ws: &mut solver::Workspace| {
+        let mut net = state.network.clone();
+        net.bubbles_first();
+        let mut rep = solver::minimise_with(&mut net, &t, &params, ws);
+        rep.wall_time_s = 0.0;
+        (rep, net)
+    };
+    let (fresh, fresh_net) = solve(&mut solver::Workspace::default());
+    assert!(fresh.iterations > 0, "the fixture's solve made no step");
+
+    let mut used = solver::Workspace::default();
+    let th = 2.6_f64.to_radians();
+    let mut other =
+        wetfoam::network::hex::wet_network(1.0, 3, 3, 0.05, std::f64::consts::PI / 6.0 - th)
+            .expect("the lattice decorates");
+    let d = 0.1 * other.mean_film_length();
+    wetfoam::network::perturb::perturb(&mut other, d, 0.2, 7);
+    let o = solver::minimise_with(
+        &mut other,
+        &Tensions::from_theta(th),
+        &SolverParams::default(),
+        &mut used,
+    );
+    assert!(o.converged(), "the lattice: {:?}", o.termination);
+    let _ = solve(&mut used);
+    let (again, again_net) = solve(&mut used);
+    assert_eq!(fresh, again, "the report with a used workspace");
+    assert!(fresh_net == again_net, "the state with a used workspace differs");
+}
+
 /// A step that stops at the round-off floor within `ROUND_OFF_RETRY_MAX` times the tolerance
 /// is taken again from the state before it at `round_off_tolerance` of its residual, its row
 /// saying so, and the sweep goes on at the scene's tolerance; without the retry it stops
