@@ -935,6 +935,21 @@ fn paper_sweep_scenes_have_their_contact_angles() {
     }
 }
 
+/// The theta = 0 fold fixture (`reference-data/states/theta0-fold-phi0.040008.json`, below)
+/// and the event loop's solver settings for it.
+fn fold_fixture() -> (wetfoam::io::state::State, SolverParams) {
+    let path =
+        concat!(env!("CARGO_MANIFEST_DIR"), "/reference-data/states/theta0-fold-phi0.040008.json");
+    let state = wetfoam::io::state::load(std::path::Path::new(path)).expect("fixture loads");
+    let params = SolverParams {
+        film_stop: LC,
+        hold_new_films: sweep::HOLD_FACTOR * LC,
+        side_collapse_stop: LC,
+        ..SweepParams::default().solver
+    };
+    (state, params)
+}
+
 /// The last try of a sweep's located event (`SweepParams`, in `advance`): second-order
 /// corrections in the line search. `reference-data/states/theta0-fold-phi0.040008.json` is
 /// the start at which the report's theta = 0 foam (voronoi-wet, 100 bubbles, seed 1) used
@@ -948,17 +963,9 @@ fn paper_sweep_scenes_have_their_contact_angles() {
 /// target, in fewer steps than without (where it does not converge within the cap at all).
 #[test]
 fn second_order_corrections_find_the_theta_0_state_past_a_fold() {
-    let path =
-        concat!(env!("CARGO_MANIFEST_DIR"), "/reference-data/states/theta0-fold-phi0.040008.json");
-    let state = wetfoam::io::state::load(std::path::Path::new(path)).expect("fixture loads");
+    let (state, event_loop) = fold_fixture();
     let t = state.physics.tensions();
-    let base = SolverParams {
-        film_stop: LC,
-        hold_new_films: sweep::HOLD_FACTOR * LC,
-        side_collapse_stop: LC,
-        corrections_after_poor_steps: usize::MAX,
-        ..SweepParams::default().solver
-    };
+    let base = SolverParams { corrections_after_poor_steps: usize::MAX, ..event_loop };
     let soc = SolverParams { second_order_correction: true, ..base.clone() };
     // The default: corrections after a few poor steps.
     let after = SolverParams {
@@ -1012,17 +1019,9 @@ fn second_order_corrections_find_the_theta_0_state_past_a_fold() {
 #[test]
 fn a_used_workspace_solves_as_a_fresh_one() {
     faer::set_global_parallelism(faer::Par::Seq);
-    let path =
-        concat!(env!("CARGO_MANIFEST_DIR"), "/reference-data/states/theta0-fold-phi0.040008.json");
-    let state = wetfoam::io::state::load(std::path::Path::new(path)).expect("fixture loads");
+    let (state, event_loop) = fold_fixture();
     let t = state.physics.tensions();
-    let params = SolverParams {
-        film_stop: LC,
-        hold_new_films: sweep::HOLD_FACTOR * LC,
-        side_collapse_stop: LC,
-        max_iterations: 40,
-        ..SweepParams::default().solver
-    };
+    let params = SolverParams { max_iterations: 40, ..event_loop };
     let solve = |ws: &mut solver::Workspace| {
         let mut net = state.network.clone();
         net.bubbles_first();
