@@ -597,10 +597,12 @@ struct Constraints {
 /// start-up) each was mapped anew and faulted in page by page at every iteration. Measured
 /// on the 1500-bubble theta = 0 foam (its state at 0.010 solved at 0.0102 with its events:
 /// 115 whole-foam and 203 local Newton iterations, the same row bit for bit): 1.71 million
-/// page faults and 27.0-27.4 s of CPU (4.5-5.4 s of it system time) before, 0.64 million and
-/// 22.9-23.4 s (2.0 s) with this storage, peak memory 152 MB against 161 MB; the whole step
-/// 0.010 -> 0.011 of that sweep (side by side, sharing the machine with a third run): 348 s
-/// of CPU (20 s system) against 411 s (74 s), the same row. Most of the
+/// page faults and 4.5-5.4 s of system time before, 0.64 million and 2.0 s with this
+/// storage (the CPU time in all, 22.4-27.4 s before and 22.9-23.4 s after, one run after
+/// another beside other runs, is too noisy to tell more), peak memory 152 MB against
+/// 161 MB; the whole step 0.010 -> 0.011 of that sweep, the two run side by side (sharing
+/// the machine with a third run): 348 s of CPU (20 s system) against 411 s (74 s), the same
+/// row. Most of the
 /// faults left are the AMD analyses' own (a new contact set is a new KKT pattern: 177
 /// analyses in that solve). At a finite angle (3.62 deg, 1500 bubbles, the step 0.213 ->
 /// 0.214) the faults went from 169 000 to 67 000 and the peak from 121 to 109 MB, the time
