@@ -602,9 +602,8 @@ struct Constraints {
 /// another beside other runs, is too noisy to tell more), peak memory 152 MB against
 /// 161 MB; the whole step 0.010 -> 0.011 of that sweep, the two run side by side (sharing
 /// the machine with a third run): 348 s of CPU (20 s system) against 411 s (74 s), the same
-/// row. Most of the
-/// faults left are the AMD analyses' own (a new contact set is a new KKT pattern: 177
-/// analyses in that solve). At a finite angle (3.62 deg, 1500 bubbles, the step 0.213 ->
+/// row. Most of the faults left are the AMD analyses' own (a new contact set is a new KKT
+/// pattern: 177 analyses in that solve). At a finite angle (3.62 deg, 1500 bubbles, the step 0.213 ->
 /// 0.214) the faults went from 169 000 to 67 000 and the peak from 121 to 109 MB, the time
 /// the same within the noise (10.4-10.6 s against 10.1-11.2 s).
 #[derive(Default)]
@@ -1109,7 +1108,7 @@ pub fn minimise_with(
                 // point, so `z` is `z0 + t dz` to go back to.)
                 let mut rhs_soc = vec![0.0; n];
                 rhs_soc.extend(viol.iter().map(|v| -v));
-                kkt_triplets_into(&mut kkt, hess, &cons.jac, n, nc, delta);
+                // (`kkt` still holds the step's matrix, of this `delta`.)
                 if let Ok((x, _)) = solver.solve_kkt(n + nc, n, &kkt, &rhs_soc, delta >= LU_DELTA) {
                     if max_abs(&x[..n]) <= t * max_abs(&dz) {
                         for (zi, xi) in z.iter_mut().zip(&x[..n]) {
