@@ -382,6 +382,10 @@ impl Default for SweepParams {
                 certify: false,
                 tolerance: SWEEP_TOLERANCE,
                 max_iterations: SWEEP_MAX_ITERATIONS,
+                // Whole-foam solves after an event crawl on the Maratos effect at 1500
+                // bubbles without them (see there: 10 times slower on a 3.62 deg step). The
+                // local and bisection solves, whose iterates locate events, make none.
+                corrections_after_poor_steps: solver::CORRECTIONS_AFTER_POOR_STEPS,
                 ..SolverParams::default()
             },
             start_index: 0,
@@ -783,6 +787,9 @@ fn event_loop(
                     free_vertices: Some(local_region(net, &seeds, ev.local_rings)),
                     certify: false,
                     max_iterations: p.max_iterations.min(LOCAL_MAX_ITERATIONS),
+                    // Its iterates decide a merge (the first that turns the border inside
+                    // out starts the wet T1): as they were (`CORRECTIONS_AFTER_POOR_STEPS`).
+                    corrections_after_poor_steps: usize::MAX,
                     ..with_holds(net, &p, lc, &[&candidates[..], &stood].concat())
                 };
                 let before = net.clone();
@@ -1440,6 +1447,8 @@ fn advance(
     }
     let bisect = SolverParams {
         max_iterations: params.solver.max_iterations.min(BISECTION_MAX_ITERATIONS),
+        // Its iterates locate the event: as they were (`CORRECTIONS_AFTER_POOR_STEPS`).
+        corrections_after_poor_steps: usize::MAX,
         ..params.solver.clone()
     };
     for _ in 0..ev.max_events {

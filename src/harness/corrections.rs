@@ -103,8 +103,9 @@ fn section_at(opts: &ReportOptions, root: &Path) -> Section {
     let mut body = format!(
         "One slow step of the paper-size sweep, run twice from the same state (`{STATE}`, the \
 1500-bubble sweep at theta = 3.62 deg at phi = {FROM}) to {TO}, one after the other on one core: \
-without second-order corrections (the default) and with them after \
-{k} poor Newton steps (`--set sweep.corrections_after_poor_steps={k}`). Without them three \
+without second-order corrections (`--set 'sweep.corrections_after_poor_steps=\"never\"'`, \
+the sweeps' default until December 23, 2026) and with them after {k} poor Newton steps (the \
+default since). Without them three \
 whole-foam solves after a merge crawl (the Maratos effect; README, speed). Judged: the same \
 rows (events and counts equal, E/N within {}), both converged and valid with every area \
 within {}. The times are one run each, measured, not judged.\n\n",

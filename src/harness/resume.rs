@@ -179,7 +179,7 @@ impl SweepIdentity {
             (Ok(saved), Ok(now_keys)) => {
                 let keys: std::collections::BTreeSet<&String> =
                     saved.keys().chain(now_keys.keys()).collect();
-                for k in keys {
+                for k in keys.into_iter().filter(|k| !IN_SOLVER.contains(&k.as_str())) {
                     let (a, b) = (saved.get(k), now_keys.get(k));
                     if a != b {
                         let show = |v: Option<&String>| v.map_or("not set".into(), |v| v.clone());
@@ -232,14 +232,31 @@ impl SweepIdentity {
             ("wetfoam_version", &self.wetfoam_version, &now.wetfoam_version),
         ] {
             if a != b {
+                let hint = if key == "solver"
+                    && !a.contains("corrections_after_poor_steps")
+                    && b.contains("corrections_after_poor_steps")
+                {
+                    // Sweeps made no second-order corrections by default before.
+                    " (a sweep started without second-order corrections goes on with --set 'sweep.corrections_after_poor_steps=\"never\"')"
+                } else {
+                    ""
+                };
                 return Some(format!(
-                    "sweep setting `{key}` of this wetfoam is {b}, {a} in the one that started the sweep"
+                    "sweep setting `{key}` of this wetfoam is {b}, {a} in the one that started the sweep{hint}"
                 ));
             }
         }
         None
     }
 }
+
+/// Scene keys that a resume compares through their effect, the sweep's `solver` settings
+/// ([`solver_identity`]), and not as written: the same solves are the same sweep whether a
+/// value is the default or set (a file that set `corrections_after_poor_steps = 2` before
+/// that was the default resumes without it, and one from before the setting existed resumes
+/// with `"never"`).
+const IN_SOLVER: [&str; 3] =
+    ["sweep.tolerance", "sweep.max_iterations", "sweep.corrections_after_poor_steps"];
 
 /// The sweep's solver settings as a resume compares them: their `Debug` form, without the
 /// settings added since resume files were first written while they are at the value that
@@ -434,12 +451,16 @@ mod tests {
     }
 
     /// A resume file written before `corrections_after_poor_steps` existed (its `solver` as
-    /// the 1500-bubble sweeps' files of December 2026 have it) resumes with the default, and
-    /// not with the corrections on.
+    /// the 1500-bubble sweeps' files of December 2026 have it) resumes with `"never"`, and
+    /// not with the default (the corrections after 2 poor steps): that message says how.
     #[test]
     fn a_file_from_before_the_corrections_setting_resumes() {
-        let sweep = SweepParams::default().solver;
-        let now = SweepIdentity { solver: solver_identity(&sweep), ..identity(&[], 0.001) };
+        let sweep = SolverParams {
+            corrections_after_poor_steps: usize::MAX,
+            ..SweepParams::default().solver
+        };
+        let set = ["sweep.corrections_after_poor_steps=\"never\""];
+        let now = SweepIdentity { solver: solver_identity(&sweep), ..identity(&set, 0.001) };
         let before =
             "SolverParams { tolerance: 1e-10, area_tolerance: 1e-13, max_iterations: 1000, \
 max_alpha_step: 0.5, max_chord_change: 0.5, certify: false, film_stop: 0.0, hold_films: [], \
@@ -447,10 +468,16 @@ hold_new_films: 0.0, hold_new_only: None, collapse_stop: 0.0, side_collapse_stop
 free_vertices: None, border_inversion_stop: false, second_order_correction: false }";
         let old = SweepIdentity { solver: before.into(), ..now.clone() };
         assert_eq!(old.mismatch(&now), None);
-        let on = SolverParams { corrections_after_poor_steps: 2, ..sweep };
-        let with = SweepIdentity { solver: solver_identity(&on), ..now };
+        let on = SweepParams::default().solver;
+        assert_eq!(on.corrections_after_poor_steps, 2);
+        let with = SweepIdentity { solver: solver_identity(&on), ..identity(&[], 0.001) };
         let m = old.mismatch(&with).unwrap_or_default();
         assert!(m.contains("`solver`") && m.contains("corrections_after_poor_steps: 2"), "{m}");
+        assert!(m.contains("--set 'sweep.corrections_after_poor_steps=\"never\"'"), "{m}");
+        // A file that set the value that is now the default resumes without setting it.
+        let set2 = identity(&["sweep.corrections_after_poor_steps=2"], 0.001);
+        let set2 = SweepIdentity { solver: solver_identity(&on), ..set2 };
+        assert_eq!(set2.mismatch(&with), None);
     }
 
     #[test]

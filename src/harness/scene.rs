@@ -25,8 +25,8 @@
 //! tolerance = 1e-10         # force residual relative to E / N (default 1e-10)
 //! max_iterations = 1000     # Newton steps of a solve (default 1000)
 //! corrections_after_poor_steps = 2   # second-order corrections in a solve after this many
-//!                           # poor steps (default: never; 8x faster on crawling solves at
-//!                           # 1500 bubbles, but other event paths: SolverParams)
+//!                           # poor steps (default 2; "never": the sweeps of before, whose
+//!                           # solves crawl after events at 1500 bubbles: SolverParams)
 //! [topology]
 //! enabled = false           # hexagonal Princen scenes: a topological change is a failure
 //! ```
@@ -249,6 +249,19 @@ impl<'a> Reader<'a> {
         Ok(self
             .int(key, "an integer 1..=100000", |k| (1..=100_000).contains(&k))?
             .map(|k| k as usize))
+    }
+
+    /// Poor Newton steps before second-order corrections: an integer `1..=100000`, or
+    /// `"never"` (`usize::MAX`, the solves of before the corrections were a default).
+    fn corrections_after(&mut self, key: &str) -> Result<Option<usize>, SceneError> {
+        const EXPECTED: &str =
+            "an integer 1..=100000 (poor Newton steps before second-order corrections) or \"never\"";
+        match self.get(key) {
+            None => Ok(None),
+            Some(toml::Value::Integer(k)) if (1..=100_000).contains(k) => Ok(Some(*k as usize)),
+            Some(toml::Value::String(s)) if s == "never" => Ok(Some(usize::MAX)),
+            Some(v) => Err(self.invalid(key, v, EXPECTED)),
+        }
     }
 
     fn boolean(&mut self, key: &str) -> Result<Option<bool>, SceneError> {
@@ -568,12 +581,8 @@ pub fn parse(file: &str, text: &str, sets: &[String]) -> Result<Scene, SceneErro
     if let Some(k) = r.max_iterations("sweep.max_iterations")? {
         sweep_solver.max_iterations = k;
     }
-    if let Some(k) = r.int(
-        "sweep.corrections_after_poor_steps",
-        "an integer 1..=100000 (poor Newton steps before second-order corrections)",
-        |k| (1..=100_000).contains(&k),
-    )? {
-        sweep_solver.corrections_after_poor_steps = k as usize;
+    if let Some(k) = r.corrections_after("sweep.corrections_after_poor_steps")? {
+        sweep_solver.corrections_after_poor_steps = k;
     }
     // A Voronoi foam relaxes with T1s unless told not to; a hexagonal one has none.
     let topology_default = matches!(foam, FoamSpec::Voronoi { .. });

@@ -45,31 +45,51 @@ pub(super) struct Reference {
     pub(super) rows: Result<Option<Vec<SweepRow>>, String>,
     /// The rows of an unfinished run kept in [`IN_PROGRESS_DIR`], if any.
     in_progress: Option<Result<Vec<SweepRow>, String>>,
-    /// Why this program could not go on with that run (`--resume`), if it could not.
-    not_resumable: Option<String>,
+    /// The `--set` options with which this program goes on with that run (`--resume`), or
+    /// why it could not.
+    resume: Result<Vec<String>, String>,
     /// Why that run stopped, if its resume file says it stopped (a solve that failed, an
     /// invalid state): it is shown as stopped, not as in progress, and not judged.
     stopped: Option<String>,
 }
 
-/// Why `wetfoam sweep SCENE --from 0.001 --to 0.25 --resume` (the command of the in-progress
-/// README) would refuse the resume file `path` (`saved`, as read), if it would.
-fn resume_refusal(
+/// The `--set` that a sweep started before second-order corrections were the sweeps'
+/// default needs to go on (its resume file has no `corrections_after_poor_steps`).
+pub const BEFORE_CORRECTIONS: &str = "sweep.corrections_after_poor_steps=\"never\"";
+
+/// The `--set` options with which `wetfoam sweep SCENE --from 0.001 --to 0.25 --resume` (the
+/// command of the in-progress README) goes on from the resume file `path` (`saved`, as read):
+/// none, or [`BEFORE_CORRECTIONS`] for a run started before the corrections' default; else
+/// why it would refuse the file.
+fn resume_sets(
     scene_path: &Path,
     sc: &scene::Scene,
     path: &Path,
     saved: &Result<super::resume::Resume, String>,
-) -> Option<String> {
-    let saved = match saved {
-        Ok(r) => r,
-        Err(e) => return Some(e.clone()),
+) -> Result<Vec<String>, String> {
+    let saved = saved.as_ref().map_err(Clone::clone)?;
+    let refusal = |sets: &[String]| -> Option<String> {
+        let sc = match sets {
+            [] => sc.clone(),
+            _ => match scene::load(scene_path, sets) {
+                Ok(sc) => sc,
+                Err(e) => return Some(e.to_string()),
+            },
+        };
+        let params = super::sweep_cmd::sweep_params(&sc, 0.001, 0.25, 0.001, true);
+        match super::resume::SweepIdentity::new(scene_path, sets, &params, None) {
+            Ok(now) => saved.sweep.mismatch(&now),
+            Err(e) => Some(e),
+        }
     };
-    let params = super::sweep_cmd::sweep_params(sc, 0.001, 0.25, 0.001, true);
-    let now = match super::resume::SweepIdentity::new(scene_path, &[], &params, None) {
-        Ok(id) => id,
-        Err(e) => return Some(e),
+    let Some(why) = refusal(&[]) else {
+        return Ok(Vec::new());
     };
-    saved.sweep.mismatch(&now).map(|why| format!("{}: {why}", path.display()))
+    let before = vec![BEFORE_CORRECTIONS.to_string()];
+    match refusal(&before) {
+        None => Ok(before),
+        Some(_) => Err(format!("{}: {why}", path.display())),
+    }
 }
 
 /// Read a sweep CSV (`wetfoam sweep`'s `sweep.csv`).
@@ -105,8 +125,8 @@ pub(super) fn references(root: &Path) -> Result<Vec<Reference>, String> {
         let in_progress = partial.exists().then(|| read_rows(&partial));
         let resume_file = partial.with_file_name(super::resume::FILE_NAME);
         let saved = in_progress.as_ref().map(|_| super::resume::Resume::load(&resume_file));
-        let not_resumable =
-            saved.as_ref().and_then(|r| resume_refusal(&path, &sc, &resume_file, r));
+        let resume =
+            saved.as_ref().map_or(Ok(Vec::new()), |r| resume_sets(&path, &sc, &resume_file, r));
         let stopped = saved
             .and_then(Result::ok)
             .filter(|r| r.status == super::resume::Status::Stopped)
@@ -122,7 +142,7 @@ pub(super) fn references(root: &Path) -> Result<Vec<Reference>, String> {
             mean_area,
             rows,
             in_progress,
-            not_resumable,
+            resume,
             stopped,
         });
     }
@@ -263,7 +283,7 @@ the end | dE/dphi over 0.03-0.08 | dE/dphi at the end | checks |\n|---|---|---|-
                 }
                 // An unfinished run is shown, not judged; but one this program cannot go
                 // on with fails the section.
-                if let Some(why) = &r.not_resumable {
+                if let Err(why) = &r.resume {
                     ok = false;
                     let _ = writeln!(
                         body,
@@ -282,9 +302,15 @@ the end | dE/dphi over 0.03-0.08 | dE/dphi at the end | checks |\n|---|---|---|-
                         r.stem
                     ),
                     Some(Ok(p)) => p.last().map_or("not run".into(), |l| {
+                        let sets: String = r
+                            .resume
+                            .iter()
+                            .flatten()
+                            .map(|s| format!(" --set '{s}'"))
+                            .collect();
                         format!(
                             "in progress: {} rows to phi = {:.3} in {:.0} s (`{IN_PROGRESS_DIR}/{}/`, \
-goes on with `--resume`)",
+goes on with `--resume{sets}`)",
                             p.len(),
                             l.phi,
                             l.wall_time_s,
@@ -515,12 +541,26 @@ mod tests {
             r.save(&path).expect("saved");
             path
         };
-        let refusal = |p: &Path| resume_refusal(&scene_path, &sc, p, &Resume::load(p));
-        assert_eq!(refusal(&save(0.25)), None);
-        let why = refusal(&save(0.3)).unwrap_or_default();
+        let sets = |p: &Path| resume_sets(&scene_path, &sc, p, &Resume::load(p));
+        assert_eq!(sets(&save(0.25)), Ok(Vec::new()));
+        let why = sets(&save(0.3)).err().unwrap_or_default();
         assert!(why.contains("resume-0.3.json") && why.contains("--to"), "{why}");
-        let missing = refusal(&out.join("none.json")).unwrap_or_default();
+        let missing = sets(&out.join("none.json")).err().unwrap_or_default();
         assert!(missing.contains("none.json"), "{missing}");
+        // A run started before the corrections were the default goes on with "never".
+        let mut before = Resume::load(&save(0.25)).expect("read back");
+        let never = sc.sweep_solver.corrections_after_poor_steps == usize::MAX;
+        assert!(!never, "the scene's sweeps make the corrections by default");
+        let old = crate::solver::SolverParams {
+            corrections_after_poor_steps: usize::MAX,
+            ..super::super::sweep_cmd::sweep_params(&sc, 0.001, 0.25, 0.001, true).solver
+        };
+        // (As such a file has it: without the setting, which did not exist.)
+        let field = format!(", corrections_after_poor_steps: {}", usize::MAX);
+        before.sweep.solver = format!("{old:?}").replace(&field, "");
+        let path = out.join("resume-before.json");
+        before.save(&path).expect("saved");
+        assert_eq!(sets(&path), Ok(vec![BEFORE_CORRECTIONS.to_string()]));
         let _ = std::fs::remove_dir_all(out);
     }
 

@@ -158,9 +158,9 @@ pub struct SolverParams {
     /// solve turns on [`SolverParams::second_order_correction`] for the rest of it: poor
     /// steps again and again near a solution are the mark of the Maratos effect (the
     /// constraints' curvature rejects the full step, and the regularisation that follows
-    /// every poor step shrinks the next ones). Default `usize::MAX`, never: on, it changes
-    /// the event paths of sweeps (see [`CORRECTIONS_AFTER_POOR_STEPS`]). Scene key
-    /// `sweep.corrections_after_poor_steps`.
+    /// every poor step shrinks the next ones). Default `usize::MAX`, never, for a single
+    /// solve; a sweep's solves take [`CORRECTIONS_AFTER_POOR_STEPS`] (see there). Scene key
+    /// `sweep.corrections_after_poor_steps` (an integer, or `"never"`).
     pub corrections_after_poor_steps: usize,
 }
 
@@ -177,11 +177,15 @@ pub struct SolverParams {
 /// deg, `voronoi-sweep-theta6.26.toml` with 200 bubbles) at phi = 0.007: the same retried
 /// merge stopped at iteration 22 (border area -2.4e-6) without the corrections and at 13
 /// (-1.5e-3) with them, and only the second's T1 converged. The gate pins such paths: with
-/// 2, its 200-bubble snapshot parts at phi = 0.009 and the 300-bubble trends come out with a
-/// growth rate of 7.80 at 6.26 deg against the pinned 11.06 (band 25 %); with 10, the
+/// 2, its 100-bubble snapshot parts at phi = 0.009 and the 300-bubble trends come out with a
+/// growth rate of 7.80 at 6.26 deg against the 11.06 pinned then (band 25 %); with 10, the
 /// snapshot and the 100-bubble trends trip. Both paths converge at every row; nothing says
-/// which is right. So it is not the default: it is the value to set
-/// (`sweep.corrections_after_poor_steps`) for a large sweep's speed.
+/// which is right. Since December 23, 2026 it is the default of a sweep's whole-foam solves
+/// ([`crate::sweep::SweepParams`]), where the crawls are; its local solves and the solves
+/// that bisect a step, whose iterates locate the events, make none (with them too, the
+/// paths part as above; without, the gate's snapshot parts only at 0.048 at 6.26 deg and not
+/// at 15.9 deg). `sweep.corrections_after_poor_steps = "never"` gives the sweeps of before
+/// (the 1500-bubble reference sweeps were made so).
 pub const CORRECTIONS_AFTER_POOR_STEPS: usize = 2;
 
 /// See [`SolverParams::collapse_stop`].

@@ -442,6 +442,7 @@ fn voronoi_scene_reports_the_disordered_observables() {
         ("topology.critical_length=0.5", "topology.critical_length"),
         ("foam.cells=[2,2]", "foam.cells"),
         ("sweep.corrections_after_poor_steps=0", "sweep.corrections_after_poor_steps"),
+        ("sweep.corrections_after_poor_steps=\"always\"", "sweep.corrections_after_poor_steps"),
     ] {
         let err = wetfoam::harness::scene::load(&path, &[set.to_string()]).unwrap_err().to_string();
         assert!(
@@ -449,11 +450,14 @@ fn voronoi_scene_reports_the_disordered_observables() {
             "{err}"
         );
     }
-    // The sweep's corrections are off unless the scene asks for them.
-    assert_eq!(sc.sweep_solver.corrections_after_poor_steps, usize::MAX);
-    let set = ["sweep.corrections_after_poor_steps=2".to_string()];
-    let on = wetfoam::harness::scene::load(&path, &set).unwrap_or_else(|e| panic!("{e}"));
-    assert_eq!(on.sweep_solver.corrections_after_poor_steps, 2);
+    // The sweep's corrections come after 2 poor steps unless the scene says otherwise;
+    // "never" is the sweeps of before.
+    assert_eq!(sc.sweep_solver.corrections_after_poor_steps, 2);
+    for (set, k) in [("5", 5), ("\"never\"", usize::MAX)] {
+        let set = [format!("sweep.corrections_after_poor_steps={set}")];
+        let sc = wetfoam::harness::scene::load(&path, &set).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(sc.sweep_solver.corrections_after_poor_steps, k);
+    }
 }
 
 fn films(net: &Network) -> Vec<EdgeId> {

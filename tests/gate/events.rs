@@ -404,7 +404,12 @@ fn perturbed_lattice_cracks_above_phi0() {
 /// fewer at 8 of them and one more at 0.046. With the wet T1 of stop 11, a merged border
 /// split across its other sides where they cross before it turns inside out, the 6.26 deg
 /// rows part from 0.007 (a merge and a split in one step, the border count unchanged) and
-/// E/N is lower from there: 1.81239 against 1.81389 at 0.007.)
+/// E/N is lower from there: 1.81239 against 1.81389 at 0.007. With second-order corrections
+/// after 2 poor Newton steps in the whole-foam solves, the sweeps' default since December 23,
+/// 2026, the 6.26 deg rows part from 0.048, 41 / 34 / 60 merges / splits / holds to 0.05
+/// against 40 / 34 / 61 and E/N 1.74244 against 1.74233 there; the 15.9 deg rows are as
+/// before. With the corrections in the local and bisection solves too, the rows parted from
+/// 0.009 and 0.013.)
 #[test]
 fn disordered_sweep_snapshot() {
     faer::set_global_parallelism(faer::Par::Seq);
@@ -735,7 +740,11 @@ fn assert_mean_larger_at_smaller_angle(means: &[f64]) {
 ///   at most a quarter of that in size over the last 0.05. With the wet T1 of stop 11: the
 ///   means 1.709 and 1.290, the rates 10.54 and 13.95, the slopes -0.386 and -0.192 over
 ///   0.03-0.08 and -0.0016 and +0.0059 at the end (at 15.9 deg the T1s below 0.03 lower E/N
-///   there from 1.8109 to 1.7961, and it then falls less).
+///   there from 1.8109 to 1.7961, and it then falls less). With second-order corrections
+///   after 2 poor steps in the whole-foam solves (the sweeps' default since December 23,
+///   2026) 15.9 deg is as before and 2.56 deg takes another path: the mean 1.786, the rate
+///   8.12, the slopes -0.386 and -0.0015 (with the corrections in every solve: the means
+///   1.724 and 1.220, the rates 8.46 and 8.98).
 ///
 /// It was a 40-bubble foam, too small for these trends: there the late slope at 2.56 deg
 /// followed single avalanches (with the solver change above, 31 merges and 24 splits in the
@@ -768,22 +777,27 @@ fn disordered_trends() {
 /// * `A_pb^max/<A_pb>_pred` grows exponentially over 0.03-0.25: fitted rates of `ln`
 ///   6.47 (r^2 0.76) and 12.73 (r^2 0.91) (7.24, r^2 0.62, and 14.01, r^2 0.94) {8.16, r^2
 ///   0.880, and 14.60, r^2 0.935} [11.06, r^2 0.875, and 15.90, r^2 0.945, with the wet T1 of
-///   stop 11]. Pinned: each rate within `RATE_BAND` (25 %) of
+///   stop 11] <12.96, r^2 0.925, and 15.90, r^2 0.945, with second-order corrections after
+///   2 poor steps in the whole-foam solves, the sweeps' default since December 23, 2026:
+///   another event path at 6.26 deg, which no measurement prefers; the corrections in every
+///   solve gave 7.80, r^2 0.815, and 15.63, r^2 0.909>. Pinned: each rate within
+///   `RATE_BAND` (25 %) of
 ///   its measured value (a regression band: a change of the events that moves the largest
 ///   border's growth by more trips it), with r^2 at least `TREND_MIN_R2` = 0.5.
 /// * `<A_pb>/<A_pb>_pred` at the end is 1.558 and 1.271 (1.519 and 1.277) {1.500 and 1.277}
-///   [1.463 and 1.230]:
+///   [1.463 and 1.230] <1.449 and 1.230; 1.449 and 1.250 with the corrections in every
+///   solve, a gap of 0.199, one border short of this margin>:
 ///   larger at the
 ///   smaller angle by at least `MEAN_GAP` = 0.2. (The floors' fix alone, without the warm
 ///   start, gave 1.474 and 1.277, a gap of 0.197: this margin follows the event path.)
 /// * `E/N` falls and flattens: slopes -0.587 and -0.515 (-0.591, -0.599) over 0.03-0.08,
 ///   -0.092 and -0.068 (-0.018, -0.059) {-0.741, -0.579; then -0.0017, +0.0098} [-0.539,
-///   -0.307; then +0.0051, -0.0297] over the last 0.05; asserted: below `-FALL` first, and at
-///   most a quarter of that in size at the end.
+///   -0.307; then +0.0051, -0.0297] <-0.539, -0.307; then +0.0011, -0.0297> over the last
+///   0.05; asserted: below `-FALL` first, and at most a quarter of that in size at the end.
 #[test]
 fn disordered_trends_at_300_bubbles() {
     const RATE_BAND: f64 = 0.25;
-    const MEASURED_RATE: [f64; 2] = [11.06, 15.90];
+    const MEASURED_RATE: [f64; 2] = [12.96, 15.90];
     let gammas = [0.503f64, 0.52];
     let runs: Vec<Vec<sweep::SweepRow>> = std::thread::scope(|s| {
         let handles: Vec<_> = gammas
