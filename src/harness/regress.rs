@@ -178,10 +178,23 @@ fn row_difference(base: &SweepRow, row: &SweepRow) -> Option<String> {
     None
 }
 
+/// The overrides, besides their scenes, with which the paper-size reference sweeps
+/// (`reference-data/sweeps-1500/`) were made and are rerun: they ran before second-order
+/// corrections were the default of the sweeps' whole-foam solves (December 23, 2026), and
+/// with the corrections a step takes another event path (measured from the 2.56 deg state at
+/// 0.215: 1922 borders at 0.216 against the reference's 1923). [`check_known_stops`] also
+/// takes each kept step with the defaults, where only that it ends well is checked.
+pub const REFERENCE_SETS: [&str; 1] = [super::sweeps_1500::BEFORE_CORRECTIONS];
+
+/// [`REFERENCE_SETS`], then `extra` (which come later, so they win).
+fn reference_sets(extra: &[String]) -> Vec<String> {
+    REFERENCE_SETS.iter().map(|s| s.to_string()).chain(extra.iter().cloned()).collect()
+}
+
 /// Rerun the first `steps` rows of each paper-size reference sweep
-/// (`reference-data/sweeps-1500/`, [`super::sweeps_1500`]) from its scene, with `extra`
-/// overrides, and compare them with the reference rows ([`row_difference`]): one check per
-/// row, E/N shown. The early rows hold the foam's first events (holds below phi = 0.03); at
+/// (`reference-data/sweeps-1500/`, [`super::sweeps_1500`]) from its scene, with
+/// [`REFERENCE_SETS`] and `extra` overrides, and compare them with the reference rows
+/// ([`row_difference`]): one check per row, E/N shown. The early rows hold the foam's first events (holds below phi = 0.03); at
 /// 1500 bubbles a row costs 5-20 s.
 pub fn check_sweeps(steps: usize, extra: &[String]) -> Result<Vec<Check>, String> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -192,7 +205,7 @@ pub fn check_sweeps(steps: usize, extra: &[String]) -> Result<Vec<Check>, String
         let (from, step) = (six(first.phi), six(second.phi - first.phi));
         let n = steps.min(reference.len());
         let to = from + (n.max(1) - 1) as Real * step;
-        let mut sets = extra.to_vec();
+        let mut sets = reference_sets(extra);
         sets.push(format!("physics.phi={from}"));
         let sc = scene::load(&r.scene_path, &sets).map_err(|e| e.to_string())?;
         let net = run::sweep_start(&sc).map_err(|e| format!("{}: {e}", r.stem))?;
@@ -253,7 +266,10 @@ pub const KNOWN_STOPS_DIR: &str = "reference-data/sweeps-1500/known-stops";
 /// that once stopped there, and compare the row with the reference's ([`row_difference`]):
 /// a solver change that brings such a stop back fails here, in minutes, not hours into a
 /// sweep. The state's liquid fraction names its row (to the CSV's six digits); the step is
-/// run as the reference ran it (`--start FILE --from phi --to phi + step`).
+/// run as the reference ran it (`--start FILE --from phi --to phi + step`, with
+/// [`REFERENCE_SETS`] and `extra`). The step is then taken again with the defaults (and
+/// `extra`), on the path a sweep of `main` would take from there: it must end converged and
+/// valid (one check more per state), whatever its row.
 pub fn check_known_stops(extra: &[String]) -> Result<Vec<Check>, String> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut out = Vec::new();
@@ -273,10 +289,12 @@ pub fn check_known_stops(extra: &[String]) -> Result<Vec<Check>, String> {
             .filter(|p| p.extension().is_some_and(|x| x == "json"))
             .collect();
         files.sort();
-        let sc = scene::load(&r.scene_path, extra).map_err(|e| e.to_string())?;
+        let sc = scene::load(&r.scene_path, &reference_sets(extra)).map_err(|e| e.to_string())?;
+        let now_sc = scene::load(&r.scene_path, extra).map_err(|e| e.to_string())?;
         for file in files {
             let (net, _) =
                 super::sweep_cmd::start_network(&file, &sc).map_err(|e| e.to_string())?;
+            let default_run = net.clone();
             let phi = six(crate::sweep::liquid_fraction(&net));
             let k = reference.iter().position(|row| six(row.phi) == phi).ok_or_else(|| {
                 format!("{}: phi = {phi}: no row of {}.csv at it", file.display(), r.stem)
@@ -295,9 +313,32 @@ pub fn check_known_stops(extra: &[String]) -> Result<Vec<Check>, String> {
             let name = file.strip_prefix(root).unwrap_or(&file).display().to_string();
             let what = format!("{name} -> row {}", base.step);
             out.push(row_check(what, base, now.as_ref(), &format!("the rerun stopped: {stop:?}")));
+            let (stop, rows) = rerun(&now_sc, default_run, phi, phi + step, step);
+            out.push(ends_well(format!("{name} -> row {}, defaults", base.step), &stop, &rows));
         }
     }
     Ok(out)
+}
+
+/// The check that a rerun completed with every row converged and valid, labelled `what`.
+fn ends_well(what: String, stop: &SweepStop, rows: &[SweepRow]) -> Check {
+    let bad = rows.iter().find(|r| !(r.converged && r.valid));
+    let now = match (stop, bad) {
+        (SweepStop::Completed, None) => "completed, converged and valid".to_string(),
+        (SweepStop::Completed, Some(r)) => {
+            format!("row at phi {:.6}: converged/valid {}/{}", r.phi, r.converged, r.valid)
+        }
+        (stop, _) => format!("stopped: {stop:?}"),
+    };
+    let ok = now == "completed, converged and valid";
+    let e_n = rows.last().map_or(String::new(), |r| format!(", E/N {}", r.energy_per_bubble));
+    Check {
+        label: format!("{what}: ends well{e_n}"),
+        baseline: serde_json::json!("completed, converged and valid"),
+        now: serde_json::json!(now),
+        tolerance: Tolerance::Exact,
+        ok,
+    }
 }
 
 /// A printable table of checks.
