@@ -789,7 +789,7 @@ fn event_loop(
                     max_iterations: p.max_iterations.min(LOCAL_MAX_ITERATIONS),
                     // Its iterates decide a merge (the first that turns the border inside
                     // out starts the wet T1): as they were (`CORRECTIONS_AFTER_POOR_STEPS`).
-                    corrections_after_poor_steps: usize::MAX,
+                    corrections_after_poor_steps: solver::CORRECTIONS_NEVER,
                     ..with_holds(net, &p, lc, &[&candidates[..], &stood].concat())
                 };
                 let before = net.clone();
@@ -1448,7 +1448,7 @@ fn advance(
     let bisect = SolverParams {
         max_iterations: params.solver.max_iterations.min(BISECTION_MAX_ITERATIONS),
         // Its iterates locate the event: as they were (`CORRECTIONS_AFTER_POOR_STEPS`).
-        corrections_after_poor_steps: usize::MAX,
+        corrections_after_poor_steps: solver::CORRECTIONS_NEVER,
         ..params.solver.clone()
     };
     for _ in 0..ev.max_events {

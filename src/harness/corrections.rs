@@ -127,7 +127,7 @@ within {}. The times are one run each, measured, not judged.\n\n",
         return section(Verdict::Info, "not run (--quick)".into(), body);
     }
     faer::set_global_parallelism(faer::Par::Seq);
-    let runs = run(root, usize::MAX)
+    let runs = run(root, crate::solver::CORRECTIONS_NEVER)
         .and_then(|p| run(root, crate::solver::CORRECTIONS_AFTER_POOR_STEPS).map(|c| (p, c)));
     let (plain, corrected) = match runs {
         Ok(r) => r,

@@ -184,7 +184,7 @@ fn row_difference(base: &SweepRow, row: &SweepRow) -> Option<String> {
 /// with the corrections a step takes another event path (measured from the 2.56 deg state at
 /// 0.215: 1922 borders at 0.216 against the reference's 1923). [`check_known_stops`] also
 /// takes each kept step with the defaults, where only that it ends well is checked.
-pub const REFERENCE_SETS: [&str; 1] = [super::sweeps_1500::BEFORE_CORRECTIONS];
+pub const REFERENCE_SETS: [&str; 1] = [super::resume::BEFORE_CORRECTIONS];
 
 /// [`REFERENCE_SETS`], then `extra` (which come later, so they win).
 fn reference_sets(extra: &[String]) -> Vec<String> {
@@ -194,8 +194,8 @@ fn reference_sets(extra: &[String]) -> Vec<String> {
 /// Rerun the first `steps` rows of each paper-size reference sweep
 /// (`reference-data/sweeps-1500/`, [`super::sweeps_1500`]) from its scene, with
 /// [`REFERENCE_SETS`] and `extra` overrides, and compare them with the reference rows
-/// ([`row_difference`]): one check per row, E/N shown. The early rows hold the foam's first events (holds below phi = 0.03); at
-/// 1500 bubbles a row costs 5-20 s.
+/// ([`row_difference`]): one check per row, E/N shown. The early rows hold the foam's first
+/// events (holds below phi = 0.03); at 1500 bubbles a row costs 5-20 s.
 pub fn check_sweeps(steps: usize, extra: &[String]) -> Result<Vec<Check>, String> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut out = Vec::new();
@@ -322,19 +322,20 @@ pub fn check_known_stops(extra: &[String]) -> Result<Vec<Check>, String> {
 
 /// The check that a rerun completed with every row converged and valid, labelled `what`.
 fn ends_well(what: String, stop: &SweepStop, rows: &[SweepRow]) -> Check {
+    const WELL: &str = "completed, converged and valid";
     let bad = rows.iter().find(|r| !(r.converged && r.valid));
+    let ok = *stop == SweepStop::Completed && bad.is_none();
     let now = match (stop, bad) {
-        (SweepStop::Completed, None) => "completed, converged and valid".to_string(),
+        (SweepStop::Completed, None) => WELL.to_string(),
         (SweepStop::Completed, Some(r)) => {
             format!("row at phi {:.6}: converged/valid {}/{}", r.phi, r.converged, r.valid)
         }
         (stop, _) => format!("stopped: {stop:?}"),
     };
-    let ok = now == "completed, converged and valid";
     let e_n = rows.last().map_or(String::new(), |r| format!(", E/N {}", r.energy_per_bubble));
     Check {
         label: format!("{what}: ends well{e_n}"),
-        baseline: serde_json::json!("completed, converged and valid"),
+        baseline: serde_json::json!(WELL),
         now: serde_json::json!(now),
         tolerance: Tolerance::Exact,
         ok,

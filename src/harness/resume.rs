@@ -38,7 +38,7 @@ use super::scene;
 use crate::io::state::{self, State};
 use crate::math::Real;
 use crate::network::Network;
-use crate::solver::SolverParams;
+use crate::solver::{SolverParams, CORRECTIONS_NEVER};
 use crate::sweep::SweepParams;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -232,14 +232,14 @@ impl SweepIdentity {
             ("wetfoam_version", &self.wetfoam_version, &now.wetfoam_version),
         ] {
             if a != b {
-                let hint = if key == "solver"
-                    && !a.contains("corrections_after_poor_steps")
-                    && b.contains("corrections_after_poor_steps")
-                {
+                let field = "corrections_after_poor_steps";
+                let hint = if key == "solver" && !a.contains(field) && b.contains(field) {
                     // Sweeps made no second-order corrections by default before.
-                    " (a sweep started without second-order corrections goes on with --set 'sweep.corrections_after_poor_steps=\"never\"')"
+                    format!(
+                        " (a sweep started without second-order corrections goes on with --set '{BEFORE_CORRECTIONS}')"
+                    )
                 } else {
-                    ""
+                    String::new()
                 };
                 return Some(format!(
                     "sweep setting `{key}` of this wetfoam is {b}, {a} in the one that started the sweep{hint}"
@@ -249,6 +249,11 @@ impl SweepIdentity {
         None
     }
 }
+
+/// The `--set` that a sweep started before second-order corrections were the sweeps'
+/// default needs to go on (its resume file's `solver` has no `corrections_after_poor_steps`,
+/// see [`solver_identity`]).
+pub const BEFORE_CORRECTIONS: &str = "sweep.corrections_after_poor_steps=\"never\"";
 
 /// Scene keys that a resume compares through their effect, the sweep's `solver` settings
 /// ([`solver_identity`]), and not as written: the same solves are the same sweep whether a
@@ -262,10 +267,10 @@ const IN_SOLVER: [&str; 3] =
 /// settings added since resume files were first written while they are at the value that
 /// behaves as before them (`corrections_after_poor_steps` never), so that a file written
 /// before such a setting existed still resumes, and one that set it differs.
-fn solver_identity(p: &SolverParams) -> String {
+pub(super) fn solver_identity(p: &SolverParams) -> String {
     let full = format!("{p:?}");
-    if p.corrections_after_poor_steps == usize::MAX {
-        full.replace(&format!(", corrections_after_poor_steps: {}", usize::MAX), "")
+    if p.corrections_after_poor_steps == CORRECTIONS_NEVER {
+        full.replace(&format!(", corrections_after_poor_steps: {CORRECTIONS_NEVER}"), "")
     } else {
         full
     }
@@ -456,10 +461,10 @@ mod tests {
     #[test]
     fn a_file_from_before_the_corrections_setting_resumes() {
         let sweep = SolverParams {
-            corrections_after_poor_steps: usize::MAX,
+            corrections_after_poor_steps: CORRECTIONS_NEVER,
             ..SweepParams::default().solver
         };
-        let set = ["sweep.corrections_after_poor_steps=\"never\""];
+        let set = [BEFORE_CORRECTIONS];
         let now = SweepIdentity { solver: solver_identity(&sweep), ..identity(&set, 0.001) };
         let before =
             "SolverParams { tolerance: 1e-10, area_tolerance: 1e-13, max_iterations: 1000, \
@@ -473,7 +478,7 @@ free_vertices: None, border_inversion_stop: false, second_order_correction: fals
         let with = SweepIdentity { solver: solver_identity(&on), ..identity(&[], 0.001) };
         let m = old.mismatch(&with).unwrap_or_default();
         assert!(m.contains("`solver`") && m.contains("corrections_after_poor_steps: 2"), "{m}");
-        assert!(m.contains("--set 'sweep.corrections_after_poor_steps=\"never\"'"), "{m}");
+        assert!(m.contains(&format!("--set '{BEFORE_CORRECTIONS}'")), "{m}");
         // A file that set the value that is now the default resumes without setting it.
         let set2 = identity(&["sweep.corrections_after_poor_steps=2"], 0.001);
         let set2 = SweepIdentity { solver: solver_identity(&on), ..set2 };

@@ -24,9 +24,9 @@
 //! [sweep]                   # the solves of `wetfoam sweep` (solver.* do not reach them)
 //! tolerance = 1e-10         # force residual relative to E / N (default 1e-10)
 //! max_iterations = 1000     # Newton steps of a solve (default 1000)
-//! corrections_after_poor_steps = 2   # second-order corrections in a solve after this many
-//!                           # poor steps (default 2; "never": the sweeps of before, whose
-//!                           # solves crawl after events at 1500 bubbles: SolverParams)
+//! corrections_after_poor_steps = 2   # second-order corrections in a whole-foam solve after
+//!                           # this many poor steps (default 2; "never": the sweeps of before,
+//!                           # whose solves crawl after events at 1500 bubbles: SolverParams)
 //! [topology]
 //! enabled = false           # hexagonal Princen scenes: a topological change is a failure
 //! ```
@@ -252,14 +252,17 @@ impl<'a> Reader<'a> {
     }
 
     /// Poor Newton steps before second-order corrections: an integer `1..=100000`, or
-    /// `"never"` (`usize::MAX`, the solves of before the corrections were a default).
+    /// `"never"` ([`crate::solver::CORRECTIONS_NEVER`], the sweeps of before the corrections
+    /// were their default).
     fn corrections_after(&mut self, key: &str) -> Result<Option<usize>, SceneError> {
         const EXPECTED: &str =
             "an integer 1..=100000 (poor Newton steps before second-order corrections) or \"never\"";
         match self.get(key) {
             None => Ok(None),
             Some(toml::Value::Integer(k)) if (1..=100_000).contains(k) => Ok(Some(*k as usize)),
-            Some(toml::Value::String(s)) if s == "never" => Ok(Some(usize::MAX)),
+            Some(toml::Value::String(s)) if s == "never" => {
+                Ok(Some(crate::solver::CORRECTIONS_NEVER))
+            }
             Some(v) => Err(self.invalid(key, v, EXPECTED)),
         }
     }

@@ -53,28 +53,20 @@ pub(super) struct Reference {
     stopped: Option<String>,
 }
 
-/// The `--set` that a sweep started before second-order corrections were the sweeps'
-/// default needs to go on (its resume file has no `corrections_after_poor_steps`).
-pub const BEFORE_CORRECTIONS: &str = "sweep.corrections_after_poor_steps=\"never\"";
-
 /// The `--set` options with which `wetfoam sweep SCENE --from 0.001 --to 0.25 --resume` (the
 /// command of the in-progress README) goes on from the resume file `path` (`saved`, as read):
-/// none, or [`BEFORE_CORRECTIONS`] for a run started before the corrections' default; else
-/// why it would refuse the file.
+/// none, or [`super::resume::BEFORE_CORRECTIONS`] for a run started before the corrections'
+/// default; else why it would refuse the file.
 fn resume_sets(
     scene_path: &Path,
-    sc: &scene::Scene,
     path: &Path,
     saved: &Result<super::resume::Resume, String>,
 ) -> Result<Vec<String>, String> {
     let saved = saved.as_ref().map_err(Clone::clone)?;
     let refusal = |sets: &[String]| -> Option<String> {
-        let sc = match sets {
-            [] => sc.clone(),
-            _ => match scene::load(scene_path, sets) {
-                Ok(sc) => sc,
-                Err(e) => return Some(e.to_string()),
-            },
+        let sc = match scene::load(scene_path, sets) {
+            Ok(sc) => sc,
+            Err(e) => return Some(e.to_string()),
         };
         let params = super::sweep_cmd::sweep_params(&sc, 0.001, 0.25, 0.001, true);
         match super::resume::SweepIdentity::new(scene_path, sets, &params, None) {
@@ -85,7 +77,7 @@ fn resume_sets(
     let Some(why) = refusal(&[]) else {
         return Ok(Vec::new());
     };
-    let before = vec![BEFORE_CORRECTIONS.to_string()];
+    let before = vec![super::resume::BEFORE_CORRECTIONS.to_string()];
     match refusal(&before) {
         None => Ok(before),
         Some(_) => Err(format!("{}: {why}", path.display())),
@@ -125,8 +117,7 @@ pub(super) fn references(root: &Path) -> Result<Vec<Reference>, String> {
         let in_progress = partial.exists().then(|| read_rows(&partial));
         let resume_file = partial.with_file_name(super::resume::FILE_NAME);
         let saved = in_progress.as_ref().map(|_| super::resume::Resume::load(&resume_file));
-        let resume =
-            saved.as_ref().map_or(Ok(Vec::new()), |r| resume_sets(&path, &sc, &resume_file, r));
+        let resume = saved.as_ref().map_or(Ok(Vec::new()), |r| resume_sets(&path, &resume_file, r));
         let stopped = saved
             .and_then(Result::ok)
             .filter(|r| r.status == super::resume::Status::Stopped)
@@ -541,7 +532,7 @@ mod tests {
             r.save(&path).expect("saved");
             path
         };
-        let sets = |p: &Path| resume_sets(&scene_path, &sc, p, &Resume::load(p));
+        let sets = |p: &Path| resume_sets(&scene_path, p, &Resume::load(p));
         assert_eq!(sets(&save(0.25)), Ok(Vec::new()));
         let why = sets(&save(0.3)).err().unwrap_or_default();
         assert!(why.contains("resume-0.3.json") && why.contains("--to"), "{why}");
@@ -549,18 +540,18 @@ mod tests {
         assert!(missing.contains("none.json"), "{missing}");
         // A run started before the corrections were the default goes on with "never".
         let mut before = Resume::load(&save(0.25)).expect("read back");
-        let never = sc.sweep_solver.corrections_after_poor_steps == usize::MAX;
-        assert!(!never, "the scene's sweeps make the corrections by default");
+        let never = crate::solver::CORRECTIONS_NEVER;
+        assert_ne!(sc.sweep_solver.corrections_after_poor_steps, never, "corrections by default");
         let old = crate::solver::SolverParams {
-            corrections_after_poor_steps: usize::MAX,
+            corrections_after_poor_steps: never,
             ..super::super::sweep_cmd::sweep_params(&sc, 0.001, 0.25, 0.001, true).solver
         };
         // (As such a file has it: without the setting, which did not exist.)
-        let field = format!(", corrections_after_poor_steps: {}", usize::MAX);
-        before.sweep.solver = format!("{old:?}").replace(&field, "");
+        before.sweep.solver = super::super::resume::solver_identity(&old);
+        assert!(!before.sweep.solver.contains("corrections_after_poor_steps"));
         let path = out.join("resume-before.json");
         before.save(&path).expect("saved");
-        assert_eq!(sets(&path), Ok(vec![BEFORE_CORRECTIONS.to_string()]));
+        assert_eq!(sets(&path), Ok(vec![super::super::resume::BEFORE_CORRECTIONS.to_string()]));
         let _ = std::fs::remove_dir_all(out);
     }
 

@@ -158,9 +158,9 @@ pub struct SolverParams {
     /// solve turns on [`SolverParams::second_order_correction`] for the rest of it: poor
     /// steps again and again near a solution are the mark of the Maratos effect (the
     /// constraints' curvature rejects the full step, and the regularisation that follows
-    /// every poor step shrinks the next ones). Default `usize::MAX`, never, for a single
-    /// solve; a sweep's solves take [`CORRECTIONS_AFTER_POOR_STEPS`] (see there). Scene key
-    /// `sweep.corrections_after_poor_steps` (an integer, or `"never"`).
+    /// every poor step shrinks the next ones). Default [`CORRECTIONS_NEVER`] for a single
+    /// solve; a sweep's whole-foam solves take [`CORRECTIONS_AFTER_POOR_STEPS`] (see there).
+    /// Scene key `sweep.corrections_after_poor_steps` (an integer, or `"never"`).
     pub corrections_after_poor_steps: usize,
 }
 
@@ -188,6 +188,10 @@ pub struct SolverParams {
 /// (the 1500-bubble reference sweeps were made so).
 pub const CORRECTIONS_AFTER_POOR_STEPS: usize = 2;
 
+/// [`SolverParams::corrections_after_poor_steps`] of a solve that makes no second-order
+/// corrections after poor steps (no count of poor steps reaches it).
+pub const CORRECTIONS_NEVER: usize = usize::MAX;
+
 /// See [`SolverParams::collapse_stop`].
 pub const COLLAPSE_STEP: Real = 0.5;
 
@@ -209,7 +213,7 @@ impl Default for SolverParams {
             free_vertices: None,
             border_inversion_stop: false,
             second_order_correction: false,
-            corrections_after_poor_steps: usize::MAX,
+            corrections_after_poor_steps: CORRECTIONS_NEVER,
         }
     }
 }

@@ -603,9 +603,9 @@ struct Constraints {
 /// 161 MB; the whole step 0.010 -> 0.011 of that sweep, the two run side by side (sharing
 /// the machine with a third run): 348 s of CPU (20 s system) against 411 s (74 s), the same
 /// row. Most of the faults left are the AMD analyses' own (a new contact set is a new KKT
-/// pattern: 177 analyses in that solve). At a finite angle (3.62 deg, 1500 bubbles, the step 0.213 ->
-/// 0.214) the faults went from 169 000 to 67 000 and the peak from 121 to 109 MB, the time
-/// the same within the noise (10.4-10.6 s against 10.1-11.2 s).
+/// pattern: 177 analyses in that solve). At a finite angle (3.62 deg, 1500 bubbles, the step
+/// 0.213 -> 0.214) the faults went from 169 000 to 67 000 and the peak from 121 to 109 MB, the
+/// time the same within the noise (10.4-10.6 s against 10.1-11.2 s).
 #[derive(Default)]
 pub struct Scratch {
     assembly: Assembly,

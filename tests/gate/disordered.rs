@@ -453,7 +453,7 @@ fn voronoi_scene_reports_the_disordered_observables() {
     // The sweep's corrections come after 2 poor steps unless the scene says otherwise;
     // "never" is the sweeps of before.
     assert_eq!(sc.sweep_solver.corrections_after_poor_steps, 2);
-    for (set, k) in [("5", 5), ("\"never\"", usize::MAX)] {
+    for (set, k) in [("5", 5), ("\"never\"", wetfoam::solver::CORRECTIONS_NEVER)] {
         let set = [format!("sweep.corrections_after_poor_steps={set}")];
         let sc = wetfoam::harness::scene::load(&path, &set).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(sc.sweep_solver.corrections_after_poor_steps, k);

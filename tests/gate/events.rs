@@ -979,7 +979,8 @@ fn fold_fixture() -> (wetfoam::io::state::State, SolverParams) {
 fn second_order_corrections_find_the_theta_0_state_past_a_fold() {
     let (state, event_loop) = fold_fixture();
     let t = state.physics.tensions();
-    let base = SolverParams { corrections_after_poor_steps: usize::MAX, ..event_loop };
+    let base =
+        SolverParams { corrections_after_poor_steps: solver::CORRECTIONS_NEVER, ..event_loop };
     let soc = SolverParams { second_order_correction: true, ..base.clone() };
     // The default: corrections after a few poor steps.
     let after = SolverParams {
