@@ -10,8 +10,9 @@
 //!   film), two sides of one border closer than `L_c` are split by a new film
 //!   ([`crate::network::split::wet_split`]). Anything else is a [`TopologyError`].
 //! * [`sweep`] steps from `phi_start` to `phi_end`. A step whose solve meets a merge that
-//!   stands or a split is **bisected**: the liquid fraction is halved back between the last
-//!   clean state and the first unclean one down to `step / 2^event_bisections`, the events
+//!   stands or a split is **bisected**: the bracket between the last clean state and the
+//!   first unclean one is narrowed down to `step / 2^event_bisections` (by default with probes
+//!   where the films' lengths extrapolate to `L_c`, guarded by halving: [`EventLocation`]), the events
 //!   are made at the upper end, and the step is then finished from there. So events happen
 //!   within `step / 2^k` of where the quasi-static path meets them, whatever the step. A
 //!   step whose only events are holds (below) makes them at its end, unbisected
@@ -96,7 +97,8 @@ use std::time::Instant;
 thread_local! {
     /// The solver's workspace, kept across a sweep's many solves of the same pattern (the
     /// symbolic analysis is reused; same results as a fresh one: [`solver::minimise_with`]).
-    static WORKSPACE: std::cell::RefCell<solver::Workspace> = Default::default();
+    static WORKSPACE: std::cell::RefCell<solver::Workspace> =
+        std::cell::RefCell::new(solver::Workspace::sweep());
 }
 
 thread_local! {
@@ -328,6 +330,9 @@ pub struct SweepParams {
     /// fell below `L_c` held at their floors; the events then lag the quasi-static path by up
     /// to one step (REPORT.md, wet-disordered, measures what that changes).
     pub locate_events: bool,
+    /// How a located event's bracket is narrowed ([`EventLocation`]; default
+    /// [`EventLocation::Secant`]).
+    pub event_location: EventLocation,
     /// Stop with [`SweepStop::TimeLimit`] after the first step that ends past this many
     /// seconds of wall time (0: no limit, the default).
     pub time_limit_s: Real,
@@ -373,6 +378,7 @@ impl Default for SweepParams {
             retry_force_factor: RETRY_FORCE_FACTOR,
             holds_at_step_end: true,
             locate_events: true,
+            event_location: EventLocation::Secant,
             time_limit_s: 0.0,
             round_off_retry: true,
             // Films held at or merged near L_c put the round-off floor of the forces at
@@ -1422,6 +1428,89 @@ fn round_off_retry(out: &EventSolve, net: &Network, tolerance: Real) -> Option<R
         .then(|| round_off_tolerance(relative))
 }
 
+/// How [`advance`] narrows the bracket of a step's event to `step / 2^event_bisections`.
+/// Either way the event is made at the bracket's unclean end, within that width of the first
+/// unclean liquid fraction; the two take their probes at other liquid fractions, so their
+/// paths differ by up to that width at each event.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EventLocation {
+    /// Halve the bracket (`event_bisections` solves per event at most).
+    Bisection,
+    /// Probe where the films of the bracket's last two clean states, extrapolated linearly,
+    /// first reach `L_c`, just above it, then one width below the unclean end: a bracket in
+    /// two probes when the prediction holds (a split, which no film predicts, or a probe that
+    /// does not halve the bracket falls back to halving for the next probe). Measured on
+    /// 1500 bubbles, side by side with bisection: at 15.9 deg, phi 0.001 -> 0.011, 200
+    /// locating solves (675 Newton iterations, 38 s) against 324 (1000, 56 s), the sweep 144 s
+    /// against 163 s, on another path from 0.004 (E/N 1.81132 against 1.81307 at 0.011: which
+    /// events a step makes is sensitive to where, as between step sizes); at 3.62 deg, 0.213
+    /// -> 0.216 from the kept state, 23 against 39 (80 against 98 iterations), the same
+    /// events, 18.0 s against 18.7 s.
+    Secant,
+}
+
+impl EventLocation {
+    /// The scene's name of it (`sweep.event_location`).
+    pub fn name(self) -> &'static str {
+        match self {
+            EventLocation::Bisection => "bisection",
+            EventLocation::Secant => "secant",
+        }
+    }
+}
+
+/// The chord lengths of `net`'s films that can make a located event, by edge (NaN for every
+/// other edge, and for films of the pairs held or in `known`, which are held at their floors).
+fn event_film_lengths(net: &Network, known: &[[u32; 2]]) -> Vec<Real> {
+    (0..net.n_edges() as u32)
+        .map(EdgeId)
+        .map(|e| {
+            let free = net.edge_kind(e) == EdgeKind::Film && {
+                let key = pair_of(net, e);
+                !net.held_films.contains(&key) && !known.contains(&key)
+            };
+            if free {
+                net.edge_chord(e).norm()
+            } else {
+                Real::NAN
+            }
+        })
+        .collect()
+}
+
+/// Where the first film reaches `lc`, extrapolating each film's length linearly from the clean
+/// states `a` and `b` (liquid fraction and [`event_film_lengths`], one topology, `a.0 < b.0`);
+/// `None` when no film shrinks.
+fn predicted_crossing(a: &(Real, Vec<Real>), b: &(Real, Vec<Real>), lc: Real) -> Option<Real> {
+    if a.1.len() != b.1.len() || b.0 <= a.0 {
+        return None;
+    }
+    let dphi = b.0 - a.0;
+    a.1.iter()
+        .zip(&b.1)
+        .filter_map(|(&la, &lb)| {
+            let slope = (lb - la) / dphi;
+            (slope < 0.0 && lb > lc).then(|| b.0 + (lb - lc) / -slope)
+        })
+        .filter(|x| x.is_finite())
+        .min_by(|x, y| x.total_cmp(y))
+}
+
+/// The next liquid fraction at which [`advance`] probes the bracket `(lo, hi)` (wider than
+/// `width`): the middle, or with `guess` (a [`predicted_crossing`]) just above it, or one
+/// width below `hi` when that is closer than half a width (or the guess is past `hi`).
+fn probe(lo: Real, hi: Real, width: Real, guess: Option<Real>) -> Real {
+    let Some(g) = guess else { return 0.5 * (lo + hi) };
+    let p = g + 0.5 * width;
+    if p >= hi - 0.5 * width {
+        hi - width
+    } else if p > lo {
+        p
+    } else {
+        0.5 * (lo + hi)
+    }
+}
+
 /// Move a clean state at its liquid fraction to `phi_to`, bisecting back to locate events
 /// (see the module doc). Returns the last solve and the events of the whole move.
 fn advance(
@@ -1489,11 +1578,24 @@ fn advance(
             }
         }
         let mut hi = phi_to;
-        // Halve down to `step / 2^event_bisections` (not a count of halvings: a step's later
+        // Narrow down to `step / 2^event_bisections` (not a count of halvings: a step's later
         // events start from a narrower bracket, the rest of the step).
         let width = params.step / Real::from(1u32 << params.event_bisections.min(30));
+        let secant = params.event_location == EventLocation::Secant;
+        // The bracket's last two clean states (one topology: no event is made in it).
+        let mut clean_states: Vec<(Real, Vec<Real>)> = Vec::new();
+        if secant {
+            clean_states.push((phi_lo, event_film_lengths(net, &ev.known_holds)));
+        }
+        // Whether the last probe, if guessed, halved the bracket at least.
+        let mut guesses_help = true;
         while hi - phi_lo > width * (1.0 + 1e-9) {
-            let mid = 0.5 * (phi_lo + hi);
+            let before = hi - phi_lo;
+            let guess = match clean_states.as_slice() {
+                [.., a, b] if guesses_help => predicted_crossing(a, b, lc),
+                _ => None,
+            };
+            let mid = probe(phi_lo, hi, width, guess);
             let mut t = net.clone();
             set_liquid_fraction(&mut t, mid);
             let gap = ev.split_gap_factor * lc;
@@ -1501,11 +1603,18 @@ fn advance(
             let clean = solve_clean(&mut t, tensions, &bisect, lc, gap, &ev.known_holds).0;
             drop(bisecting);
             if clean {
+                if secant {
+                    clean_states.push((mid, event_film_lengths(&t, &ev.known_holds)));
+                    if clean_states.len() > 2 {
+                        clean_states.remove(0);
+                    }
+                }
                 *net = t;
                 phi_lo = mid;
             } else {
                 hi = mid;
             }
+            guesses_help = guess.is_none() || hi - phi_lo <= 0.5 * before;
         }
         // The state to go back to if `hi` has no equilibrium with its holds, or none that the
         // solves find (below).
@@ -1688,4 +1797,36 @@ pub fn sweep(
         }
     }
     SweepStop::Completed
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The secant's prediction: the first film to reach `lc` on the line through two clean
+    /// states, none when no film shrinks; held films (NaN) and growing ones do not count.
+    #[test]
+    fn the_first_film_to_reach_lc_is_predicted() {
+        let a = (0.10, vec![3e-4, 5e-4, Real::NAN, 2e-4]);
+        let b = (0.11, vec![2e-4, 3e-4, 1e-9, 3e-4]);
+        // Film 0 reaches 1e-4 at 0.12, film 1 at 0.12 too (3e-4 - 2e-4 at 2e-2 per unit):
+        // both at 0.12; film 3 grows.
+        let x = predicted_crossing(&a, &b, 1e-4).unwrap_or(Real::NAN);
+        assert!((x - 0.12).abs() < 1e-12, "{x}");
+        let c = (0.11, vec![3e-4, 5e-4, Real::NAN, 3e-4]);
+        assert_eq!(predicted_crossing(&a, &c, 1e-4), None);
+        assert_eq!(predicted_crossing(&b, &a, 1e-4), None, "the states in order");
+    }
+
+    /// A probe lies strictly inside its bracket: just above the guess, one width below the
+    /// unclean end when the guess is within half a width of it or past it, else the middle.
+    #[test]
+    fn probes_lie_inside_the_bracket() {
+        let (lo, hi, w) = (0.0, 1.0, 0.01);
+        assert_eq!(probe(lo, hi, w, None), 0.5);
+        assert_eq!(probe(lo, hi, w, Some(0.3)), 0.3 + 0.5 * w);
+        assert_eq!(probe(lo, hi, w, Some(0.992)), hi - w);
+        assert_eq!(probe(lo, hi, w, Some(2.0)), hi - w);
+        assert_eq!(probe(lo, hi, w, Some(-1.0)), 0.5);
+    }
 }

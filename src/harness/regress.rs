@@ -182,9 +182,11 @@ fn row_difference(base: &SweepRow, row: &SweepRow) -> Option<String> {
 /// (`reference-data/sweeps-1500/`) were made and are rerun: they ran before second-order
 /// corrections were the default of the sweeps' whole-foam solves (December 23, 2026), and
 /// with the corrections a step takes another event path (measured from the 2.56 deg state at
-/// 0.215: 1922 borders at 0.216 against the reference's 1923). [`check_known_stops`] also
+/// 0.215: 1922 borders at 0.216 against the reference's 1923), and they located their events
+/// by bisection ([`crate::sweep::EventLocation`]). [`check_known_stops`] also
 /// takes each kept step with the defaults, where only that it ends well is checked.
-pub const REFERENCE_SETS: [&str; 1] = [super::resume::BEFORE_CORRECTIONS];
+pub const REFERENCE_SETS: [&str; 2] =
+    [super::resume::BEFORE_CORRECTIONS, super::resume::BEFORE_SECANT];
 
 /// [`REFERENCE_SETS`], then `extra` (which come later, so they win).
 fn reference_sets(extra: &[String]) -> Vec<String> {

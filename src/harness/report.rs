@@ -322,7 +322,7 @@ fn extreme() -> Section {
 is checked against Princen, or the row says what failed. cond_1(KKT) is Hager's estimate of \
 the 1-norm condition number of the final state's KKT matrix `[[W, J^T], [J, 0]]` (areas only, \
 contacts left out).\n\n\
-| case | theta (deg) | phi | E / E_P - 1 | iterations | cond_1(KKT) est. | certified | valid | film length |\n|---|---|---|---|---|---|---|---|---|\n",
+| case | theta (deg) | phi | E / E_P - 1 | iterations | cond_1(KKT) est. | certified | valid | film length | outcome |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let mut ok = true;
     let th299 = 29.9_f64.to_radians();
@@ -344,13 +344,13 @@ contacts left out).\n\n\
         ok &= good;
         let _ = writeln!(
             body,
-            "| {name} | {theta} | {phi:.3e} | {} | {} | {cond} | {} | {} | {} |{}",
+            "| {name} | {theta} | {phi:.3e} | {} | {} | {cond} | {} | {} | {} | {} |",
             e(c.rel_error),
             c.iterations,
             c.certified,
             c.valid,
             e(film),
-            if good { String::new() } else { format!(" **fails**: {}", c.termination) }
+            if good { "pass".to_string() } else { format!("**fails**: {}", c.termination) }
         );
     }
     Section {

@@ -76,7 +76,15 @@ pub struct SweepIdentity {
     /// with other defaults would not continue the same sweep.
     pub critical_length: String,
     pub solver: String,
+    /// [`SweepParams::event_location`] by its scene name; files written before the setting
+    /// existed were all bisected sweeps.
+    #[serde(default = "bisection")]
+    pub event_location: String,
     pub wetfoam_version: String,
+}
+
+fn bisection() -> String {
+    crate::sweep::EventLocation::Bisection.name().to_string()
 }
 
 /// The start state of a sweep given `--start`: its file (for messages) and a fingerprint of
@@ -166,6 +174,7 @@ impl SweepIdentity {
             start,
             critical_length: exact(params.critical_length),
             solver: solver_identity(&params.solver),
+            event_location: params.event_location.name().to_string(),
             wetfoam_version: env!("CARGO_PKG_VERSION").to_string(),
         })
     }
@@ -179,7 +188,7 @@ impl SweepIdentity {
             (Ok(saved), Ok(now_keys)) => {
                 let keys: std::collections::BTreeSet<&String> =
                     saved.keys().chain(now_keys.keys()).collect();
-                for k in keys.into_iter().filter(|k| !IN_SOLVER.contains(&k.as_str())) {
+                for k in keys.into_iter().filter(|k| !BY_EFFECT.contains(&k.as_str())) {
                     let (a, b) = (saved.get(k), now_keys.get(k));
                     if a != b {
                         let show = |v: Option<&String>| v.map_or("not set".into(), |v| v.clone());
@@ -226,20 +235,33 @@ impl SweepIdentity {
                 said(&self.start)
             ));
         }
+        // The defaults that changed since resume files were first written, and the `--set`
+        // that restores each for a sweep started before (its file says so by the absence of
+        // the field, or by the old value).
+        let field = "corrections_after_poor_steps";
+        let before_corrections = !self.solver.contains(field) && now.solver.contains(field);
+        let secant = crate::sweep::EventLocation::Secant.name();
+        let before_secant = self.event_location != secant && now.event_location == secant;
+        let needed: Vec<&str> =
+            [(before_corrections, BEFORE_CORRECTIONS), (before_secant, BEFORE_SECANT)]
+                .into_iter()
+                .filter_map(|(needed, set)| needed.then_some(set))
+                .collect();
         for (key, a, b) in [
             ("critical_length", &self.critical_length, &now.critical_length),
             ("solver", &self.solver, &now.solver),
+            ("event_location", &self.event_location, &now.event_location),
             ("wetfoam_version", &self.wetfoam_version, &now.wetfoam_version),
         ] {
             if a != b {
-                let field = "corrections_after_poor_steps";
-                let hint = if key == "solver" && !a.contains(field) && b.contains(field) {
-                    // Sweeps made no second-order corrections by default before.
-                    format!(
-                        " (a sweep started without second-order corrections goes on with --set '{BEFORE_CORRECTIONS}')"
-                    )
-                } else {
+                let hint = if needed.is_empty() || !matches!(key, "solver" | "event_location") {
                     String::new()
+                } else {
+                    let sets: Vec<String> = needed.iter().map(|s| format!("--set '{s}'")).collect();
+                    format!(
+                        " (a sweep started before these defaults goes on with {})",
+                        sets.join(" ")
+                    )
                 };
                 return Some(format!(
                     "sweep setting `{key}` of this wetfoam is {b}, {a} in the one that started the sweep{hint}"
@@ -255,13 +277,22 @@ impl SweepIdentity {
 /// see [`solver_identity`]).
 pub const BEFORE_CORRECTIONS: &str = "sweep.corrections_after_poor_steps=\"never\"";
 
+/// The `--set` that a sweep started before its events were located by secant
+/// ([`crate::sweep::EventLocation`], December 24, 2026) needs to go on (its resume file has no
+/// `event_location`, or `"bisection"`).
+pub const BEFORE_SECANT: &str = "sweep.event_location=\"bisection\"";
+
 /// Scene keys that a resume compares through their effect, the sweep's `solver` settings
-/// ([`solver_identity`]), and not as written: the same solves are the same sweep whether a
+/// ([`solver_identity`]) and its `event_location`, and not as written: the same solves are the same sweep whether a
 /// value is the default or set (a file that set `corrections_after_poor_steps = 2` before
 /// that was the default resumes without it, and one from before the setting existed resumes
 /// with `"never"`).
-const IN_SOLVER: [&str; 3] =
-    ["sweep.tolerance", "sweep.max_iterations", "sweep.corrections_after_poor_steps"];
+const BY_EFFECT: [&str; 4] = [
+    "sweep.tolerance",
+    "sweep.max_iterations",
+    "sweep.corrections_after_poor_steps",
+    "sweep.event_location",
+];
 
 /// The sweep's solver settings as a resume compares them: their `Debug` form, without the
 /// settings added since resume files were first written while they are at the value that
@@ -431,8 +462,48 @@ mod tests {
             start: None,
             critical_length: exact(1e-4),
             solver: "S".into(),
+            event_location: "secant".into(),
             wetfoam_version: "0".into(),
         }
+    }
+
+    /// A file from before the secant location (and the corrections) resumes with both
+    /// `--set`s, and the refusal names both; a bisected file with the corrections needs one.
+    #[test]
+    fn a_file_from_before_the_secant_location_resumes() {
+        let never = SolverParams {
+            corrections_after_poor_steps: CORRECTIONS_NEVER,
+            ..SweepParams::default().solver
+        };
+        let on = SweepParams::default().solver;
+        let old = SweepIdentity {
+            solver: solver_identity(&never),
+            event_location: "bisection".into(),
+            ..identity(&[], 0.001)
+        };
+        let now = SweepIdentity { solver: solver_identity(&on), ..identity(&[], 0.001) };
+        let m = old.mismatch(&now).unwrap_or_default();
+        let both = format!("--set '{BEFORE_CORRECTIONS}' --set '{BEFORE_SECANT}'");
+        assert!(m.contains("`solver`") && m.contains(&both), "{m}");
+        let with_both = SweepIdentity {
+            event_location: "bisection".into(),
+            ..identity(&[BEFORE_CORRECTIONS, BEFORE_SECANT], 0.001)
+        };
+        let with_both = SweepIdentity { solver: solver_identity(&never), ..with_both };
+        assert_eq!(old.mismatch(&with_both), None);
+        let bisected = SweepIdentity { solver: solver_identity(&on), ..old.clone() };
+        let m = bisected.mismatch(&now).unwrap_or_default();
+        assert!(
+            m.contains("`event_location`") && m.contains(&format!("--set '{BEFORE_SECANT}'")),
+            "{m}"
+        );
+        assert!(!m.contains(BEFORE_CORRECTIONS), "{m}");
+        // A file without the field was bisected.
+        let mut v = serde_json::to_value(identity(&[], 0.001)).unwrap_or_else(|e| panic!("{e}"));
+        let fields = v.as_object_mut().unwrap_or_else(|| panic!("an object"));
+        assert!(fields.remove("event_location").is_some());
+        let back: SweepIdentity = serde_json::from_value(v).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(back.event_location, "bisection");
     }
 
     #[test]

@@ -27,6 +27,8 @@
 //! corrections_after_poor_steps = 2   # second-order corrections in a whole-foam solve after
 //!                           # this many poor steps (default 2; "never": the sweeps of before,
 //!                           # whose solves crawl after events at 1500 bubbles: SolverParams)
+//! event_location = "secant"   # how a step's events are located: "secant" (default) or
+//!                           # "bisection" (the sweeps of before: crate::sweep::EventLocation)
 //! [topology]
 //! enabled = false           # hexagonal Princen scenes: a topological change is a failure
 //! ```
@@ -120,6 +122,9 @@ pub struct Scene {
     /// The solver of `wetfoam sweep`'s solves: [`crate::sweep::SweepParams`]'s default with
     /// the `[sweep]` keys (`solver.*` set the dry relaxation and `wetfoam run` only).
     pub sweep_solver: SolverParams,
+    /// How `wetfoam sweep` locates a step's events (`sweep.event_location`, `"secant"` by
+    /// default or `"bisection"`, the sweeps of before: [`crate::sweep::EventLocation`]).
+    pub sweep_event_location: crate::sweep::EventLocation,
     pub topology: bool,
 }
 
@@ -167,9 +172,13 @@ const KNOWN: &[&str] = &[
     "sweep.tolerance",
     "sweep.max_iterations",
     "sweep.corrections_after_poor_steps",
+    "sweep.event_location",
     "topology.enabled",
     "topology.critical_length",
 ];
+
+/// What `sweep.event_location` takes.
+const LOCATIONS: &str = "\"secant\" or \"bisection\" (how a sweep locates its events)";
 
 struct Reader<'a> {
     file: &'a str,
@@ -587,6 +596,15 @@ pub fn parse(file: &str, text: &str, sets: &[String]) -> Result<Scene, SceneErro
     if let Some(k) = r.corrections_after("sweep.corrections_after_poor_steps")? {
         sweep_solver.corrections_after_poor_steps = k;
     }
+    let sweep_event_location = match r.string("sweep.event_location", LOCATIONS)?.as_deref() {
+        None => crate::sweep::SweepParams::default().event_location,
+        Some("secant") => crate::sweep::EventLocation::Secant,
+        Some("bisection") => crate::sweep::EventLocation::Bisection,
+        Some(other) => {
+            let v = toml::Value::String(other.to_string());
+            return Err(r.invalid("sweep.event_location", &v, LOCATIONS));
+        }
+    };
     // A Voronoi foam relaxes with T1s unless told not to; a hexagonal one has none.
     let topology_default = matches!(foam, FoamSpec::Voronoi { .. });
     let topology = r.boolean("topology.enabled")?.unwrap_or(topology_default);
@@ -600,6 +618,7 @@ pub fn parse(file: &str, text: &str, sets: &[String]) -> Result<Scene, SceneErro
         perturb: Perturb { amplitude, alpha_amplitude, seed },
         solver,
         sweep_solver,
+        sweep_event_location,
         topology,
     };
     // A hexagonal foam without topological changes exists only up to phim(theta).

@@ -80,6 +80,7 @@ pub fn sweep_params(
         step,
         locate_events,
         solver: scene.sweep_solver.clone(),
+        event_location: scene.sweep_event_location,
         ..Default::default()
     }
 }

@@ -55,8 +55,9 @@ pub(super) struct Reference {
 
 /// The `--set` options with which `wetfoam sweep SCENE --from 0.001 --to 0.25 --resume` (the
 /// command of the in-progress README) goes on from the resume file `path` (`saved`, as read):
-/// none, or [`super::resume::BEFORE_CORRECTIONS`] for a run started before the corrections'
-/// default; else why it would refuse the file.
+/// none, or those of the defaults that came after the run started
+/// ([`super::resume::BEFORE_SECANT`], with [`super::resume::BEFORE_CORRECTIONS`] before it);
+/// else why it would refuse the file.
 fn resume_sets(
     scene_path: &Path,
     path: &Path,
@@ -77,11 +78,13 @@ fn resume_sets(
     let Some(why) = refusal(&[]) else {
         return Ok(Vec::new());
     };
-    let before = vec![super::resume::BEFORE_CORRECTIONS.to_string()];
-    match refusal(&before) {
-        None => Ok(before),
-        Some(_) => Err(format!("{}: {why}", path.display())),
-    }
+    // Started before the secant's default (with the corrections'), or before both.
+    use super::resume::{BEFORE_CORRECTIONS, BEFORE_SECANT};
+    [vec![BEFORE_SECANT], vec![BEFORE_CORRECTIONS, BEFORE_SECANT]]
+        .into_iter()
+        .map(|sets| sets.into_iter().map(str::to_string).collect::<Vec<_>>())
+        .find(|sets| refusal(sets).is_none())
+        .ok_or_else(|| format!("{}: {why}", path.display()))
 }
 
 /// Read a sweep CSV (`wetfoam sweep`'s `sweep.csv`).
@@ -538,8 +541,14 @@ mod tests {
         assert!(why.contains("resume-0.3.json") && why.contains("--to"), "{why}");
         let missing = sets(&out.join("none.json")).err().unwrap_or_default();
         assert!(missing.contains("none.json"), "{missing}");
-        // A run started before the corrections were the default goes on with "never".
-        let mut before = Resume::load(&save(0.25)).expect("read back");
+        // A run started before the secant location was the default goes on with bisection.
+        let mut bisected = Resume::load(&save(0.25)).expect("read back");
+        bisected.sweep.event_location = "bisection".into();
+        let path = out.join("resume-bisected.json");
+        bisected.save(&path).expect("saved");
+        assert_eq!(sets(&path), Ok(vec![super::super::resume::BEFORE_SECANT.to_string()]));
+        // One started before the corrections were the default too goes on with "never" also.
+        let mut before = bisected;
         let never = crate::solver::CORRECTIONS_NEVER;
         assert_ne!(sc.sweep_solver.corrections_after_poor_steps, never, "corrections by default");
         let old = crate::solver::SolverParams {
@@ -551,7 +560,9 @@ mod tests {
         assert!(!before.sweep.solver.contains("corrections_after_poor_steps"));
         let path = out.join("resume-before.json");
         before.save(&path).expect("saved");
-        assert_eq!(sets(&path), Ok(vec![super::super::resume::BEFORE_CORRECTIONS.to_string()]));
+        let before =
+            [super::super::resume::BEFORE_CORRECTIONS, super::super::resume::BEFORE_SECANT];
+        assert_eq!(sets(&path), Ok(before.map(str::to_string).to_vec()));
         let _ = std::fs::remove_dir_all(out);
     }
 

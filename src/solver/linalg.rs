@@ -553,6 +553,13 @@ impl SymmetricSolver {
         SymmetricSolver { kept: Some(None), refine_rtol: RELAXATION_REFINE_RTOL, ..Self::default() }
     }
 
+    /// A solver like [`SymmetricSolver::new`] (AMD for every new pattern, its results
+    /// independent of its history) whose refinement stops at [`RELAXATION_REFINE_RTOL`]: the
+    /// inexact Newton steps of a sweep ([`super::Workspace::sweep`]).
+    pub fn inexact() -> Self {
+        SymmetricSolver { refine_rtol: RELAXATION_REFINE_RTOL, ..Self::default() }
+    }
+
     /// The analysis of a new pattern: AMD, or the kept ordering when it is kept and its fill
     /// is within [`ORDERING_FILL_SLACK`] of its AMD analysis'.
     fn analyse(

@@ -63,6 +63,21 @@ impl Workspace {
             scratch: Default::default(),
         }
     }
+
+    /// The workspace of a sweep's solves: KKT solves refined to [`linalg::RELAXATION_REFINE_RTOL`]
+    /// instead of the round-off floor (inexact Newton steps, [`linalg::SymmetricSolver::inexact`]),
+    /// and otherwise as [`Workspace::default`]: a fresh AMD analysis for every new pattern, so
+    /// the results do not depend on the workspace's history. Measured on 1500 bubbles (15.9
+    /// deg, phi 0.001 -> 0.011, side by side with [`Workspace::default`]): the same solves,
+    /// events and Newton iterations, E/N within 2e-15, 243 s against 260 s; on the 3.62 deg
+    /// step 0.213 -> 0.216 from its kept state, 18.7 s against 19.2 s.
+    pub fn sweep() -> Self {
+        Workspace {
+            kkt: linalg::SymmetricSolver::inexact(),
+            local_kkt: linalg::SymmetricSolver::inexact(),
+            ..Default::default()
+        }
+    }
 }
 
 /// Estimate of the 1-norm condition number of the KKT matrix `[[W, J^T], [J, 0]]` of `net`

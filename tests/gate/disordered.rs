@@ -443,6 +443,8 @@ fn voronoi_scene_reports_the_disordered_observables() {
         ("foam.cells=[2,2]", "foam.cells"),
         ("sweep.corrections_after_poor_steps=0", "sweep.corrections_after_poor_steps"),
         ("sweep.corrections_after_poor_steps=\"always\"", "sweep.corrections_after_poor_steps"),
+        ("sweep.event_location=\"newton\"", "sweep.event_location"),
+        ("sweep.event_location=1", "sweep.event_location"),
     ] {
         let err = wetfoam::harness::scene::load(&path, &[set.to_string()]).unwrap_err().to_string();
         assert!(
@@ -458,6 +460,12 @@ fn voronoi_scene_reports_the_disordered_observables() {
         let sc = wetfoam::harness::scene::load(&path, &set).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(sc.sweep_solver.corrections_after_poor_steps, k);
     }
+    // Events are located by secant unless the scene says "bisection" (the sweeps of before).
+    use wetfoam::sweep::EventLocation;
+    assert_eq!(sc.sweep_event_location, EventLocation::Secant);
+    let set = ["sweep.event_location=\"bisection\"".to_string()];
+    let sc = wetfoam::harness::scene::load(&path, &set).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(sc.sweep_event_location, EventLocation::Bisection);
 }
 
 fn films(net: &Network) -> Vec<EdgeId> {
