@@ -11,7 +11,7 @@
 //!   ([`crate::network::split::wet_split`]). Anything else is a [`TopologyError`].
 //! * [`sweep`] steps from `phi_start` to `phi_end`. A step whose solve meets a merge that
 //!   stands or a split is **bisected**: the bracket between the last clean state and the
-//!   first unclean one is narrowed down to `step / 2^event_bisections` (by default with probes
+//!   first unclean one is halved down to `step / 2^event_bisections` (or narrowed with probes
 //!   where the films' lengths extrapolate to `L_c`, guarded by halving: [`EventLocation`]), the events
 //!   are made at the upper end, and the step is then finished from there. So events happen
 //!   within `step / 2^k` of where the quasi-static path meets them, whatever the step. A
@@ -96,9 +96,21 @@ use std::time::Instant;
 
 thread_local! {
     /// The solver's workspace, kept across a sweep's many solves of the same pattern (the
-    /// symbolic analysis is reused; same results as a fresh one: [`solver::minimise_with`]).
-    static WORKSPACE: std::cell::RefCell<solver::Workspace> =
-        std::cell::RefCell::new(solver::Workspace::sweep());
+    /// symbolic analysis is reused; same results as a fresh one: [`solver::minimise_with`]),
+    /// with whether its KKT solves are inexact ([`sweep_workspace`]).
+    static WORKSPACE: std::cell::RefCell<(bool, solver::Workspace)> =
+        std::cell::RefCell::new((false, solver::Workspace::default()));
+}
+
+/// Whether a sweep's solves at these tensions take inexact Newton steps
+/// ([`solver::Workspace::sweep`]): at every contact angle but theta = 0 (`2 gamma <= 2
+/// gamma_f`), whose KKT matrices are singular to round-off (their condition estimate 1.9e15
+/// in REPORT.md's extreme cases, the cusp modes of the border corners): there the inexact
+/// steps made the gate's 80-bubble sweep (`held_merges_are_tried_again_at_theta_0`) stop at
+/// 0.049, a whole-foam solve at its 1000 iterations, where the steps refined to the round-off
+/// floor complete it.
+fn inexact_steps(tensions: &Tensions) -> bool {
+    2.0 * tensions.side > tensions.film
 }
 
 thread_local! {
@@ -112,8 +124,15 @@ thread_local! {
 /// [`SolveCosts`].
 fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -> solver::SolveReport {
     let t0 = Instant::now();
-    let rep =
-        WORKSPACE.with(|ws| solver::minimise_with(net, tensions, params, &mut ws.borrow_mut()));
+    let inexact = inexact_steps(tensions);
+    let rep = WORKSPACE.with(|ws| {
+        let mut ws = ws.borrow_mut();
+        if ws.0 != inexact {
+            // (A thread's sweeps may alternate contact angles, the report's do.)
+            *ws = (inexact, if inexact { solver::Workspace::sweep() } else { Default::default() });
+        }
+        solver::minimise_with(net, tensions, params, &mut ws.1)
+    });
     let seconds = t0.elapsed().as_secs_f64();
     COSTS.with(|c| {
         let mut costs = c.get();
@@ -331,7 +350,8 @@ pub struct SweepParams {
     /// to one step (REPORT.md, wet-disordered, measures what that changes).
     pub locate_events: bool,
     /// How a located event's bracket is narrowed ([`EventLocation`]; default
-    /// [`EventLocation::Secant`]).
+    /// [`EventLocation::Bisection`]: with the secant the report's 100-bubble theta = 0 sweep
+    /// stopped at 0.046, see there).
     pub event_location: EventLocation,
     /// Stop with [`SweepStop::TimeLimit`] after the first step that ends past this many
     /// seconds of wall time (0: no limit, the default).
@@ -378,7 +398,7 @@ impl Default for SweepParams {
             retry_force_factor: RETRY_FORCE_FACTOR,
             holds_at_step_end: true,
             locate_events: true,
-            event_location: EventLocation::Secant,
+            event_location: EventLocation::Bisection,
             time_limit_s: 0.0,
             round_off_retry: true,
             // Films held at or merged near L_c put the round-off floor of the forces at
@@ -1445,7 +1465,9 @@ pub enum EventLocation {
     /// against 163 s, on another path from 0.004 (E/N 1.81132 against 1.81307 at 0.011: which
     /// events a step makes is sensitive to where, as between step sizes); at 3.62 deg, 0.213
     /// -> 0.216 from the kept state, 23 against 39 (80 against 98 iterations), the same
-    /// events, 18.0 s against 18.7 s.
+    /// events, 18.0 s against 18.7 s. Not the default: with it, the report's 100-bubble sweep
+    /// at theta = 0 stopped at 0.046 (a whole-foam solve at MaxIterations), where bisection
+    /// reaches the wet limit at 0.180; its sweeps at 2.56-15.9 deg completed.
     Secant,
 }
 

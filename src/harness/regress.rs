@@ -183,10 +183,10 @@ fn row_difference(base: &SweepRow, row: &SweepRow) -> Option<String> {
 /// corrections were the default of the sweeps' whole-foam solves (December 23, 2026), and
 /// with the corrections a step takes another event path (measured from the 2.56 deg state at
 /// 0.215: 1922 borders at 0.216 against the reference's 1923), and they located their events
-/// by bisection ([`crate::sweep::EventLocation`]). [`check_known_stops`] also
+/// by bisection ([`crate::sweep::EventLocation`], the default, set here so that a change of
+/// the default does not change what the references are compared with). [`check_known_stops`] also
 /// takes each kept step with the defaults, where only that it ends well is checked.
-pub const REFERENCE_SETS: [&str; 2] =
-    [super::resume::BEFORE_CORRECTIONS, super::resume::BEFORE_SECANT];
+pub const REFERENCE_SETS: [&str; 2] = [super::resume::BEFORE_CORRECTIONS, super::resume::BISECTED];
 
 /// [`REFERENCE_SETS`], then `extra` (which come later, so they win).
 fn reference_sets(extra: &[String]) -> Vec<String> {

@@ -235,18 +235,17 @@ impl SweepIdentity {
                 said(&self.start)
             ));
         }
-        // The defaults that changed since resume files were first written, and the `--set`
-        // that restores each for a sweep started before (its file says so by the absence of
-        // the field, or by the old value).
+        // The settings added since resume files were first written, and the `--set` that
+        // restores each for a sweep started without it (its file says so by the absence of the
+        // field, or by the old value) where it is now on.
         let field = "corrections_after_poor_steps";
         let before_corrections = !self.solver.contains(field) && now.solver.contains(field);
         let secant = crate::sweep::EventLocation::Secant.name();
-        let before_secant = self.event_location != secant && now.event_location == secant;
-        let needed: Vec<&str> =
-            [(before_corrections, BEFORE_CORRECTIONS), (before_secant, BEFORE_SECANT)]
-                .into_iter()
-                .filter_map(|(needed, set)| needed.then_some(set))
-                .collect();
+        let bisected = self.event_location != secant && now.event_location == secant;
+        let needed: Vec<&str> = [(before_corrections, BEFORE_CORRECTIONS), (bisected, BISECTED)]
+            .into_iter()
+            .filter_map(|(needed, set)| needed.then_some(set))
+            .collect();
         for (key, a, b) in [
             ("critical_length", &self.critical_length, &now.critical_length),
             ("solver", &self.solver, &now.solver),
@@ -258,10 +257,7 @@ impl SweepIdentity {
                     String::new()
                 } else {
                     let sets: Vec<String> = needed.iter().map(|s| format!("--set '{s}'")).collect();
-                    format!(
-                        " (a sweep started before these defaults goes on with {})",
-                        sets.join(" ")
-                    )
+                    format!(" (the sweep goes on with {})", sets.join(" "))
                 };
                 return Some(format!(
                     "sweep setting `{key}` of this wetfoam is {b}, {a} in the one that started the sweep{hint}"
@@ -277,10 +273,10 @@ impl SweepIdentity {
 /// see [`solver_identity`]).
 pub const BEFORE_CORRECTIONS: &str = "sweep.corrections_after_poor_steps=\"never\"";
 
-/// The `--set` that a sweep started before its events were located by secant
-/// ([`crate::sweep::EventLocation`], December 24, 2026) needs to go on (its resume file has no
-/// `event_location`, or `"bisection"`).
-pub const BEFORE_SECANT: &str = "sweep.event_location=\"bisection\"";
+/// The `--set` with which a sweep whose events were located by bisection (its resume file
+/// has no `event_location`, or `"bisection"`) goes on where the secant is set or the default
+/// ([`crate::sweep::EventLocation`]).
+pub const BISECTED: &str = "sweep.event_location=\"bisection\"";
 
 /// Scene keys that a resume compares through their effect, the sweep's `solver` settings
 /// ([`solver_identity`]) and its `event_location`, and not as written: the same solves are the same sweep whether a
@@ -467,10 +463,11 @@ mod tests {
         }
     }
 
-    /// A file from before the secant location (and the corrections) resumes with both
-    /// `--set`s, and the refusal names both; a bisected file with the corrections needs one.
+    /// A bisected file from before the corrections resumes with both `--set`s where the
+    /// secant is set, and the refusal names both; a bisected file with the corrections needs
+    /// one.
     #[test]
-    fn a_file_from_before_the_secant_location_resumes() {
+    fn a_bisected_file_resumes_where_the_secant_is_set() {
         let never = SolverParams {
             corrections_after_poor_steps: CORRECTIONS_NEVER,
             ..SweepParams::default().solver
@@ -482,19 +479,20 @@ mod tests {
             ..identity(&[], 0.001)
         };
         let now = SweepIdentity { solver: solver_identity(&on), ..identity(&[], 0.001) };
+        assert_eq!(now.event_location, "secant", "the secant set");
         let m = old.mismatch(&now).unwrap_or_default();
-        let both = format!("--set '{BEFORE_CORRECTIONS}' --set '{BEFORE_SECANT}'");
+        let both = format!("--set '{BEFORE_CORRECTIONS}' --set '{BISECTED}'");
         assert!(m.contains("`solver`") && m.contains(&both), "{m}");
         let with_both = SweepIdentity {
             event_location: "bisection".into(),
-            ..identity(&[BEFORE_CORRECTIONS, BEFORE_SECANT], 0.001)
+            ..identity(&[BEFORE_CORRECTIONS, BISECTED], 0.001)
         };
         let with_both = SweepIdentity { solver: solver_identity(&never), ..with_both };
         assert_eq!(old.mismatch(&with_both), None);
         let bisected = SweepIdentity { solver: solver_identity(&on), ..old.clone() };
         let m = bisected.mismatch(&now).unwrap_or_default();
         assert!(
-            m.contains("`event_location`") && m.contains(&format!("--set '{BEFORE_SECANT}'")),
+            m.contains("`event_location`") && m.contains(&format!("--set '{BISECTED}'")),
             "{m}"
         );
         assert!(!m.contains(BEFORE_CORRECTIONS), "{m}");

@@ -27,8 +27,8 @@
 //! corrections_after_poor_steps = 2   # second-order corrections in a whole-foam solve after
 //!                           # this many poor steps (default 2; "never": the sweeps of before,
 //!                           # whose solves crawl after events at 1500 bubbles: SolverParams)
-//! event_location = "secant"   # how a step's events are located: "secant" (default) or
-//!                           # "bisection" (the sweeps of before: crate::sweep::EventLocation)
+//! event_location = "bisection"   # how a step's events are located: "bisection" (default)
+//!                           # or "secant" (fewer locating solves: crate::sweep::EventLocation)
 //! [topology]
 //! enabled = false           # hexagonal Princen scenes: a topological change is a failure
 //! ```
@@ -122,8 +122,8 @@ pub struct Scene {
     /// The solver of `wetfoam sweep`'s solves: [`crate::sweep::SweepParams`]'s default with
     /// the `[sweep]` keys (`solver.*` set the dry relaxation and `wetfoam run` only).
     pub sweep_solver: SolverParams,
-    /// How `wetfoam sweep` locates a step's events (`sweep.event_location`, `"secant"` by
-    /// default or `"bisection"`, the sweeps of before: [`crate::sweep::EventLocation`]).
+    /// How `wetfoam sweep` locates a step's events (`sweep.event_location`, `"bisection"` by
+    /// default or `"secant"`: [`crate::sweep::EventLocation`]).
     pub sweep_event_location: crate::sweep::EventLocation,
     pub topology: bool,
 }

@@ -55,9 +55,9 @@ pub(super) struct Reference {
 
 /// The `--set` options with which `wetfoam sweep SCENE --from 0.001 --to 0.25 --resume` (the
 /// command of the in-progress README) goes on from the resume file `path` (`saved`, as read):
-/// none, or those of the defaults that came after the run started
-/// ([`super::resume::BEFORE_SECANT`], with [`super::resume::BEFORE_CORRECTIONS`] before it);
-/// else why it would refuse the file.
+/// none, or those that restore the settings it started with
+/// ([`super::resume::BEFORE_CORRECTIONS`], [`super::resume::BISECTED`]); else why it would
+/// refuse the file.
 fn resume_sets(
     scene_path: &Path,
     path: &Path,
@@ -78,9 +78,10 @@ fn resume_sets(
     let Some(why) = refusal(&[]) else {
         return Ok(Vec::new());
     };
-    // Started before the secant's default (with the corrections'), or before both.
-    use super::resume::{BEFORE_CORRECTIONS, BEFORE_SECANT};
-    [vec![BEFORE_SECANT], vec![BEFORE_CORRECTIONS, BEFORE_SECANT]]
+    // Started before the corrections' default, or bisected where the secant is the default,
+    // or both.
+    use super::resume::{BEFORE_CORRECTIONS, BISECTED};
+    [vec![BEFORE_CORRECTIONS], vec![BISECTED], vec![BEFORE_CORRECTIONS, BISECTED]]
         .into_iter()
         .map(|sets| sets.into_iter().map(str::to_string).collect::<Vec<_>>())
         .find(|sets| refusal(sets).is_none())
@@ -541,14 +542,9 @@ mod tests {
         assert!(why.contains("resume-0.3.json") && why.contains("--to"), "{why}");
         let missing = sets(&out.join("none.json")).err().unwrap_or_default();
         assert!(missing.contains("none.json"), "{missing}");
-        // A run started before the secant location was the default goes on with bisection.
-        let mut bisected = Resume::load(&save(0.25)).expect("read back");
-        bisected.sweep.event_location = "bisection".into();
-        let path = out.join("resume-bisected.json");
-        bisected.save(&path).expect("saved");
-        assert_eq!(sets(&path), Ok(vec![super::super::resume::BEFORE_SECANT.to_string()]));
-        // One started before the corrections were the default too goes on with "never" also.
-        let mut before = bisected;
+        // A run started before the corrections were the default goes on with "never".
+        let mut before = Resume::load(&save(0.25)).expect("read back");
+        assert_eq!(before.sweep.event_location, "bisection", "bisection by default");
         let never = crate::solver::CORRECTIONS_NEVER;
         assert_ne!(sc.sweep_solver.corrections_after_poor_steps, never, "corrections by default");
         let old = crate::solver::SolverParams {
@@ -560,9 +556,7 @@ mod tests {
         assert!(!before.sweep.solver.contains("corrections_after_poor_steps"));
         let path = out.join("resume-before.json");
         before.save(&path).expect("saved");
-        let before =
-            [super::super::resume::BEFORE_CORRECTIONS, super::super::resume::BEFORE_SECANT];
-        assert_eq!(sets(&path), Ok(before.map(str::to_string).to_vec()));
+        assert_eq!(sets(&path), Ok(vec![super::super::resume::BEFORE_CORRECTIONS.to_string()]));
         let _ = std::fs::remove_dir_all(out);
     }
 

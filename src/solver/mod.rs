@@ -64,7 +64,7 @@ impl Workspace {
         }
     }
 
-    /// The workspace of a sweep's solves: KKT solves refined to [`linalg::RELAXATION_REFINE_RTOL`]
+    /// The workspace of a sweep's solves at theta > 0 (`crate::sweep`): KKT solves refined to [`linalg::RELAXATION_REFINE_RTOL`]
     /// instead of the round-off floor (inexact Newton steps, [`linalg::SymmetricSolver::inexact`]),
     /// and otherwise as [`Workspace::default`]: a fresh AMD analysis for every new pattern, so
     /// the results do not depend on the workspace's history. Measured on 1500 bubbles (15.9

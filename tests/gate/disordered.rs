@@ -460,12 +460,12 @@ fn voronoi_scene_reports_the_disordered_observables() {
         let sc = wetfoam::harness::scene::load(&path, &set).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(sc.sweep_solver.corrections_after_poor_steps, k);
     }
-    // Events are located by secant unless the scene says "bisection" (the sweeps of before).
+    // Events are located by bisection unless the scene says "secant".
     use wetfoam::sweep::EventLocation;
-    assert_eq!(sc.sweep_event_location, EventLocation::Secant);
-    let set = ["sweep.event_location=\"bisection\"".to_string()];
-    let sc = wetfoam::harness::scene::load(&path, &set).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(sc.sweep_event_location, EventLocation::Bisection);
+    let set = ["sweep.event_location=\"secant\"".to_string()];
+    let sc = wetfoam::harness::scene::load(&path, &set).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(sc.sweep_event_location, EventLocation::Secant);
 }
 
 fn films(net: &Network) -> Vec<EdgeId> {
