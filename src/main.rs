@@ -340,6 +340,9 @@ fn main() -> ExitCode {
                             p.display()
                         ))
                     );
+                    if let Some(note) = sweep_cmd::first_solve_note(&job, &stop) {
+                        eprintln!("{note}");
+                    }
                     if let Some((phi, pi)) = wet_limit {
                         eprintln!(
                             "note: at theta = 0 this is the wet limit: the last converged row (phi = {phi:.4}) has osmotic pressure Pi sqrt(<A>) / (2 gamma_f) = {pi:.2e}, below {:e}; the bubbles no longer press on each other and there is no unique equilibrium to follow",

@@ -97,7 +97,7 @@ use std::time::Instant;
 thread_local! {
     /// The solver's workspace, kept across a sweep's many solves of the same pattern (the
     /// symbolic analysis is reused; same results as a fresh one: [`solver::minimise_with`]),
-    /// with whether its KKT solves are inexact ([`sweep_workspace`]).
+    /// with whether its KKT solves are inexact ([`inexact_steps`]).
     static WORKSPACE: std::cell::RefCell<(bool, solver::Workspace)> =
         std::cell::RefCell::new((false, solver::Workspace::default()));
 }
@@ -1448,7 +1448,7 @@ fn round_off_retry(out: &EventSolve, net: &Network, tolerance: Real) -> Option<R
         .then(|| round_off_tolerance(relative))
 }
 
-/// How [`advance`] narrows the bracket of a step's event to `step / 2^event_bisections`.
+/// How a sweep (`advance`) narrows the bracket of a step's event to `step / 2^event_bisections`.
 /// Either way the event is made at the bracket's unclean end, within that width of the first
 /// unclean liquid fraction; the two take their probes at other liquid fractions, so their
 /// paths differ by up to that width at each event.
@@ -1832,8 +1832,8 @@ mod tests {
     fn the_first_film_to_reach_lc_is_predicted() {
         let a = (0.10, vec![3e-4, 5e-4, Real::NAN, 2e-4]);
         let b = (0.11, vec![2e-4, 3e-4, 1e-9, 3e-4]);
-        // Film 0 reaches 1e-4 at 0.12, film 1 at 0.12 too (3e-4 - 2e-4 at 2e-2 per unit):
-        // both at 0.12; film 3 grows.
+        // Film 0 shrinks by 1e-2 per unit of phi and film 1 by 2e-2: both reach 1e-4 at
+        // 0.12; film 2 is held (NaN) and film 3 grows.
         let x = predicted_crossing(&a, &b, 1e-4).unwrap_or(Real::NAN);
         assert!((x - 0.12).abs() < 1e-12, "{x}");
         let c = (0.11, vec![3e-4, 5e-4, Real::NAN, 3e-4]);

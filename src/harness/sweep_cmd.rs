@@ -64,6 +64,31 @@ pub struct SweepJob {
     pub start: Option<PathBuf>,
 }
 
+/// A note for a sweep that stopped in the first solve of a foam built from its scene (no
+/// `--start`), at the liquid fraction it was decorated at: a decorated foam can find no first
+/// equilibrium there. Measured: the paper-size scenes (1500 bubbles) decorated at the default
+/// `--from 0.03` stop at once (15.9 deg: a side collapsing below `L_c` in the first solve, as
+/// on the code of December 23), while from 0.001 they sweep to 0.25; 100 bubbles start at 0.03.
+pub fn first_solve_note(job: &SweepJob, stop: &SweepStop) -> Option<String> {
+    let phi = match stop {
+        SweepStop::SolveFailed { phi, .. }
+        | SweepStop::Invalid { phi, .. }
+        | SweepStop::FilmBelowCritical { phi, .. }
+        | SweepStop::Topology { phi, .. } => *phi,
+        SweepStop::Completed | SweepStop::TimeLimit { .. } => return None,
+    };
+    let p = &job.params;
+    let at_start = (phi - p.phi_start).abs() < 0.5 * p.step && p.start_index == 0;
+    (at_start && job.start.is_none()).then(|| {
+        format!(
+            "note: the sweep stopped in its first solve, at the liquid fraction its foam was \
+decorated at (--from {}); a decorated foam may have no equilibrium there to find: start lower \
+(the paper-size scenes are swept --from 0.001, README) or from a saved state (--start)",
+            p.phi_start
+        )
+    })
+}
+
 /// The parameters of `wetfoam sweep SCENE --from --to --step` (and `--events-at-step-end`
 /// when not `locate_events`): the sweep's solver from the scene's `[sweep]` keys, the rest
 /// default.
@@ -672,5 +697,31 @@ mod tests {
         assert_eq!(round_off_hint(&stop(Real::NAN), 1.72, 0.184, 1e-10), None);
         assert_eq!(round_off_hint(&stop(2.12e-10), 0.0, 0.184, 1e-10), None);
         assert_eq!(round_off_hint(&stop(2.12e-10), Real::NAN, 0.184, 1e-10), None);
+    }
+
+    /// The first-solve note: only for a stop at the decorated start of a foam built from the
+    /// scene, not one later in the sweep, nor from `--start`, nor a completed sweep.
+    #[test]
+    fn first_solve_note_only_at_the_decorated_start() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let scene_path = root.join("validation/scenes/voronoi-sweep-theta15.9.toml");
+        let scene = super::super::scene::load(&scene_path, &[]).expect("scene");
+        let params = sweep_params(&scene, 0.03, 0.25, 0.001, true);
+        let job = SweepJob {
+            scene,
+            scene_path,
+            sets: vec![],
+            params,
+            out_dir: PathBuf::from("unused"),
+            save_at: vec![],
+            start: None,
+        };
+        let failed = |phi| SweepStop::SolveFailed { phi, termination: Termination::MaxIterations };
+        let note = first_solve_note(&job, &failed(0.030033)).unwrap_or_default();
+        assert!(note.contains("--from 0.03") && note.contains("--from 0.001"), "{note}");
+        assert_eq!(first_solve_note(&job, &failed(0.031)), None, "a later step");
+        assert_eq!(first_solve_note(&job, &SweepStop::Completed), None);
+        let from_file = SweepJob { start: Some(PathBuf::from("state.json")), ..job };
+        assert_eq!(first_solve_note(&from_file, &failed(0.030033)), None, "--start");
     }
 }
