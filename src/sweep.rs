@@ -351,7 +351,7 @@ pub struct SweepParams {
     pub locate_events: bool,
     /// How a located event's bracket is narrowed ([`EventLocation`]; default
     /// [`EventLocation::Bisection`]: with the secant the report's 100-bubble theta = 0 sweep
-    /// stopped at 0.046, see there).
+    /// stops at 0.114, see there).
     pub event_location: EventLocation,
     /// Stop with [`SweepStop::TimeLimit`] after the first step that ends past this many
     /// seconds of wall time (0: no limit, the default).
@@ -1465,10 +1465,10 @@ pub enum EventLocation {
     /// against 163 s, on another path from 0.004 (E/N 1.81132 against 1.81307 at 0.011: which
     /// events a step makes is sensitive to where, as between step sizes); at 3.62 deg, 0.213
     /// -> 0.216 from the kept state, 23 against 39 (80 against 98 iterations), the same
-    /// events, 18.0 s against 18.7 s. Not the default: with it (and the inexact steps, then
-    /// also at theta = 0), the report's 100-bubble sweep at theta = 0 stopped at 0.046 (a
-    /// whole-foam solve at MaxIterations), where bisection reaches the wet limit at 0.180; its
-    /// sweeps at 2.56-15.9 deg completed.
+    /// events, 18.0 s against 18.7 s. Not the default: with it, the report's 100-bubble sweep
+    /// at theta = 0 stops at 0.114 on an invalid state (crossing arcs; at 0.046 on a solve at
+    /// MaxIterations with the inexact steps, then also at theta = 0), where bisection reaches
+    /// the wet limit at 0.180; its sweeps at 2.56-15.9 deg completed.
     Secant,
 }
 
