@@ -30,6 +30,13 @@ impl Tensions {
     pub fn from_theta(theta: Real) -> Self {
         Tensions { film: 1.0, side: 0.5 / theta.cos() }
     }
+    /// Whether the contact angle is zero (`2 gamma <= 2 gamma_f`): a border's sides leave its
+    /// corners tangentially, and the KKT matrices are singular to round-off there (the cusp
+    /// modes of the corners).
+    pub fn zero_contact_angle(&self) -> bool {
+        2.0 * self.side <= self.film
+    }
+
     pub fn of(&self, kind: EdgeKind) -> Real {
         match kind {
             EdgeKind::Film => self.film,

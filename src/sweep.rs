@@ -97,20 +97,19 @@ use std::time::Instant;
 thread_local! {
     /// The solver's workspace, kept across a sweep's many solves of the same pattern (the
     /// symbolic analysis is reused; same results as a fresh one: [`solver::minimise_with`]),
-    /// with whether its KKT solves are inexact ([`inexact_steps`]).
-    static WORKSPACE: std::cell::RefCell<(bool, solver::Workspace)> =
-        std::cell::RefCell::new((false, solver::Workspace::default()));
+    /// its KKT solves inexact where [`inexact_steps`] says so.
+    static WORKSPACE: std::cell::RefCell<solver::Workspace> = Default::default();
 }
 
 /// Whether a sweep's solves at these tensions take inexact Newton steps
-/// ([`solver::Workspace::sweep`]): at every contact angle but theta = 0 (`2 gamma <= 2
-/// gamma_f`), whose KKT matrices are singular to round-off (their condition estimate 1.9e15
+/// ([`solver::Workspace::set_inexact_steps`]): at every contact angle but theta = 0
+/// ([`Tensions::zero_contact_angle`]), whose KKT matrices are singular to round-off (their condition estimate 1.9e15
 /// in REPORT.md's extreme cases, the cusp modes of the border corners): there the inexact
 /// steps made the gate's 80-bubble sweep (`held_merges_are_tried_again_at_theta_0`) stop at
 /// 0.049, a whole-foam solve at its 1000 iterations, where the steps refined to the round-off
 /// floor complete it.
 fn inexact_steps(tensions: &Tensions) -> bool {
-    2.0 * tensions.side > tensions.film
+    !tensions.zero_contact_angle()
 }
 
 thread_local! {
@@ -124,14 +123,11 @@ thread_local! {
 /// [`SolveCosts`].
 fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -> solver::SolveReport {
     let t0 = Instant::now();
-    let inexact = inexact_steps(tensions);
     let rep = WORKSPACE.with(|ws| {
         let mut ws = ws.borrow_mut();
-        if ws.0 != inexact {
-            // (A thread's sweeps may alternate contact angles, the report's do.)
-            *ws = (inexact, if inexact { solver::Workspace::sweep() } else { Default::default() });
-        }
-        solver::minimise_with(net, tensions, params, &mut ws.1)
+        // (Set at every solve: a thread's sweeps may alternate contact angles, the report's do.)
+        ws.set_inexact_steps(inexact_steps(tensions));
+        solver::minimise_with(net, tensions, params, &mut ws)
     });
     let seconds = t0.elapsed().as_secs_f64();
     COSTS.with(|c| {

@@ -235,17 +235,7 @@ impl SweepIdentity {
                 said(&self.start)
             ));
         }
-        // The settings added since resume files were first written, and the `--set` that
-        // restores each for a sweep started without it (its file says so by the absence of the
-        // field, or by the old value) where it is now on.
-        let field = "corrections_after_poor_steps";
-        let before_corrections = !self.solver.contains(field) && now.solver.contains(field);
-        let secant = crate::sweep::EventLocation::Secant.name();
-        let bisected = self.event_location != secant && now.event_location == secant;
-        let needed: Vec<&str> = [(before_corrections, BEFORE_CORRECTIONS), (bisected, BISECTED)]
-            .into_iter()
-            .filter_map(|(needed, set)| needed.then_some(set))
-            .collect();
+        let needed = self.restoring_sets(now);
         for (key, a, b) in [
             ("critical_length", &self.critical_length, &now.critical_length),
             ("solver", &self.solver, &now.solver),
@@ -265,6 +255,23 @@ impl SweepIdentity {
             }
         }
         None
+    }
+}
+
+impl SweepIdentity {
+    /// The `--set`s with which the sweep `self` started goes on where `now` differs from it
+    /// only in the settings added since resume files were first written: one for each such
+    /// setting that `self` ran without (its file says so by the absence of the field, or by
+    /// the old value) and `now` has on.
+    pub fn restoring_sets(&self, now: &SweepIdentity) -> Vec<&'static str> {
+        let field = "corrections_after_poor_steps";
+        let before_corrections = !self.solver.contains(field) && now.solver.contains(field);
+        let secant = crate::sweep::EventLocation::Secant.name();
+        let bisected = self.event_location != secant && now.event_location == secant;
+        [(before_corrections, BEFORE_CORRECTIONS), (bisected, BISECTED)]
+            .into_iter()
+            .filter_map(|(needed, set)| needed.then_some(set))
+            .collect()
     }
 }
 

@@ -64,28 +64,23 @@ fn resume_sets(
     saved: &Result<super::resume::Resume, String>,
 ) -> Result<Vec<String>, String> {
     let saved = saved.as_ref().map_err(Clone::clone)?;
-    let refusal = |sets: &[String]| -> Option<String> {
-        let sc = match scene::load(scene_path, sets) {
-            Ok(sc) => sc,
-            Err(e) => return Some(e.to_string()),
-        };
+    let identity = |sets: &[String]| -> Result<super::resume::SweepIdentity, String> {
+        let sc = scene::load(scene_path, sets).map_err(|e| e.to_string())?;
         let params = super::sweep_cmd::sweep_params(&sc, 0.001, 0.25, 0.001, true);
-        match super::resume::SweepIdentity::new(scene_path, sets, &params, None) {
-            Ok(now) => saved.sweep.mismatch(&now),
-            Err(e) => Some(e),
-        }
+        super::resume::SweepIdentity::new(scene_path, sets, &params, None)
     };
-    let Some(why) = refusal(&[]) else {
+    let refused = |why: String| format!("{}: {why}", path.display());
+    let now = identity(&[]).map_err(refused)?;
+    let Some(why) = saved.sweep.mismatch(&now) else {
         return Ok(Vec::new());
     };
-    // Started before the corrections' default, or bisected where the secant is the default,
-    // or both.
-    use super::resume::{BEFORE_CORRECTIONS, BISECTED};
-    [vec![BEFORE_CORRECTIONS], vec![BISECTED], vec![BEFORE_CORRECTIONS, BISECTED]]
-        .into_iter()
-        .map(|sets| sets.into_iter().map(str::to_string).collect::<Vec<_>>())
-        .find(|sets| refusal(sets).is_none())
-        .ok_or_else(|| format!("{}: {why}", path.display()))
+    // The settings it started with, where they are what differs.
+    let sets: Vec<String> =
+        saved.sweep.restoring_sets(&now).into_iter().map(str::to_string).collect();
+    match identity(&sets) {
+        Ok(again) if !sets.is_empty() && saved.sweep.mismatch(&again).is_none() => Ok(sets),
+        _ => Err(refused(why)),
+    }
 }
 
 /// Read a sweep CSV (`wetfoam sweep`'s `sweep.csv`).

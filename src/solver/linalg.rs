@@ -553,11 +553,11 @@ impl SymmetricSolver {
         SymmetricSolver { kept: Some(None), refine_rtol: RELAXATION_REFINE_RTOL, ..Self::default() }
     }
 
-    /// A solver like [`SymmetricSolver::new`] (AMD for every new pattern, its results
-    /// independent of its history) whose refinement stops at [`RELAXATION_REFINE_RTOL`]: the
-    /// inexact Newton steps of a sweep ([`super::Workspace::sweep`]).
-    pub fn inexact() -> Self {
-        SymmetricSolver { refine_rtol: RELAXATION_REFINE_RTOL, ..Self::default() }
+    /// Refine the next solves to [`RELAXATION_REFINE_RTOL`] (`inexact`, an inexact Newton
+    /// step) or to [`REFINE_RTOL`], the round-off floor: [`super::Workspace::set_inexact_steps`].
+    /// The kept analyses and factor storage stay; only where refinement stops changes.
+    pub fn set_inexact(&mut self, inexact: bool) {
+        self.refine_rtol = if inexact { RELAXATION_REFINE_RTOL } else { REFINE_RTOL };
     }
 
     /// The analysis of a new pattern: AMD, or the kept ordering when it is kept and its fill

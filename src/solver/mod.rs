@@ -64,19 +64,17 @@ impl Workspace {
         }
     }
 
-    /// The workspace of a sweep's solves at theta > 0 (`crate::sweep`): KKT solves refined to [`linalg::RELAXATION_REFINE_RTOL`]
-    /// instead of the round-off floor (inexact Newton steps, [`linalg::SymmetricSolver::inexact`]),
-    /// and otherwise as [`Workspace::default`]: a fresh AMD analysis for every new pattern, so
-    /// the results do not depend on the workspace's history. Measured on 1500 bubbles (15.9
-    /// deg, phi 0.001 -> 0.011, side by side with [`Workspace::default`]): the same solves,
-    /// events and Newton iterations, E/N within 2e-15, 243 s against 260 s; on the 3.62 deg
-    /// step 0.213 -> 0.216 from its kept state, 18.7 s against 19.2 s.
-    pub fn sweep() -> Self {
-        Workspace {
-            kkt: linalg::SymmetricSolver::inexact(),
-            local_kkt: linalg::SymmetricSolver::inexact(),
-            ..Default::default()
-        }
+    /// Refine the KKT solves of the next solves (whole and local) to
+    /// [`linalg::RELAXATION_REFINE_RTOL`] (`inexact`: inexact Newton steps, as a sweep's at
+    /// theta > 0 are) or to the round-off floor (the default). Each new pattern still gets a
+    /// fresh AMD analysis, so a default workspace's results still do not depend on its
+    /// history. Measured on 1500 bubbles (15.9 deg, phi 0.001 -> 0.011, side by side with the
+    /// round-off floor): the same solves, events and Newton iterations, E/N within 2e-15, 243 s
+    /// against 260 s; on the 3.62 deg step 0.213 -> 0.216 from its kept state, 18.7 s against
+    /// 19.2 s.
+    pub fn set_inexact_steps(&mut self, inexact: bool) {
+        self.kkt.set_inexact(inexact);
+        self.local_kkt.set_inexact(inexact);
     }
 }
 

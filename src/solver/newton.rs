@@ -707,11 +707,8 @@ pub fn minimise_with(
     // and a swapped start is left to the solve as before: measured at 6.26 deg, projecting
     // it there too moved the 100-bubble sweep to another path, E/N 1.759011 against 1.756648
     // at 0.03.)
-    let start_contacts = if 2.0 * tensions.side <= tensions.film {
-        project_swapped(net, &rotations)
-    } else {
-        vec![]
-    };
+    let start_contacts =
+        if tensions.zero_contact_angle() { project_swapped(net, &rotations) } else { vec![] };
     if trace && !start_contacts.is_empty() {
         eprintln!("start: {} swapped pairs projected and held", start_contacts.len());
     }

@@ -410,7 +410,7 @@ fn perturbed_lattice_cracks_above_phi0() {
 /// against 40 / 34 / 61 and E/N 1.74244 against 1.74233 there; the 15.9 deg rows are as
 /// before. With the corrections in the local and bisection solves too, the rows parted from
 /// 0.009 and 0.013. With the sweeps' KKT solves refined to 1e-10 only (December 24, 2026,
-/// `solver::Workspace::sweep`) the rows are as before. With the events located by secant as
+/// `solver::Workspace::set_inexact_steps`) the rows are as before. With the events located by secant as
 /// the default (`sweep::EventLocation`, tried then and not landed: each event still within
 /// `step / 256` of the first unclean probe, but other probes), the 6.26 deg rows parted from
 /// 0.015, E/N 1.79000 against 1.78888 there, and ended at 0.05 with 191 borders against 193,
