@@ -35,7 +35,9 @@ enum Command {
         /// Output directory.
         #[arg(long)]
         out: PathBuf,
-        /// First liquid fraction.
+        /// First liquid fraction (the first row). A scene whose physics.phi is lower builds
+        /// its foam there and sweeps up to --from first, with its events, writing no rows (the
+        /// paper-size scenes build theirs at 0.001).
         #[arg(long, default_value_t = 0.03)]
         from: f64,
         /// Last liquid fraction.
@@ -281,6 +283,9 @@ fn main() -> ExitCode {
                     "note: --set {key}: the solver keys set the dry relaxation of a Voronoi foam only; the sweep's own solves take sweep.tolerance and sweep.max_iterations"
                 );
             }
+            // Where the scene builds its foam: below --from, the sweep ramps from there.
+            let scene_phi = scene::load(&scene, &sets).ok().and_then(|s| s.phi);
+            let ramp_from = sweep_cmd::ramp_from(scene_phi, from, start.is_some());
             let mut sets = sets;
             // The scene's own phi is replaced by the sweep's start.
             sets.push(format!("physics.phi={from}"));
@@ -304,6 +309,7 @@ fn main() -> ExitCode {
                 out_dir: out.clone(),
                 save_at,
                 start,
+                ramp_from,
             };
             let csv = out.join(sweep_cmd::CSV_NAME);
             match sweep_cmd::run_sweep(&job, resume) {
@@ -329,6 +335,7 @@ fn main() -> ExitCode {
                     wet_limit,
                     costs,
                     round_off,
+                    in_ramp,
                 }) => {
                     eprintln!("{}", sweep_cmd::cost_summary(&costs.0, costs.1));
                     eprintln!(
@@ -340,6 +347,12 @@ fn main() -> ExitCode {
                             p.display()
                         ))
                     );
+                    if let Some(built_at) = in_ramp {
+                        eprintln!(
+                            "note: it stopped before --from {from}, in the ramp from phi = {built_at} (the scene's physics.phi, where its foam is built: {}); no row was written",
+                            sweep_cmd::RAMP
+                        );
+                    }
                     if let Some(note) = sweep_cmd::first_solve_note(&job, &stop) {
                         eprintln!("{note}");
                     }

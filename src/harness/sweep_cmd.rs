@@ -62,6 +62,26 @@ pub struct SweepJob {
     /// `--start FILE`: start from this state (a state file, or a sweep's resume file: its
     /// last finished step) instead of building the scene's foam ([`start_network`]).
     pub start: Option<PathBuf>,
+    /// The liquid fraction the scene's foam is built at when that is below `--from` (the
+    /// scene's `physics.phi`, [`ramp_from`]): the sweep first goes from there to `--from` in
+    /// steps of `--step`, with its events, writing no rows ([`RAMP`]). `None`: the foam is
+    /// built at `--from`.
+    pub ramp_from: Option<Real>,
+}
+
+/// What the ramp of a sweep whose scene builds its foam below `--from` is (see
+/// [`SweepJob::ramp_from`]), for messages and the README: a foam decorated with triangular
+/// borders at a liquid fraction where its shortest films are shorter than its borders can
+/// have no first equilibrium to find (the paper-size scenes at the default `--from 0.03`:
+/// measured, a side collapsing below `L_c` in the first solve), so those scenes build their
+/// foam at `physics.phi = 0.001` and a sweep from 0.03 reaches 0.03 by sweeping there.
+pub const RAMP: &str = "the foam is built at the scene's physics.phi and swept from there to \
+--from in steps of --step, with its events, before the first row";
+
+/// [`SweepJob::ramp_from`] of a sweep from `from` of a scene whose `physics.phi` is
+/// `scene_phi`, with `start` (`--start`: no foam is built, no ramp).
+pub fn ramp_from(scene_phi: Option<Real>, from: Real, has_start: bool) -> Option<Real> {
+    scene_phi.filter(|&p| !has_start && p > 0.0 && p < from)
 }
 
 /// A note for a sweep that stopped in the first solve of a foam built from its scene (no
@@ -78,13 +98,14 @@ pub fn first_solve_note(job: &SweepJob, stop: &SweepStop) -> Option<String> {
         SweepStop::Completed | SweepStop::TimeLimit { .. } => return None,
     };
     let p = &job.params;
-    let at_start = (phi - p.phi_start).abs() < 0.5 * p.step && p.start_index == 0;
+    let built_at = job.ramp_from.unwrap_or(p.phi_start);
+    let at_start = (phi - built_at).abs() < 0.5 * p.step && p.start_index == 0;
     (at_start && job.start.is_none()).then(|| {
         format!(
             "note: the sweep stopped in its first solve, at the liquid fraction its foam was \
-decorated at (--from {}); a decorated foam may have no equilibrium there to find: start lower \
-(the paper-size scenes are swept --from 0.001, README) or from a saved state (--start)",
-            p.phi_start
+decorated at ({built_at}); a decorated foam may have no equilibrium there to find: build it \
+lower (--set physics.phi=0.001, the paper-size scenes' value: {RAMP}) or start from a saved \
+state (--start)"
         )
     })
 }
@@ -148,6 +169,8 @@ pub fn start_network(
 }
 
 /// How `run_sweep` ended.
+// (One per sweep, returned once: boxing the large variant would buy nothing.)
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum SweepEnd {
     /// The sweep ran (or went on from its resume point) and ended so.
@@ -163,6 +186,9 @@ pub enum SweepEnd {
         /// A stop at the round-off floor of the geometry: how to go on past it
         /// ([`round_off_hint`]).
         round_off: Option<RoundOffHint>,
+        /// A stop in the ramp to `--from` ([`SweepJob::ramp_from`]): the liquid fraction the
+        /// foam was built at. No row was written.
+        in_ramp: Option<Real>,
     },
     /// `--resume` of a sweep that had already reached `--to`: nothing was done.
     AlreadyComplete { last_step: Option<usize> },
@@ -285,29 +311,6 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
             })?;
         }
     }
-    let start_index = prev.as_ref().map_or(0, |(k, _, _)| k + 1);
-    let offset = prev.as_ref().map_or(0.0, |(_, _, t)| *t);
-    let mut net = match (&prev, start) {
-        (Some((_, net, _)), _) => net.clone(),
-        (None, Some((net, _))) => net,
-        (None, None) => {
-            let mut sc = job.scene.clone();
-            sc.phi = Some(job.params.phi_start);
-            run::sweep_start(&sc)
-                .map_err(|e| SweepError::Failed(format!("{}: {e}", job.scene.file)))?
-        }
-    };
-    let params = SweepParams { start_index, ..job.params.clone() };
-    let tensions = Tensions::from_theta(job.scene.theta());
-    let n_steps = ((params.phi_end - params.phi_start) / params.step).round().max(0.0) as u64 + 1;
-    let bar = indicatif::ProgressBar::new(n_steps);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:30} {pos}/{len} steps {msg} [{elapsed} < {eta}]",
-        )
-        .map_err(|e| SweepError::Failed(e.to_string()))?,
-    );
-    bar.set_position(start_index as u64);
     let save_point = |status: Status,
                       stop: Option<String>,
                       point: &Option<(usize, Network, Real)>|
@@ -322,6 +325,53 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
         .save(&resume_path)
         .map_err(SweepError::Failed)
     };
+    let start_index = prev.as_ref().map_or(0, |(k, _, _)| k + 1);
+    let mut offset = prev.as_ref().map_or(0.0, |(_, _, t)| *t);
+    let tensions = Tensions::from_theta(job.scene.theta());
+    let run_start = std::time::Instant::now();
+    let mut ramp_costs = sweep::SolveCosts::default();
+    let mut net = match (&prev, start) {
+        (Some((_, net, _)), _) => net.clone(),
+        (None, Some((net, _))) => net,
+        (None, None) => {
+            let mut sc = job.scene.clone();
+            sc.phi = Some(job.ramp_from.unwrap_or(job.params.phi_start));
+            let mut net = run::sweep_start(&sc)
+                .map_err(|e| SweepError::Failed(format!("{}: {e}", job.scene.file)))?;
+            if let Some(built_at) = job.ramp_from {
+                let (stop, costs) = ramp(&mut net, &tensions, &job.params, built_at);
+                ramp_costs = costs;
+                if stop != SweepStop::Completed {
+                    let path = out_dir.join(STOPPED_STATE);
+                    save_state(&path, &out_dir.join(STOPPED_PICTURE), &net, &physics, &provenance)?;
+                    let why = format!("in the ramp from phi = {built_at} to --from: {stop:?}");
+                    save_point(Status::Stopped, Some(why), &None)?;
+                    let costs = (ramp_costs, run_start.elapsed().as_secs_f64());
+                    return Ok(SweepEnd::Ran {
+                        stop,
+                        stopped_state: Some(path),
+                        wet_limit: None,
+                        costs,
+                        round_off: None,
+                        in_ramp: Some(built_at),
+                    });
+                }
+                // The rows' wall time is the sweep's, the ramp included.
+                offset = run_start.elapsed().as_secs_f64();
+            }
+            net
+        }
+    };
+    let params = SweepParams { start_index, ..job.params.clone() };
+    let n_steps = ((params.phi_end - params.phi_start) / params.step).round().max(0.0) as u64 + 1;
+    let bar = indicatif::ProgressBar::new(n_steps);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:30} {pos}/{len} steps {msg} [{elapsed} < {eta}]",
+        )
+        .map_err(|e| SweepError::Failed(e.to_string()))?,
+    );
+    bar.set_position(start_index as u64);
     let mut write_err: Option<SweepError> = None;
     // The step before `prev` (where a sweep that stops at `prev` can be resumed from), and the
     // last converged, valid row.
@@ -329,7 +379,6 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
     let mut last_good: Option<SweepRow> = None;
     // E/N of the last row (the stopped one, for a stop's [`round_off_hint`]).
     let mut last_energy = Real::NAN;
-    let run_start = std::time::Instant::now();
     let (stop, solve_costs) = sweep::measure_solves(|| {
         sweep::sweep(&mut net, &tensions, &params, |row, net| {
             if row.converged && row.valid {
@@ -368,7 +417,7 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
         })
     });
     bar.finish_and_clear();
-    let costs = (solve_costs, run_start.elapsed().as_secs_f64());
+    let costs = (ramp_costs + solve_costs, run_start.elapsed().as_secs_f64());
     if let Some(e) = write_err {
         return Err(e);
     }
@@ -395,7 +444,43 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
     let round_off = before.as_ref().and_then(|(k, _, _)| {
         round_off_hint(&stop, last_energy, job.params.phi(*k), job.params.solver.tolerance)
     });
-    Ok(SweepEnd::Ran { stop, stopped_state, wet_limit, costs, round_off })
+    Ok(SweepEnd::Ran { stop, stopped_state, wet_limit, costs, round_off, in_ramp: None })
+}
+
+/// The ramp of [`SweepJob::ramp_from`]: sweep `net`, built at `built_at`, to the last
+/// liquid fraction `built_at + k step` not past `params.phi_start`, with the sweep's
+/// settings, writing nothing (a progress bar on stderr). The sweep's first row then solves
+/// it at `phi_start`, less than a step on. Returns how the ramp ended and what its solves
+/// cost.
+fn ramp(
+    net: &mut Network,
+    tensions: &Tensions,
+    params: &SweepParams,
+    built_at: Real,
+) -> (SweepStop, sweep::SolveCosts) {
+    // (The margin keeps a start on the ramp's grid, 0.001 + 29 x 0.001 for 0.03, from
+    // losing its last step to round-off.)
+    let steps = ((params.phi_start - built_at) / params.step + 1e-9).floor().max(0.0);
+    let ramp = SweepParams {
+        phi_start: built_at,
+        phi_end: built_at + steps * params.step,
+        start_index: 0,
+        ..params.clone()
+    };
+    let bar = indicatif::ProgressBar::new(steps as u64 + 1);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "ramp to --from: {bar:30} {pos}/{len} steps {msg} [{elapsed} < {eta}]",
+    ) {
+        bar.set_style(style);
+    }
+    let out = sweep::measure_solves(|| {
+        sweep::sweep(net, tensions, &ramp, |row, _| {
+            bar.set_message(format!("phi {:.4} borders {}", row.phi, row.n_borders));
+            bar.inc(1);
+        })
+    });
+    bar.finish_and_clear();
+    out
 }
 
 /// How to go on past a step whose whole-foam solve stopped at the round-off floor of the
@@ -700,7 +785,8 @@ mod tests {
     }
 
     /// The first-solve note: only for a stop at the decorated start of a foam built from the
-    /// scene, not one later in the sweep, nor from `--start`, nor a completed sweep.
+    /// scene (at `--from`, or below it where the scene ramps), not one later in the sweep,
+    /// nor from `--start`, nor a completed sweep.
     #[test]
     fn first_solve_note_only_at_the_decorated_start() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -715,13 +801,29 @@ mod tests {
             out_dir: PathBuf::from("unused"),
             save_at: vec![],
             start: None,
+            ramp_from: None,
         };
         let failed = |phi| SweepStop::SolveFailed { phi, termination: Termination::MaxIterations };
         let note = first_solve_note(&job, &failed(0.030033)).unwrap_or_default();
-        assert!(note.contains("--from 0.03") && note.contains("--from 0.001"), "{note}");
+        assert!(note.contains("(0.03)") && note.contains("physics.phi=0.001"), "{note}");
         assert_eq!(first_solve_note(&job, &failed(0.031)), None, "a later step");
         assert_eq!(first_solve_note(&job, &SweepStop::Completed), None);
+        let ramped = SweepJob { ramp_from: Some(0.001), ..job.clone() };
+        let note = first_solve_note(&ramped, &failed(0.001)).unwrap_or_default();
+        assert!(note.contains("(0.001)"), "{note}");
+        assert_eq!(first_solve_note(&ramped, &failed(0.030033)), None, "after the ramp");
         let from_file = SweepJob { start: Some(PathBuf::from("state.json")), ..job };
         assert_eq!(first_solve_note(&from_file, &failed(0.030033)), None, "--start");
+    }
+
+    /// A ramp only from a scene that builds its foam below `--from`, and not from `--start`.
+    #[test]
+    fn a_sweep_ramps_only_from_below_its_start() {
+        assert_eq!(ramp_from(Some(0.001), 0.03, false), Some(0.001));
+        assert_eq!(ramp_from(Some(0.03), 0.03, false), None, "built at --from");
+        assert_eq!(ramp_from(Some(0.05), 0.03, false), None, "built at --from, below the scene");
+        assert_eq!(ramp_from(Some(0.001), 0.03, true), None, "--start");
+        assert_eq!(ramp_from(None, 0.03, false), None, "a dry scene");
+        assert_eq!(ramp_from(Some(0.0), 0.03, false), None, "phi = 0 is dry");
     }
 }

@@ -305,6 +305,73 @@ fn sweep_saves_states_and_pictures_at_chosen_phi() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Energies per bubble of a sweep CSV by row, with their liquid fractions.
+fn sweep_energies(csv: &Path) -> Vec<(f64, f64)> {
+    let text = std::fs::read_to_string(csv).unwrap_or_else(|e| panic!("{}: {e}", csv.display()));
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
+    let (phi, e) = (col("phi"), col("energy_per_bubble"));
+    lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[phi].parse().expect("phi"), f[e].parse().expect("E/N"))
+        })
+        .collect()
+}
+
+/// How far the rows of a sweep that ramped to its start may be from the same rows of a sweep
+/// from the ramp's start: the steps are the same solves up to round-off in the box's size,
+/// each converged to a force residual of 1e-10 of E/N, so E/N, stationary, differs at
+/// second order (measured: not at all on this 8 x 8 lattice, where no event happens).
+const RAMP_ENERGY_TOLERANCE: f64 = 1e-12;
+
+/// A scene that builds its foam below `--from` (its `physics.phi`) sweeps from there to
+/// `--from` first, writing no rows: the rows are those of the sweep from the scene's phi from
+/// `--from` on. A ramp that stops exits 3 naming the ramp, with no row, the state saved, and
+/// nothing to resume.
+#[test]
+fn a_sweep_above_its_scenes_phi_ramps_there_first() {
+    let dir = scratch("ramp");
+    let hex = scene("hex-cell.toml");
+    let sweep = |extra: &[&str], from: &str, out: &Path| {
+        let out = out.display().to_string();
+        let mut args =
+            vec!["sweep", &hex, "--set", "foam.cells=[8,8]", "--set", "physics.phi=0.02"];
+        args.extend(["--from", from, "--to", "0.03", "--step", "0.001", "--out", &out]);
+        args.extend(extra);
+        wetfoam(&args)
+    };
+    let (ramped, whole) = (dir.join("ramped"), dir.join("whole"));
+    let o = sweep(&[], "0.025", &ramped);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    let o = sweep(&[], "0.02", &whole);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    let (r, w) =
+        (sweep_energies(&ramped.join("sweep.csv")), sweep_energies(&whole.join("sweep.csv")));
+    assert_eq!((r.len(), w.len()), (6, 11), "rows from 0.025 and from 0.02 to 0.03");
+    assert!((r[0].0 - 0.025).abs() < 1e-12, "the first row at --from: {}", r[0].0);
+    for ((pr, er), (pw, ew)) in r.iter().zip(&w[5..]) {
+        assert!((pr - pw).abs() < 1e-12, "phi {pr} against {pw}");
+        assert!((er - ew).abs() <= RAMP_ENERGY_TOLERANCE * ew, "E/N at {pr}: {er} against {ew}");
+    }
+    // One Newton step cannot solve the foam built at 0.02: the ramp stops in its first solve.
+    let stopped = dir.join("stopped");
+    let one_step = ["--set", "sweep.max_iterations=1"];
+    let o = sweep(&one_step, "0.025", &stopped);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(EXIT_FAILED), "{err}");
+    assert!(err.contains("in the ramp from phi = 0.02") && err.contains("no row"), "{err}");
+    assert!(stopped.join("stopped-state.json").exists(), "the state it stopped in");
+    let csv = std::fs::read_to_string(stopped.join("sweep.csv")).unwrap_or_default();
+    assert_eq!(csv.lines().count(), 0, "no row: {csv}");
+    let o = sweep(&[&one_step[..], &["--resume"]].concat(), "0.025", &stopped);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(EXIT_FAILED), "{err}");
+    assert!(err.contains("nothing to resume") && err.contains("in the ramp"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// The JSON summary without its wall time.
 fn without_wall_time(stdout: &[u8]) -> serde_json::Value {
     let mut v: serde_json::Value = serde_json::from_slice(stdout).expect("JSON");
