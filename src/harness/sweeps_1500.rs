@@ -3,6 +3,8 @@
 //! `wetfoam sweep` from the scene of the same name under `validation/scenes/`, and judges the
 //! paper's trends on them. It runs no sweep: one takes 16 to 70 minutes or more
 //! (`reference-data/sweeps-1500/README.md`), so a scene without its CSV is listed as not run.
+//! The runs of the paper's protocol kept in [`PROTOCOL_DIR`] (0.03 -> 0.25 after a ramp from
+//! 0.001) must have their reference's rows; their times are shown.
 
 use super::report::{e, put_figure, ReportOptions, Section, Verdict};
 use super::wet_report::{energy_rise, row_at, totals, PaperPlots, Trends};
@@ -28,6 +30,114 @@ const DATA_DIR: &str = "reference-data/sweeps-1500";
 /// Where a sweep that did not finish in one session is kept, one directory per scene stem
 /// (`DIR/sweep.csv` and `DIR/resume.json` of `wetfoam sweep`), to go on with `--resume`.
 pub const IN_PROGRESS_DIR: &str = "reference-data/sweeps-1500/in-progress";
+
+/// Where the paper's protocol is kept: `wetfoam sweep SCENE --out DIR` with the defaults
+/// (0.03 -> 0.25, the foam built at the scene's `physics.phi = 0.001` and ramped to 0.03),
+/// one `<stem>.csv` per scene that was run so, compared with the reference CSV of that scene.
+pub const PROTOCOL_DIR: &str = "reference-data/sweeps-1500/paper-protocol";
+
+/// Largest relative difference in E/N between a row of the paper's protocol and the
+/// reference's row at the same phi: the ramp takes the reference's steps (one grid,
+/// `0.001 + k 0.001`) from the same foam, so the two differ by round-off only (measured at
+/// 15.9 deg: 3.8e-15 absolute, 2.1e-15 relative); a solver change that moved one path and
+/// not the other would show far above this.
+pub const PROTOCOL_ENERGY_RTOL: Real = 1e-12;
+
+/// How the paper's protocol (`protocol`, its rows) compares with the reference sweep
+/// (`reference`) of the same scene: `None` when every row of the protocol has a reference row
+/// at its phi with the same borders, E/N within [`PROTOCOL_ENERGY_RTOL`], and (past the
+/// first row, whose step's events the ramp made) the same events, every row converged and
+/// valid; else the first difference.
+pub(super) fn protocol_difference(protocol: &[SweepRow], reference: &[SweepRow]) -> Option<String> {
+    if protocol.is_empty() {
+        return Some("no rows".into());
+    }
+    for (k, r) in protocol.iter().enumerate() {
+        let Some(x) = reference.iter().find(|x| (x.phi - r.phi).abs() < 1e-9) else {
+            return Some(format!("no reference row at phi = {:.4}", r.phi));
+        };
+        let rel = (r.energy_per_bubble - x.energy_per_bubble).abs() / x.energy_per_bubble.abs();
+        let events = |r: &SweepRow| [r.merges, r.splits, r.detachments, r.holds];
+        let why = if !(r.converged && r.valid) {
+            Some("not converged and valid".to_string())
+        } else if r.n_borders != x.n_borders {
+            Some(format!("{} borders against {}", r.n_borders, x.n_borders))
+        } else if over(rel, PROTOCOL_ENERGY_RTOL) {
+            Some(format!(
+                "E/N {} against {} ({rel:.1e} relative)",
+                r.energy_per_bubble, x.energy_per_bubble
+            ))
+        } else if k > 0 && events(r) != events(x) {
+            Some(format!("events {:?} against {:?}", events(r), events(x)))
+        } else {
+            None
+        };
+        if let Some(why) = why {
+            return Some(format!("at phi = {:.4}: {why}", r.phi));
+        }
+    }
+    None
+}
+
+/// The paper's protocol runs kept in [`PROTOCOL_DIR`]: a table row each (times, and whether
+/// its rows are its reference's) and whether all pass; empty when none is kept.
+fn protocol_table(root: &Path, refs: &[Reference]) -> (String, bool) {
+    let mut out = String::new();
+    let mut ok = true;
+    for r in refs {
+        let path = root.join(PROTOCOL_DIR).join(format!("{}.csv", r.stem));
+        if !path.exists() {
+            continue;
+        }
+        let th = r.theta_deg;
+        let verdict = match (read_rows(&path), &r.rows) {
+            (Ok(rows), Ok(Some(reference))) => {
+                let diff = protocol_difference(&rows, reference);
+                ok &= diff.is_none();
+                let (first, last) = (rows.first(), rows.last());
+                let mut steps: Vec<Real> =
+                    rows.windows(2).map(|w| w[1].wall_time_s - w[0].wall_time_s).collect();
+                steps.sort_by(|a, b| a.total_cmp(b));
+                let t = |x: Option<&SweepRow>| x.map_or(Real::NAN, |x| x.wall_time_s);
+                let _ = writeln!(
+                    out,
+                    "| {th:.2} | {} | {:.3} -> {:.3} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {} |",
+                    rows.len(),
+                    first.map_or(Real::NAN, |x| x.phi),
+                    last.map_or(Real::NAN, |x| x.phi),
+                    t(first),
+                    t(last) - t(first),
+                    t(last),
+                    steps.get(steps.len() / 2).copied().unwrap_or(Real::NAN),
+                    steps.last().copied().unwrap_or(Real::NAN),
+                    diff.map_or("yes".to_string(), |d| format!("**no**: {d}"))
+                );
+                continue;
+            }
+            (Err(e), _) => e,
+            (Ok(_), Ok(None)) => "no reference CSV to compare with".to_string(),
+            (Ok(_), Err(e)) => e.clone(),
+        };
+        ok = false;
+        let _ = writeln!(out, "| {th:.2} | {verdict} | | | | | | | |");
+    }
+    if out.is_empty() {
+        return (out, ok);
+    }
+    let head = format!(
+        "\n**The paper's protocol** as the issue gives it, 0.03 -> 0.25 in steps of 0.001: \
+`wetfoam sweep validation/scenes/<name>.toml --out DIR` with the defaults, kept in \
+`{PROTOCOL_DIR}/` (its README gives the code and the machine). The foam is built at the scene's \
+`physics.phi = 0.001` and swept to 0.03 before the first row (the ramp: a foam decorated at 0.03 \
+has no first equilibrium at this size), so its rows must be the reference's from 0.03 on: the \
+same borders in every row, E/N within {PROTOCOL_ENERGY_RTOL:e} relative, the same events past \
+the first row (whose step's events the ramp made). Times are the run's own (`wall_time_s`), \
+one run, not judged.\n\n| theta (deg) | rows | phi | ramp and first row (s) | 0.03 -> end (s) \
+| in all (s) | a step's median (s) | longest step (s) | the reference's rows |\n\
+|---|---|---|---|---|---|---|---|---|\n"
+    );
+    (head + &out, ok)
+}
 
 /// One scene's reference sweep.
 pub(super) struct Reference {
@@ -369,6 +479,9 @@ goes on with `--resume{sets}`)",
         borders = borders.series(svg::Series::line(label, n_pb));
     }
     body.push_str(&trends);
+    let (protocol, protocol_ok) = protocol_table(root, &refs);
+    body.push_str(&protocol);
+    ok &= protocol_ok;
     // The paper's ordering: the mean border rises faster at the smaller angle.
     let ordered = ends.windows(2).all(|w| w[0].1 > w[1].1);
     ok &= ordered;
@@ -627,5 +740,32 @@ mod tests {
         rows[100].energy_per_bubble = rows[99].energy_per_bubble + 1e-5;
         let d = defects(&rows, 0.0, 1.0, &tr);
         assert!(d.len() == 1 && d[0].contains("E/N rises by 1.0e-5"), "{d:?}");
+    }
+
+    /// The paper's protocol passes with the reference's own rows from 0.03 (the first row's
+    /// events made by the ramp) and fails, naming the row, with a border, an event or E/N
+    /// beyond round-off changed; the kept 15.9 deg run is its reference's.
+    #[test]
+    fn the_papers_protocol_has_the_references_rows_from_0_03() {
+        let reference = reference_rows("voronoi-sweep-theta15.9");
+        let mut protocol: Vec<SweepRow> =
+            reference.iter().filter(|r| r.phi > 0.03 - 1e-9).cloned().collect();
+        protocol[0].merges = 0;
+        assert_eq!(protocol_difference(&protocol, &reference), None);
+        let mut moved = protocol.clone();
+        moved[40].energy_per_bubble *= 1.0 + 1e-10;
+        let d = protocol_difference(&moved, &reference).unwrap_or_default();
+        assert!(d.contains("at phi = 0.0700") && d.contains("E/N"), "{d}");
+        let mut events = protocol.clone();
+        events[3].holds += 1;
+        let d = protocol_difference(&events, &reference).unwrap_or_default();
+        assert!(d.contains("at phi = 0.0330") && d.contains("events"), "{d}");
+        let mut borders = protocol.clone();
+        borders[0].n_borders += 1;
+        assert!(protocol_difference(&borders, &reference).is_some_and(|d| d.contains("borders")));
+        let kept = root().join(PROTOCOL_DIR).join("voronoi-sweep-theta15.9.csv");
+        let kept = read_rows(&kept).expect("the kept run");
+        assert_eq!(kept.len(), 221, "0.03 -> 0.25");
+        assert_eq!(protocol_difference(&kept, &reference), None);
     }
 }
