@@ -104,8 +104,8 @@ pub fn first_solve_note(job: &SweepJob, stop: &SweepStop) -> Option<String> {
         format!(
             "note: the sweep stopped in its first solve, at the liquid fraction its foam was \
 decorated at ({built_at}); a decorated foam may have no equilibrium there to find: build it \
-lower (--set physics.phi=0.001, the paper-size scenes' value: {RAMP}) or start from a saved \
-state (--start)"
+lower (--set physics.phi=X, X below {built_at}; the paper-size scenes build theirs at 0.001; \
+{RAMP}) or start from a saved state (--start)"
         )
     })
 }
@@ -805,7 +805,7 @@ mod tests {
         };
         let failed = |phi| SweepStop::SolveFailed { phi, termination: Termination::MaxIterations };
         let note = first_solve_note(&job, &failed(0.030033)).unwrap_or_default();
-        assert!(note.contains("(0.03)") && note.contains("physics.phi=0.001"), "{note}");
+        assert!(note.contains("(0.03)") && note.contains("physics.phi=X, X below 0.03"), "{note}");
         assert_eq!(first_solve_note(&job, &failed(0.031)), None, "a later step");
         assert_eq!(first_solve_note(&job, &SweepStop::Completed), None);
         let ramped = SweepJob { ramp_from: Some(0.001), ..job.clone() };
