@@ -65,7 +65,8 @@ pub struct SweepJob {
     /// The liquid fraction the scene's foam is built at when that is below `--from` (the
     /// scene's `physics.phi`, [`ramp_from`]): the sweep first goes from there to `--from` in
     /// steps of `--step`, with its events, writing no rows ([`RAMP`]). `None`: the foam is
-    /// built at `--from`.
+    /// built at `--from`. A resumed sweep goes on from its resume point and does not ramp;
+    /// one killed in its ramp has no resume point and ramps again.
     pub ramp_from: Option<Real>,
 }
 
