@@ -256,9 +256,7 @@ impl SweepIdentity {
         }
         None
     }
-}
 
-impl SweepIdentity {
     /// The `--set`s with which the sweep `self` started goes on where `now` differs from it
     /// only in the settings added since resume files were first written: one for each such
     /// setting that `self` ran without (its file says so by the absence of the field, or by

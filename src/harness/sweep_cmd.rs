@@ -326,6 +326,12 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
         .save(&resume_path)
         .map_err(SweepError::Failed)
     };
+    // The state a sweep stopped in, with its picture: where it went.
+    let save_stopped = |net: &Network| -> Result<PathBuf, SweepError> {
+        let path = out_dir.join(STOPPED_STATE);
+        save_state(&path, &out_dir.join(STOPPED_PICTURE), net, &physics, &provenance)?;
+        Ok(path)
+    };
     let start_index = prev.as_ref().map_or(0, |(k, _, _)| k + 1);
     let mut offset = prev.as_ref().map_or(0.0, |(_, _, t)| *t);
     let tensions = Tensions::from_theta(job.scene.theta());
@@ -340,11 +346,10 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
             let mut net = run::sweep_start(&sc)
                 .map_err(|e| SweepError::Failed(format!("{}: {e}", job.scene.file)))?;
             if let Some(built_at) = job.ramp_from {
-                let (stop, costs) = ramp(&mut net, &tensions, &job.params, built_at);
+                let (stop, costs) = ramp(&mut net, &tensions, &job.params, built_at)?;
                 ramp_costs = costs;
                 if stop != SweepStop::Completed {
-                    let path = out_dir.join(STOPPED_STATE);
-                    save_state(&path, &out_dir.join(STOPPED_PICTURE), &net, &physics, &provenance)?;
+                    let path = save_stopped(&net)?;
                     let why = format!("in the ramp from phi = {built_at} to --from: {stop:?}");
                     save_point(Status::Stopped, Some(why), &None)?;
                     let costs = (ramp_costs, run_start.elapsed().as_secs_f64());
@@ -365,13 +370,7 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
     };
     let params = SweepParams { start_index, ..job.params.clone() };
     let n_steps = ((params.phi_end - params.phi_start) / params.step).round().max(0.0) as u64 + 1;
-    let bar = indicatif::ProgressBar::new(n_steps);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:30} {pos}/{len} steps {msg} [{elapsed} < {eta}]",
-        )
-        .map_err(|e| SweepError::Failed(e.to_string()))?,
-    );
+    let bar = steps_bar(n_steps, "")?;
     bar.set_position(start_index as u64);
     let mut write_err: Option<SweepError> = None;
     // The step before `prev` (where a sweep that stops at `prev` can be resumed from), and the
@@ -431,9 +430,7 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
         }
         s => {
             if let Some((_, net, _)) = &prev {
-                let path = out_dir.join(STOPPED_STATE);
-                save_state(&path, &out_dir.join(STOPPED_PICTURE), net, &physics, &provenance)?;
-                stopped_state = Some(path);
+                stopped_state = Some(save_stopped(net)?);
             }
             save_point(Status::Stopped, Some(format!("{s:?}")), &before)?
         }
@@ -452,13 +449,13 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
 /// liquid fraction `built_at + k step` not past `params.phi_start`, with the sweep's
 /// settings, writing nothing (a progress bar on stderr). The sweep's first row then solves
 /// it at `phi_start`, less than a step on. Returns how the ramp ended and what its solves
-/// cost.
+/// cost (an error only if its progress bar cannot be made).
 fn ramp(
     net: &mut Network,
     tensions: &Tensions,
     params: &SweepParams,
     built_at: Real,
-) -> (SweepStop, sweep::SolveCosts) {
+) -> Result<(SweepStop, sweep::SolveCosts), SweepError> {
     // (The margin keeps a start on the ramp's grid, 0.001 + 29 x 0.001 for 0.03, from
     // losing its last step to round-off.)
     let steps = ((params.phi_start - built_at) / params.step + 1e-9).floor().max(0.0);
@@ -468,12 +465,7 @@ fn ramp(
         start_index: 0,
         ..params.clone()
     };
-    let bar = indicatif::ProgressBar::new(steps as u64 + 1);
-    if let Ok(style) = indicatif::ProgressStyle::with_template(
-        "ramp to --from: {bar:30} {pos}/{len} steps {msg} [{elapsed} < {eta}]",
-    ) {
-        bar.set_style(style);
-    }
+    let bar = steps_bar(steps as u64 + 1, "ramp to --from: ")?;
     let out = sweep::measure_solves(|| {
         sweep::sweep(net, tensions, &ramp, |row, _| {
             bar.set_message(format!("phi {:.4} borders {}", row.phi, row.n_borders));
@@ -481,7 +473,17 @@ fn ramp(
         })
     });
     bar.finish_and_clear();
-    out
+    Ok(out)
+}
+
+/// A progress bar of `len` sweep steps on stderr (hidden when it is not a terminal), its line
+/// starting with `prefix`.
+fn steps_bar(len: u64, prefix: &str) -> Result<indicatif::ProgressBar, SweepError> {
+    let template =
+        format!("{prefix}{{bar:30}} {{pos}}/{{len}} steps {{msg}} [{{elapsed}} < {{eta}}]");
+    let style = indicatif::ProgressStyle::with_template(&template)
+        .map_err(|e| SweepError::Failed(e.to_string()))?;
+    Ok(indicatif::ProgressBar::new(len).with_style(style))
 }
 
 /// How to go on past a step whose whole-foam solve stopped at the round-off floor of the

@@ -7,7 +7,7 @@
 //! 0.001) must have their reference's rows; their times are shown.
 
 use super::report::{e, put_figure, ReportOptions, Section, Verdict};
-use super::wet_report::{energy_rise, row_at, totals, PaperPlots, Trends};
+use super::wet_report::{energy_rise, median_step_time, row_at, totals, PaperPlots, Trends};
 use super::wet_report::{THETA0_ENERGY_RISE_TOL, WET_LIMIT_PRESSURE};
 use super::wet_report::{TREND_FALL, TREND_FLATTEN, TREND_MIN_R2, TREND_MIN_RATE};
 use super::{run, scene, svg};
@@ -53,7 +53,7 @@ pub(super) fn protocol_difference(protocol: &[SweepRow], reference: &[SweepRow])
         return Some("no rows".into());
     }
     for (k, r) in protocol.iter().enumerate() {
-        let Some(x) = reference.iter().find(|x| (x.phi - r.phi).abs() < 1e-9) else {
+        let Some(x) = row_at(reference, r.phi) else {
             return Some(format!("no reference row at phi = {:.4}", r.phi));
         };
         let rel = (r.energy_per_bubble - x.energy_per_bubble).abs() / x.energy_per_bubble.abs();
@@ -95,9 +95,10 @@ fn protocol_table(root: &Path, refs: &[Reference]) -> (String, bool) {
                 let diff = protocol_difference(&rows, reference);
                 ok &= diff.is_none();
                 let (first, last) = (rows.first(), rows.last());
-                let mut steps: Vec<Real> =
-                    rows.windows(2).map(|w| w[1].wall_time_s - w[0].wall_time_s).collect();
-                steps.sort_by(|a, b| a.total_cmp(b));
+                let longest = rows
+                    .windows(2)
+                    .map(|w| w[1].wall_time_s - w[0].wall_time_s)
+                    .fold(Real::NAN, Real::max);
                 let t = |x: Option<&SweepRow>| x.map_or(Real::NAN, |x| x.wall_time_s);
                 let _ = writeln!(
                     out,
@@ -108,8 +109,8 @@ fn protocol_table(root: &Path, refs: &[Reference]) -> (String, bool) {
                     t(first),
                     t(last) - t(first),
                     t(last),
-                    steps.get(steps.len() / 2).copied().unwrap_or(Real::NAN),
-                    steps.last().copied().unwrap_or(Real::NAN),
+                    median_step_time(&rows),
+                    longest,
                     diff.map_or("yes".to_string(), |d| format!("**no**: {d}"))
                 );
                 continue;

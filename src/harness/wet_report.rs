@@ -69,7 +69,8 @@ pub(super) fn totals(rows: &[SweepRow]) -> [usize; 4] {
     })
 }
 
-fn median_step_time(rows: &[SweepRow]) -> Real {
+/// The median of a sweep's step times (`wall_time_s` from row to row); NaN with one row.
+pub(super) fn median_step_time(rows: &[SweepRow]) -> Real {
     let mut d: Vec<Real> = rows.windows(2).map(|w| w[1].wall_time_s - w[0].wall_time_s).collect();
     d.sort_by(|a, b| a.total_cmp(b));
     d.get(d.len() / 2).copied().unwrap_or(Real::NAN)

@@ -305,19 +305,10 @@ fn sweep_saves_states_and_pictures_at_chosen_phi() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Energies per bubble of a sweep CSV by row, with their liquid fractions.
+/// Liquid fractions and energies per bubble of a sweep CSV, by row.
 fn sweep_energies(csv: &Path) -> Vec<(f64, f64)> {
-    let text = std::fs::read_to_string(csv).unwrap_or_else(|e| panic!("{}: {e}", csv.display()));
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
-    let (phi, e) = (col("phi"), col("energy_per_bubble"));
-    lines
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            (f[phi].parse().expect("phi"), f[e].parse().expect("E/N"))
-        })
-        .collect()
+    let rows = wetfoam::harness::sweeps_1500::read_rows(csv).unwrap_or_else(|e| panic!("{e}"));
+    rows.iter().map(|r| (r.phi, r.energy_per_bubble)).collect()
 }
 
 /// How far the rows of a sweep that ramped to its start may be from the same rows of a sweep
