@@ -85,29 +85,39 @@ pub fn check(net: &Network) -> Validity {
     Validity { defects }
 }
 
+/// Crossings of arcs, at most `max_report` of them, with candidate pairs from bins
+/// ([`find_crossings_binned`]).
 fn find_crossings(net: &Network, defects: &mut Vec<Defect>, max_report: usize) {
+    find_crossings_binned(net, defects, max_report, false);
+}
+
+/// Bins hold this many arcs' typical extents across (see [`find_crossings_binned`]).
+const BIN_EXTENTS: Real = 2.0;
+
+/// [`find_crossings`], or with `brute` every pair of arcs in every nearby image.
+///
+/// Each arc goes into every bin (in fractional coordinates on the torus) that its bounding
+/// box meets, and two arcs are a candidate pair when they share a bin; each pair is tested
+/// once, in order of its edges. Bins are [`BIN_EXTENTS`] mean extents wide, so that one large
+/// Plateau border's long sides (at phi = 0.213, 1500 bubbles, a border of 37 bubble areas)
+/// span many bins instead of making every bin as wide as they are. The images tested for a
+/// pair are the minimum image of its centres and its eight neighbours, which holds while no
+/// arc is wider than a third of the cell; wider ones make the test brute force.
+fn find_crossings_binned(net: &Network, defects: &mut Vec<Defect>, max_report: usize, brute: bool) {
     let ne = net.n_edges();
     let lat = net.lattice;
     // Bounding boxes (in the unwrapped frame of each tail) and their fractional centres.
     let arcs: Vec<PlacedArc> = (0..ne).map(|e| placed(net, e, Vec2::zeros())).collect();
     let boxes: Vec<(Vec2, Vec2)> = arcs.iter().map(|a| a.bbox()).collect();
-    let ext = boxes.iter().map(|(lo, hi)| (hi - lo).norm()).fold(0.0, Real::max);
-    // Bin size in fractional units: at least the largest extent in each direction.
+    let extents: Vec<Real> = boxes.iter().map(|(lo, hi)| (hi - lo).norm()).collect();
+    let ext = extents.iter().copied().fold(0.0, Real::max);
     let h1 = lat.l1.norm();
     let h2 = lat.l2.norm();
     let area = lat.area();
     // Width of the cell across each lattice direction.
     let w1 = area / h2;
     let w2 = area / h1;
-    let nb1 = ((w1 / ext.max(1e-300)).floor() as usize).clamp(1, 4096);
-    let nb2 = ((w2 / ext.max(1e-300)).floor() as usize).clamp(1, 4096);
-    let brute = nb1 < 3 || nb2 < 3;
-    let key = |e: usize| {
-        let centre = (boxes[e].0 + boxes[e].1) * 0.5;
-        let (u, v) = lat.to_fractional(&centre);
-        let (u, v) = (u.rem_euclid(1.0), v.rem_euclid(1.0));
-        (((u * nb1 as Real) as usize).min(nb1 - 1), ((v * nb2 as Real) as usize).min(nb2 - 1))
-    };
+    let brute = brute || w1 < 3.0 * ext || w2 < 3.0 * ext;
     let shared = |e1: usize, e2: usize| {
         let a = &net.edges[e1];
         let b = &net.edges[e2];
@@ -183,34 +193,127 @@ fn find_crossings(net: &Network, defects: &mut Vec<Defect>, max_report: usize) {
         }
         return;
     }
-    let mut bins: Vec<Vec<usize>> = vec![Vec::new(); nb1 * nb2];
+    let typical = BIN_EXTENTS * extents.iter().sum::<Real>() / ne as Real;
+    // (At most about 4 bins per arc: more bins than arcs only cost memory.)
+    let most = (2.0 * (ne as Real).sqrt()).ceil().clamp(1.0, 4096.0);
+    let nb1 = (w1 / typical).floor().clamp(1.0, most) as i64;
+    let nb2 = (w2 / typical).floor().clamp(1.0, most) as i64;
+    // The bins each arc's box meets: a range in each direction (unwrapped, at most all).
+    let ranges: Vec<[i64; 4]> = boxes
+        .iter()
+        .map(|(lo, hi)| {
+            let corners = [*lo, Vec2::new(hi.x, lo.y), Vec2::new(lo.x, hi.y), *hi];
+            let (mut u0, mut u1, mut v0, mut v1) =
+                (Real::INFINITY, Real::NEG_INFINITY, Real::INFINITY, Real::NEG_INFINITY);
+            for c in &corners {
+                let (u, v) = lat.to_fractional(c);
+                (u0, u1, v0, v1) = (u0.min(u), u1.max(u), v0.min(v), v1.max(v));
+            }
+            // (Padded by far more than the pair test's own 1e-12 of the extent.)
+            let pad = 1e-9;
+            let i0 = ((u0 - pad) * nb1 as Real).floor() as i64;
+            let i1 = ((u1 + pad) * nb1 as Real).floor() as i64;
+            let j0 = ((v0 - pad) * nb2 as Real).floor() as i64;
+            let j1 = ((v1 + pad) * nb2 as Real).floor() as i64;
+            [i0, i1.min(i0 + nb1 - 1), j0, j1.min(j0 + nb2 - 1)]
+        })
+        .collect();
+    let bins_of = |e: usize| {
+        let [i0, i1, j0, j1] = ranges[e];
+        (j0..=j1).flat_map(move |j| {
+            (i0..=i1).map(move |i| (i.rem_euclid(nb1) + nb1 * j.rem_euclid(nb2)) as usize)
+        })
+    };
+    let mut bins: Vec<Vec<usize>> = vec![Vec::new(); (nb1 * nb2) as usize];
     for e in 0..ne {
-        let (i, j) = key(e);
-        bins[i + nb1 * j].push(e);
+        for b in bins_of(e) {
+            bins[b].push(e);
+        }
     }
-    // Shift of each arc's frame relative to its bin: arcs are placed at their tails, which
-    // may be anywhere; bring each candidate to the minimum image near e1.
     let all_shifts: Vec<Shift> =
         (-1..=1).flat_map(|i| (-1..=1).map(move |j| Shift::new(i, j))).collect();
+    // `seen[e2] == e1`: the pair is already a candidate of e1.
+    let mut seen = vec![usize::MAX; ne];
+    let mut candidates = Vec::new();
+    let mut shifts = [Shift::ZERO; 9];
     for e1 in 0..ne {
-        let (i1, j1) = key(e1);
-        let c1 = (boxes[e1].0 + boxes[e1].1) * 0.5;
-        for di in -1i64..=1 {
-            for dj in -1i64..=1 {
-                let bi = (i1 as i64 + di).rem_euclid(nb1 as i64) as usize;
-                let bj = (j1 as i64 + dj).rem_euclid(nb2 as i64) as usize;
-                for &e2 in &bins[bi + nb1 * bj] {
-                    if e2 < e1 {
-                        continue;
-                    }
-                    // Minimum-image shift of e2's centre next to e1's.
-                    let c2 = (boxes[e2].0 + boxes[e2].1) * 0.5;
-                    let (u, v) = lat.to_fractional(&(c1 - c2));
-                    let base = Shift::new(u.round() as i32, v.round() as i32);
-                    let shifts: Vec<Shift> = all_shifts.iter().map(|s| *s + base).collect();
-                    test_pair(e1, e2, &shifts, defects);
+        candidates.clear();
+        for b in bins_of(e1) {
+            for &e2 in &bins[b] {
+                if e2 >= e1 && seen[e2] != e1 {
+                    seen[e2] = e1;
+                    candidates.push(e2);
                 }
             }
         }
+        candidates.sort_unstable();
+        let c1 = (boxes[e1].0 + boxes[e1].1) * 0.5;
+        for &e2 in &candidates {
+            // Minimum-image shift of e2's centre next to e1's.
+            let c2 = (boxes[e2].0 + boxes[e2].1) * 0.5;
+            let (u, v) = lat.to_fractional(&(c1 - c2));
+            let base = Shift::new(u.round() as i32, v.round() as i32);
+            for (s, a) in shifts.iter_mut().zip(&all_shifts) {
+                *s = *a + base;
+            }
+            test_pair(e1, e2, &shifts, defects);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::network::disorder::{voronoi_dry, AreaDistribution, DisorderSpec, PointProcess};
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Every crossing pair, sorted, by the binned search or by brute force.
+    fn crossing_pairs(net: &Network, brute: bool) -> Vec<[u32; 2]> {
+        let mut defects = Vec::new();
+        find_crossings_binned(net, &mut defects, usize::MAX, brute);
+        let mut pairs: Vec<[u32; 2]> = defects
+            .iter()
+            .filter_map(|d| match d {
+                Defect::Crossing { edges, .. } => Some(*edges),
+                _ => None,
+            })
+            .collect();
+        pairs.sort_unstable();
+        pairs
+    }
+
+    /// The binned search finds the crossings that testing every pair in every image finds,
+    /// on a foam without any and on the same foam with its vertices displaced and its arcs
+    /// bent at random, some to |alpha| near pi. Measured: the displaced foam has 452
+    /// crossings, in 18 x 18 bins, its widest arc's box about three bins across.
+    #[test]
+    fn binned_crossings_are_the_brute_force_crossings() {
+        let spec = DisorderSpec {
+            n_bubbles: 150,
+            seed: 7,
+            points: PointProcess::Poisson,
+            areas: AreaDistribution::Cells,
+        };
+        let dry = voronoi_dry(&spec).expect("builds");
+        let net = crate::network::decorate::wet_from_dry(&dry, 0.05, 0.1).expect("decorates");
+        assert_eq!(crossing_pairs(&net, false), Vec::<[u32; 2]>::new());
+        assert_eq!(crossing_pairs(&net, true), Vec::<[u32; 2]>::new());
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut bent = net.clone();
+        for p in &mut bent.positions {
+            p.x += rng.random_range(-0.15..0.15);
+            p.y += rng.random_range(-0.15..0.15);
+        }
+        for e in &mut bent.edges {
+            e.alpha = if rng.random_range(0.0..1.0) < 0.02 {
+                rng.random_range(-3.0..3.0)
+            } else {
+                e.alpha + rng.random_range(-0.3..0.3)
+            };
+        }
+        let binned = crossing_pairs(&bent, false);
+        assert!(binned.len() > 20, "the displaced foam has crossings: {}", binned.len());
+        assert_eq!(binned, crossing_pairs(&bent, true));
     }
 }
