@@ -343,18 +343,57 @@ impl Network {
 
     /// Area enclosed by a loop: chord polygon minus the arc segments bulging into it.
     pub fn loop_area(&self, start: HalfEdgeId) -> Real {
-        let mut a = self.loop_polygon_area(start);
+        self.loop_area_and_winding(start).0
+    }
+
+    /// [`Self::loop_area`] and [`Self::loop_winding`] in one walk around the loop, each chord
+    /// computed once. The same numbers bit for bit as the polygon's shoelace sum followed by
+    /// the segments subtracted in loop order ([`Self::loop_polygon_area`]): the segments are
+    /// kept until the polygon's sum is complete.
+    fn loop_area_and_winding(&self, start: HalfEdgeId) -> (Real, Shift) {
+        self.loop_area_and_winding_kept::<32>(start)
+    }
+
+    /// [`Self::loop_area_and_winding`] keeping `KEPT` segments on the stack (the rest in a
+    /// `Vec`).
+    fn loop_area_and_winding_kept<const KEPT: usize>(&self, start: HalfEdgeId) -> (Real, Shift) {
+        let mut p = Vec2::zeros();
+        let mut twice = 0.0;
+        let mut winding = Shift::ZERO;
+        let mut segments = [0.0; KEPT];
+        let mut more = Vec::new();
+        let mut k = 0;
         for h in self.loop_iter(start) {
             let c = self.chord(h);
-            a -= c.norm_squared() * arc::shape_g(self.alpha(h));
+            twice += cross(&p, &c);
+            p += c;
+            winding = winding + self.shift(h);
+            let segment = c.norm_squared() * arc::shape_g(self.alpha(h));
+            if k < KEPT {
+                segments[k] = segment;
+                k += 1;
+            } else {
+                more.push(segment);
+            }
         }
-        a
+        let mut a = 0.5 * twice;
+        for s in segments[..k].iter().chain(&more) {
+            a -= s;
+        }
+        (a, winding)
     }
 
     /// Area of face `f`: the sum over its loops. A face with a loop that winds around the
     /// torus gets the remainder of the box.
     pub fn face_area(&self, f: FaceId) -> Real {
         let face = &self.faces[f.idx()];
+        if let [h] = face.loops[..] {
+            // (One walk for the winding and the area of a face of one loop, most faces.)
+            let (a, winding) = self.loop_area_and_winding(h);
+            if winding == Shift::ZERO {
+                return a;
+            }
+        }
         if face.loops.iter().any(|&h| self.loop_winding(h) != Shift::ZERO) {
             let others: Real = (0..self.faces.len() as u32)
                 .filter(|&g| g != f.0)
@@ -629,4 +668,42 @@ pub fn tangents_in_order(t: &[Real]) -> bool {
     }
     sum += (t[t.len() - 1] - t[0]).rem_euclid(two_pi);
     (sum - two_pi).abs() < ORDER_SUM_TOL
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::network::disorder::{voronoi_dry, AreaDistribution, DisorderSpec, PointProcess};
+
+    /// The one-walk area and winding of every loop of a wet Poisson-Voronoi foam are the
+    /// shoelace sum minus the segments in loop order, and the sum of shifts, bit for bit;
+    /// also when only two segments are kept on the stack (the rest in the `Vec`).
+    #[test]
+    fn one_walk_loop_area_is_the_two_walk_area_bit_for_bit() {
+        let spec = DisorderSpec {
+            n_bubbles: 60,
+            seed: 3,
+            points: PointProcess::Poisson,
+            areas: AreaDistribution::Cells,
+        };
+        let dry = voronoi_dry(&spec).expect("builds");
+        let net = decorate::wet_from_dry(&dry, 0.05, 0.1).expect("decorates");
+        let mut loops = 0;
+        for face in &net.faces {
+            for &h in &face.loops {
+                let mut two_walk = net.loop_polygon_area(h);
+                for g in net.loop_iter(h) {
+                    two_walk -= net.chord(g).norm_squared() * arc::shape_g(net.alpha(g));
+                }
+                let winding = net.loop_winding(h);
+                for (a, w) in [net.loop_area_and_winding(h), net.loop_area_and_winding_kept::<2>(h)]
+                {
+                    assert_eq!(a.to_bits(), two_walk.to_bits(), "loop at half-edge {}", h.0);
+                    assert_eq!(w, winding);
+                }
+                loops += 1;
+            }
+        }
+        assert!(loops > 100, "{loops} loops");
+    }
 }
