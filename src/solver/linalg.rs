@@ -216,7 +216,7 @@ impl NormalSolver {
         let Some(kept) = &mut self.kept else {
             return cholesky_solve(&a, b);
         };
-        let params = faer::sparse::linalg::cholesky::CholeskySymbolicParams::default();
+        let params = symbolic_params(m);
         let sym = KeptOrdering::analyse(
             kept,
             m,
@@ -252,6 +252,28 @@ impl NormalSolver {
         );
         Ok((0..m).map(|i| x[(i, 0)]).collect())
     }
+}
+
+/// From this many unknowns on, the factorisations are supernodal; below it faer chooses by
+/// its flop ratio (which picks simplicial for all of this crate's matrices: their factors
+/// have only about twice the entries of the matrix). Measured on the 1500-bubble KKT matrix
+/// at theta = 3.62 deg, phi = 0.213 (26215 unknowns, factor 510090 entries, one core): the
+/// numeric LDL^T took 23.5 ms simplicial against 17.0 ms supernodal (medians of 15), and a
+/// whole-foam Newton iteration 64.5 ms against 54 ms. The 16 x 16 lattice was equal within
+/// noise (47-54 ms per solve either way). Below this size the matrices, and so the results,
+/// are as before bit for bit: the gate's foams (at most 300 bubbles) and the dry relaxations
+/// of the 1500-bubble scenes stay under it.
+pub const SUPERNODAL_MIN_DIM: usize = 10_000;
+
+/// The symbolic factorisation's parameters for a matrix of dimension `n`
+/// ([`SUPERNODAL_MIN_DIM`]).
+fn symbolic_params(n: usize) -> faer::sparse::linalg::cholesky::CholeskySymbolicParams<'static> {
+    let mut params = faer::sparse::linalg::cholesky::CholeskySymbolicParams::default();
+    if n >= SUPERNODAL_MIN_DIM {
+        params.supernodal_flop_ratio_threshold =
+            faer::sparse::linalg::SupernodalThreshold::FORCE_SUPERNODAL;
+    }
+    params
 }
 
 /// Solve `A x = b` by sparse Cholesky of the lower triangle of `A` (`b`: its first
@@ -375,9 +397,7 @@ impl Pattern {
             lower.iter().map(|&(i, j, _)| Pair { row: i, col: j }).collect();
         let (matrix, order) = SymbolicSparseColMat::try_new_from_indices(n, n, &pairs)
             .map_err(|e| LinalgError::Assembly(format!("{e:?}")))?;
-        // faer picks simplicial or supernodal by the flop ratio; measured equal within noise
-        // on the 16 x 16 lattice (47-54 ms per solve either way).
-        let params = faer::sparse::linalg::cholesky::CholeskySymbolicParams::default();
+        let params = symbolic_params(n);
         let cholesky = factorize_symbolic_cholesky(matrix.as_ref(), Side::Lower, ordering, params)
             .map_err(|e| LinalgError::Symbolic(format!("{e:?}")))?;
         Ok(Pattern { key: pattern_hash(n, lower), n, len: lower.len(), matrix, order, cholesky })
