@@ -255,6 +255,15 @@ pub(crate) fn normalise_to_box(t: &mut [Real], box_area: Real) {
     t[last] = box_area - rest;
 }
 
+/// A wet Poisson-Voronoi foam for unit tests: `n_bubbles` cells of their own areas (seed
+/// `seed`), decorated at liquid fraction `phi` with border sides of half-angle 0.1.
+#[cfg(test)]
+pub(crate) fn wet_test_foam(n_bubbles: usize, seed: u64, phi: Real) -> Network {
+    let dry = voronoi_dry(&DisorderSpec { n_bubbles, seed, ..DisorderSpec::default() })
+        .expect("a test foam builds");
+    super::decorate::wet_from_dry(&dry, phi, 0.1).expect("a test foam decorates")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -673,21 +673,13 @@ pub fn tangents_in_order(t: &[Real]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::network::disorder::{voronoi_dry, AreaDistribution, DisorderSpec, PointProcess};
 
     /// The one-walk area and winding of every loop of a wet Poisson-Voronoi foam are the
     /// shoelace sum minus the segments in loop order, and the sum of shifts, bit for bit;
     /// also when only two segments are kept on the stack (the rest in the `Vec`).
     #[test]
     fn one_walk_loop_area_is_the_two_walk_area_bit_for_bit() {
-        let spec = DisorderSpec {
-            n_bubbles: 60,
-            seed: 3,
-            points: PointProcess::Poisson,
-            areas: AreaDistribution::Cells,
-        };
-        let dry = voronoi_dry(&spec).expect("builds");
-        let net = decorate::wet_from_dry(&dry, 0.05, 0.1).expect("decorates");
+        let net = disorder::wet_test_foam(60, 3, 0.05);
         let mut loops = 0;
         for face in &net.faces {
             for &h in &face.loops {

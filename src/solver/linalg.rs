@@ -1,7 +1,8 @@
 //! Sparse symmetric factorisations (faer) used by the solver.
 //!
-//! * [`SymmetricSolver::solve_kkt`]: supernodal `LDL^T` with AMD ordering and signed dynamic
-//!   regularisation (+ on primal pivots, - on multiplier pivots), followed by iterative
+//! * [`SymmetricSolver::solve_kkt`]: `LDL^T` (supernodal from [`SUPERNODAL_MIN_DIM`]
+//!   unknowns on, else simplicial) with AMD ordering and dynamic regularisation of vanishing
+//!   pivots only (no expected signs: see the call), followed by iterative
 //!   refinement against the assembled matrix; the symbolic analysis and the factor's storage
 //!   are kept while the sparsity pattern is unchanged ([`SymmetricSolver::relaxation`]: the
 //!   fill-reducing ordering is also kept across patterns of one dimension, and the steps are

@@ -264,7 +264,6 @@ fn find_crossings_binned(net: &Network, defects: &mut Vec<Defect>, max_report: u
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::network::disorder::{voronoi_dry, AreaDistribution, DisorderSpec, PointProcess};
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -289,14 +288,7 @@ mod tests {
     /// crossings, in 18 x 18 bins, its widest arc's box about three bins across.
     #[test]
     fn binned_crossings_are_the_brute_force_crossings() {
-        let spec = DisorderSpec {
-            n_bubbles: 150,
-            seed: 7,
-            points: PointProcess::Poisson,
-            areas: AreaDistribution::Cells,
-        };
-        let dry = voronoi_dry(&spec).expect("builds");
-        let net = crate::network::decorate::wet_from_dry(&dry, 0.05, 0.1).expect("decorates");
+        let net = crate::network::disorder::wet_test_foam(150, 7, 0.05);
         assert_eq!(crossing_pairs(&net, false), Vec::<[u32; 2]>::new());
         assert_eq!(crossing_pairs(&net, true), Vec::<[u32; 2]>::new());
         let mut rng = ChaCha8Rng::seed_from_u64(11);
