@@ -182,6 +182,27 @@ pub fn expand_grad(g: &[Real; 3]) -> [Real; 5] {
 
 /// Map a local Hessian in `(c, alpha)` to `(a_x, a_y, b_x, b_y, alpha)` with `c = b - a`.
 pub fn expand_hess(h: &[[Real; 3]; 3]) -> [[Real; 5]; 5] {
+    if !h.iter().flatten().all(|v| v.is_finite()) {
+        return expand_hess_product(h);
+    }
+    // Each column of T (see `expand_hess_product`) has one entry, +-1: local variable p is
+    // component IDX[p] of (c, alpha), with sign SIGN[p]. Of the product's terms for H5[p][q]
+    // only SIGN[p] H3[IDX[p]][IDX[q]] SIGN[q] is not zero, and a sum of it and zeros is that
+    // term, or +0 when it is a zero (hence the `0.0 +`): the product's entries bit for bit.
+    // (A non-finite entry times zero is NaN, which the product spreads: it is kept for those.)
+    const IDX: [usize; 5] = [0, 1, 0, 1, 2];
+    const SIGN: [Real; 5] = [-1.0, -1.0, 1.0, 1.0, 1.0];
+    let mut out = [[0.0; 5]; 5];
+    for (p, row) in out.iter_mut().enumerate() {
+        for (q, v) in row.iter_mut().enumerate() {
+            *v = 0.0 + SIGN[p] * h[IDX[p]][IDX[q]] * SIGN[q];
+        }
+    }
+    out
+}
+
+/// [`expand_hess`] as the product `T^T H3 T`, term by term.
+fn expand_hess_product(h: &[[Real; 3]; 3]) -> [[Real; 5]; 5] {
     // T maps 5 -> 3: c_i = b_i - a_i, alpha = alpha. H5 = T^T H3 T.
     const T: [[Real; 5]; 3] =
         [[-1.0, 0.0, 1.0, 0.0, 0.0], [0.0, -1.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 0.0, 1.0]];
@@ -213,6 +234,28 @@ impl ArcLocal {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `expand_hess` is the product `T^T H3 T` bit for bit: on arcs' Hessians, and on
+    /// matrices with zeros of both signs, infinities and NaN.
+    #[test]
+    fn expand_hess_is_the_product_bit_for_bit() {
+        let bits = |m: [[Real; 5]; 5]| m.map(|r| r.map(Real::to_bits));
+        let mut cases: Vec<[[Real; 3]; 3]> = Vec::new();
+        for alpha in [0.0, 1e-9, 0.3, -1.2, 3.0] {
+            let a = arc_local(&Vec2::new(0.7, -0.2), alpha);
+            cases.push(a.hess_length);
+            cases.push(a.hess_area);
+        }
+        let specials = [0.0, -0.0, 1.5, -2.25, 1e-300, Real::INFINITY, Real::NAN];
+        for (k, v) in specials.iter().enumerate() {
+            let mut h = [[0.3, -0.0, 0.0], [-0.0, 2.0, 0.1], [0.0, 0.1, -0.0]];
+            h[k % 3][(k + 1) % 3] = *v;
+            cases.push(h);
+        }
+        for h in &cases {
+            assert_eq!(bits(expand_hess(h)), bits(expand_hess_product(h)), "{h:?}");
+        }
+    }
 
     /// `shape_f` and `shape_g` are `shape`'s `f` and `g` bit for bit, on every branch.
     #[test]
