@@ -386,22 +386,25 @@ impl Network {
     /// Area of face `f`: the sum over its loops. A face with a loop that winds around the
     /// torus gets the remainder of the box.
     pub fn face_area(&self, f: FaceId) -> Real {
-        let face = &self.faces[f.idx()];
-        if let [h] = face.loops[..] {
-            // (One walk for the winding and the area of a face of one loop, most faces.)
-            let (a, winding) = self.loop_area_and_winding(h);
-            if winding == Shift::ZERO {
-                return a;
-            }
-        }
-        if face.loops.iter().any(|&h| self.loop_winding(h) != Shift::ZERO) {
+        // (One walk per loop for its area and its winding.)
+        let mut winds = false;
+        let area = self.faces[f.idx()]
+            .loops
+            .iter()
+            .map(|&h| {
+                let (a, winding) = self.loop_area_and_winding(h);
+                winds |= winding != Shift::ZERO;
+                a
+            })
+            .sum();
+        if winds {
             let others: Real = (0..self.faces.len() as u32)
                 .filter(|&g| g != f.0)
                 .map(|g| self.contractible_face_area(FaceId(g)))
                 .sum();
             return self.lattice.area() - others;
         }
-        self.contractible_face_area(f)
+        area
     }
 
     fn contractible_face_area(&self, f: FaceId) -> Real {

@@ -262,7 +262,7 @@ impl NormalSolver {
 /// numeric LDL^T took 23.5 ms simplicial against 17.0 ms supernodal (medians of 15), and a
 /// whole-foam Newton iteration 64.5 ms against 54 ms. The 16 x 16 lattice was equal within
 /// noise (47-54 ms per solve either way). Below this size the matrices, and so the results,
-/// are as before bit for bit: the gate's foams (at most 300 bubbles) and the dry relaxations
+/// are as before bit for bit: the gate's foams (at most 400 bubbles) and the dry relaxations
 /// of the 1500-bubble scenes stay under it.
 pub const SUPERNODAL_MIN_DIM: usize = 10_000;
 

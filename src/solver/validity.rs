@@ -106,7 +106,7 @@ const BIN_EXTENTS: Real = 2.0;
 fn find_crossings_binned(net: &Network, defects: &mut Vec<Defect>, max_report: usize, brute: bool) {
     let ne = net.n_edges();
     let lat = net.lattice;
-    // Bounding boxes (in the unwrapped frame of each tail) and their fractional centres.
+    // Bounding boxes and their centres (in the unwrapped frame of each tail).
     let arcs: Vec<PlacedArc> = (0..ne).map(|e| placed(net, e, Vec2::zeros())).collect();
     let boxes: Vec<(Vec2, Vec2)> = arcs.iter().map(|a| a.bbox()).collect();
     let extents: Vec<Real> = boxes.iter().map(|(lo, hi)| (hi - lo).norm()).collect();
@@ -230,8 +230,9 @@ fn find_crossings_binned(net: &Network, defects: &mut Vec<Defect>, max_report: u
             bins[b].push(e);
         }
     }
-    let all_shifts: Vec<Shift> =
-        (-1..=1).flat_map(|i| (-1..=1).map(move |j| Shift::new(i, j))).collect();
+    let centres: Vec<Vec2> = boxes.iter().map(|(lo, hi)| (lo + hi) * 0.5).collect();
+    let all_shifts: [Shift; 9] =
+        std::array::from_fn(|k| Shift::new(k as i32 / 3 - 1, k as i32 % 3 - 1));
     // `seen[e2] == e1`: the pair is already a candidate of e1.
     let mut seen = vec![usize::MAX; ne];
     let mut candidates = Vec::new();
@@ -247,11 +248,9 @@ fn find_crossings_binned(net: &Network, defects: &mut Vec<Defect>, max_report: u
             }
         }
         candidates.sort_unstable();
-        let c1 = (boxes[e1].0 + boxes[e1].1) * 0.5;
         for &e2 in &candidates {
             // Minimum-image shift of e2's centre next to e1's.
-            let c2 = (boxes[e2].0 + boxes[e2].1) * 0.5;
-            let (u, v) = lat.to_fractional(&(c1 - c2));
+            let (u, v) = lat.to_fractional(&(centres[e1] - centres[e2]));
             let base = Shift::new(u.round() as i32, v.round() as i32);
             for (s, a) in shifts.iter_mut().zip(&all_shifts) {
                 *s = *a + base;
