@@ -3,7 +3,9 @@
 //! * [`SymmetricSolver::solve_kkt`]: `LDL^T` (supernodal from [`SUPERNODAL_MIN_DIM`]
 //!   unknowns on, else simplicial) with AMD ordering and dynamic regularisation of vanishing
 //!   pivots only (no expected signs: see the call), followed by iterative
-//!   refinement against the assembled matrix; the symbolic analysis and the factor's storage
+//!   refinement against the assembled matrix; where refinement does not converge, the same
+//!   factorisation of the equilibrated matrix ([`equilibrate`]), then sparse LU with partial
+//!   pivoting (when the caller allows it); the symbolic analysis and the factor's storage
 //!   are kept while the sparsity pattern is unchanged ([`SymmetricSolver::relaxation`]: the
 //!   fill-reducing ordering is also kept across patterns of one dimension, and the steps are
 //!   solved to [`RELAXATION_REFINE_RTOL`]).
@@ -365,6 +367,38 @@ fn refine(
     best.expect("at least one step ran")
 }
 
+/// Passes of [`equilibrate`]. Measured on the nine KKT matrices (41 055 unknowns, entries up
+/// to 7e3 - 7e5) whose LDL^T failed before an LU fallback (relative residual 2.2e-8 to 8.6e-2
+/// after refinement) in the 1500-bubble step 0.031 -> 0.032 at theta = 0: equilibrated with
+/// two passes, all nine solve to 2.5e-13 - 7.0e-10 (refined against `K`), without the LU.
+/// (Refined in the scaled space, two passes gave 3.5e-13 - 6.9e-12 relative to `K`, one pass
+/// 2.5e-13 - 4.5e-11; five and ten passes left one matrix at 7e-6 and 1.2e-5.) In the sweep
+/// itself the retry rescues fewer: 29 of the first 109 failed solves (the others, some at
+/// residual 1, go on as before: to the LU, or to a larger regularisation).
+const EQUILIBRATION_PASSES: usize = 2;
+
+/// A symmetric scaling `d` of `K` (lower triplets) toward unit entries: each pass divides
+/// row and column `i` by the square root of the largest `|(D K D)_ij|` (Ruiz's
+/// equilibration, on the triplets, so duplicates count apart). A row of zeros keeps 1.
+fn equilibrate(n: usize, lower: &[(usize, usize, Real)], passes: usize) -> Vec<Real> {
+    let mut d = vec![1.0; n];
+    let mut largest = vec![0.0f64; n];
+    for _ in 0..passes {
+        largest.iter_mut().for_each(|v| *v = 0.0);
+        for &(i, j, v) in lower {
+            let a = (d[i] * v * d[j]).abs();
+            largest[i] = largest[i].max(a);
+            largest[j] = largest[j].max(a);
+        }
+        for (di, &l) in d.iter_mut().zip(&largest) {
+            if l > 0.0 && l.is_finite() {
+                *di /= l.sqrt();
+            }
+        }
+    }
+    d
+}
+
 /// Diagnostics of one KKT solve.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct SolveInfo {
@@ -422,10 +456,14 @@ impl Pattern {
     fn take_numeric(
         &mut self,
         lower: &[(usize, usize, Real)],
+        scale: Option<&[Real]>,
         vals: &mut Vec<Real>,
     ) -> Result<SparseColMat<usize, Real>, LinalgError> {
         vals.clear();
-        vals.extend(lower.iter().map(|t| t.2));
+        match scale {
+            None => vals.extend(lower.iter().map(|t| t.2)),
+            Some(d) => vals.extend(lower.iter().map(|&(i, j, v)| d[i] * v * d[j])),
+        }
         let empty = SymbolicSparseColMat::new_checked(0, 0, vec![0], None, Vec::new());
         let matrix = std::mem::replace(&mut self.matrix, empty);
         SparseColMat::new_from_argsort(matrix, &self.order, vals)
@@ -466,6 +504,8 @@ pub struct SymmetricSolver {
     refine_rtol: Real,
     /// The kept analyses hold at most this many triplets ([`PATTERN_CACHE_TRIPLETS`]).
     cache_triplets: usize,
+    /// The index of the last vanishing pivot ([`Self::factor_and_refine`]).
+    zero_pivot: usize,
 }
 
 impl Default for SymmetricSolver {
@@ -477,6 +517,7 @@ impl Default for SymmetricSolver {
             mem: None,
             kept: None,
             refine_rtol: REFINE_RTOL,
+            zero_pivot: 0,
             cache_triplets: PATTERN_CACHE_TRIPLETS,
         }
     }
@@ -628,6 +669,80 @@ impl SymmetricSolver {
         lu_solve(n, lower, b)
     }
 
+    /// Factorise `K` (its pattern analysed, first in `cached`) and solve `K x = b` with
+    /// [`refine`]; with `scale` (`d`), factorise `D K D` instead and refine `K x = b` with
+    /// `x = D (D K D)^-1 D r`. `None` for a vanishing pivot (its index in `zero_pivot`).
+    fn factor_and_refine(
+        &mut self,
+        n: usize,
+        lower: &[(usize, usize, Real)],
+        b: &[Real],
+        scale: Option<&[Real]>,
+    ) -> Result<Option<(Vec<Real>, SolveInfo)>, LinalgError> {
+        let a = match self.cached[0].take_numeric(lower, scale, &mut self.vals) {
+            Ok(a) => a,
+            Err(e) => {
+                // (Its structure went with the failed matrix.)
+                self.cached.remove(0);
+                return Err(e);
+            }
+        };
+        let par = faer::get_global_parallelism();
+        let l_vals = &mut self.l_vals;
+        let mem = &mut self.mem.as_mut().expect("allocated with the pattern").1;
+        if !matches!(self.cached[0].cholesky.raw(), SymbolicCholeskyRaw::Supernodal(_)) {
+            // The supernodal factorisation clears its storage itself.
+            l_vals.fill(0.0);
+        }
+        // No expected signs: W may be indefinite off the null space of J, and a sign-driven
+        // regularisation would replace its legitimate negative pivots (and the multiplier
+        // pivots -J W^-1 J^T need not be negative either). Only vanishing pivots are
+        // regularised; refinement (or the LU fallback) removes the error.
+        let reg = LdltRegularization {
+            dynamic_regularization_signs: None,
+            dynamic_regularization_delta: 1e-10,
+            dynamic_regularization_epsilon: 1e-13,
+        };
+        let factored = self.cached[0].cholesky.factorize_numeric_ldlt(
+            l_vals,
+            a.as_ref(),
+            Side::Lower,
+            reg,
+            par,
+            MemStack::new(mem),
+            Default::default(),
+        );
+        let zero_pivot = match factored {
+            Err(faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index }) => {
+                Some(index)
+            }
+            _ => None,
+        };
+        self.cached[0].give_back(a);
+        if let Some(index) = zero_pivot {
+            self.zero_pivot = index;
+            return Ok(None);
+        }
+        let sym = &self.cached[0].cholesky;
+        let l_vals = &self.l_vals;
+        let mem = &mut self.mem.as_mut().expect("allocated with the pattern").1;
+        let ldlt = LdltRef::new(sym, l_vals);
+        Ok(Some(match scale {
+            None => refine(n, lower, b, self.refine_rtol, |dx| {
+                ldlt.solve_in_place_with_conj(Conj::No, dx.as_mut(), par, MemStack::new(mem))
+            }),
+            Some(d) => refine(n, lower, b, self.refine_rtol, |dx| {
+                for (i, di) in d.iter().enumerate() {
+                    dx[(i, 0)] *= di;
+                }
+                ldlt.solve_in_place_with_conj(Conj::No, dx.as_mut(), par, MemStack::new(mem));
+                for (i, di) in d.iter().enumerate() {
+                    dx[(i, 0)] *= di;
+                }
+            }),
+        }))
+    }
+
     /// Solve `K x = b` for the KKT matrix `K` (lower triplets), whose first `n_primal`
     /// unknowns are primal (positive pivots expected) and the rest multipliers (negative).
     pub fn solve_kkt(
@@ -638,6 +753,7 @@ impl SymmetricSolver {
         b: &[Real],
         allow_lu: bool,
     ) -> Result<(Vec<Real>, SolveInfo), LinalgError> {
+        let _ = n_primal;
         let key = (pattern_hash(n, lower), n, lower.len());
         let hit = self.cached.iter().position(|c| (c.key, c.n, c.len) == key);
         match hit {
@@ -685,64 +801,43 @@ impl SymmetricSolver {
                 self.mem = Some((req, MemBuffer::new(req)));
             }
         }
-        let a = match self.cached[0].take_numeric(lower, &mut self.vals) {
-            Ok(a) => a,
-            Err(e) => {
-                // (Its structure went with the failed matrix.)
-                self.cached.remove(0);
-                return Err(e);
+        let (x, info) = match self.factor_and_refine(n, lower, b, None) {
+            Ok(Some(solved)) => solved,
+            Ok(None) => {
+                // A pivot vanished in AMD order: LU with partial pivoting instead.
+                return self
+                    .lu_fallback(n, lower, b)
+                    .map_err(|_| LinalgError::ZeroPivot { pivot: self.zero_pivot });
+            }
+            Err(e) => return Err(e),
+        };
+        let (x, info) = if info.residual <= LU_FALLBACK_RTOL {
+            (x, info)
+        } else {
+            // Badly pivoted (LDL^T pivots in AMD order without interchanges): the same
+            // factorisation of the equilibrated matrix first ([`equilibrate`]), then (below)
+            // LU with partial pivoting.
+            let d = equilibrate(n, lower, EQUILIBRATION_PASSES);
+            let scaled = self.factor_and_refine(n, lower, b, Some(&d))?;
+            if std::env::var_os("WETFOAM_TRACE").is_some() {
+                eprintln!(
+                    "  LDL^T residual {:.1e} after {} refinements; equilibrated: {}",
+                    info.residual,
+                    info.refinements,
+                    scaled.as_ref().map_or("a zero pivot".to_string(), |(_, i)| format!(
+                        "{:.1e} after {}",
+                        i.residual, i.refinements
+                    ))
+                );
+            }
+            match scaled {
+                Some((xs, is)) if is.residual < info.residual || info.residual.is_nan() => (xs, is),
+                _ => (x, info),
             }
         };
-
-        let par = faer::get_global_parallelism();
-        let l_vals = &mut self.l_vals;
-        let mem = &mut self.mem.as_mut().expect("allocated with the pattern").1;
-        if !matches!(self.cached[0].cholesky.raw(), SymbolicCholeskyRaw::Supernodal(_)) {
-            // The supernodal factorisation clears its storage itself.
-            l_vals.fill(0.0);
-        }
-        // No expected signs: W may be indefinite off the null space of J, and a sign-driven
-        // regularisation would replace its legitimate negative pivots (and the multiplier
-        // pivots -J W^-1 J^T need not be negative either). Only vanishing pivots are
-        // regularised; refinement (or the LU fallback) removes the error.
-        let _ = n_primal;
-        let reg = LdltRegularization {
-            dynamic_regularization_signs: None,
-            dynamic_regularization_delta: 1e-10,
-            dynamic_regularization_epsilon: 1e-13,
-        };
-        let factored = self.cached[0].cholesky.factorize_numeric_ldlt(
-            l_vals,
-            a.as_ref(),
-            Side::Lower,
-            reg,
-            par,
-            MemStack::new(mem),
-            Default::default(),
-        );
-        let zero_pivot = match factored {
-            Err(faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index }) => {
-                Some(index)
-            }
-            _ => None,
-        };
-        self.cached[0].give_back(a);
-        if let Some(index) = zero_pivot {
-            // A pivot vanished in AMD order: LU with partial pivoting instead.
-            return self
-                .lu_fallback(n, lower, b)
-                .map_err(|_| LinalgError::ZeroPivot { pivot: index });
-        }
-        let sym = &self.cached[0].cholesky;
-        let l_vals = &self.l_vals;
-        let mem = &mut self.mem.as_mut().expect("allocated with the pattern").1;
-        let ldlt = LdltRef::new(sym, l_vals);
-        let (x, info) = refine(n, lower, b, self.refine_rtol, |dx| {
-            ldlt.solve_in_place_with_conj(Conj::No, dx.as_mut(), par, MemStack::new(mem))
-        });
         if allow_lu && (info.residual.is_nan() || info.residual > LU_FALLBACK_RTOL) {
-            // Ill-conditioned or badly pivoted (LDL^T pivots in AMD order without
-            // interchanges): sparse LU with partial pivoting, refined the same way.
+            // Ill-conditioned or badly pivoted, equilibrated too: sparse LU with partial
+            // pivoting, refined the same way.
             if std::env::var_os("WETFOAM_TRACE").is_some() {
                 eprintln!(
                     "  LDL^T residual {:.1e} after {} refinements: LU fallback",
@@ -938,6 +1033,32 @@ mod tests {
             t.push((n - 1, j, 1.0 + j as Real));
         }
         t
+    }
+
+    /// A well-conditioned indefinite KKT matrix whose first pivot in AMD order is tiny next
+    /// to its column (`1e-12` against `1e4`: the unpivoted LDL^T grows by 1e16 relative, and the pivot
+    /// is above the regularisation's absolute 1e-13): refinement with that factor fails, and
+    /// the factor of the equilibrated matrix (the pivot 1e-16 next to 1, regularised) solves
+    /// it, without an LU (none is allowed).
+    #[test]
+    fn equilibration_rescues_a_badly_pivoted_ldlt() {
+        let n = 30;
+        let mut lower = kkt(n, 2);
+        lower[0].2 = 1e-12;
+        lower[1].2 = 1e4;
+        lower[2].2 = 1.0;
+        let x_true: Vec<Real> = (0..n).map(|i| (i as Real * 0.3).cos()).collect();
+        let b = sym_matvec(n, &lower, &x_true);
+        let mut s = SymmetricSolver::new();
+        let (x, info) = s.solve_kkt(n, n - 1, &lower, &b, false).expect("solves");
+        // Measured: residual 1.8e-16 after 2 refinements, error 4.2e-13 (entries up to 1e4);
+        // the refinement's target and a decade over the error.
+        assert!(info.residual <= REFINE_RTOL, "{info:?}");
+        let err = x.iter().zip(&x_true).fold(0.0f64, |m, (a, c)| m.max((a - c).abs()));
+        assert!(err <= 1e-11, "error {err:e}");
+        // The factor of the matrix itself, refined, is what failed (measured 8.9e-2).
+        let (_, plain) = s.factor_and_refine(n, &lower, &b, None).expect("values").expect("pivots");
+        assert!(plain.residual > LU_FALLBACK_RTOL, "{plain:?}");
     }
 
     /// A solver that returns NaNs is not exact: its residual is NaN (`f64::max` skips NaNs,
