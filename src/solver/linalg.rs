@@ -3,9 +3,10 @@
 //! * [`SymmetricSolver::solve_kkt`]: `LDL^T` (supernodal from [`SUPERNODAL_MIN_DIM`]
 //!   unknowns on, else simplicial) with AMD ordering and dynamic regularisation of vanishing
 //!   pivots only (no expected signs: see the call), followed by iterative
-//!   refinement against the assembled matrix; where refinement does not converge, the same
-//!   factorisation of the equilibrated matrix ([`equilibrate`]), then sparse LU with partial
-//!   pivoting (when the caller allows it); the symbolic analysis and the factor's storage
+//!   refinement against the assembled matrix; where refinement does not converge and the
+//!   caller allows an LU, the same factorisation of the equilibrated matrix
+//!   ([`equilibrate`]) first, then sparse LU with partial pivoting; the symbolic analysis and
+//!   the factor's storage
 //!   are kept while the sparsity pattern is unchanged ([`SymmetricSolver::relaxation`]: the
 //!   fill-reducing ordering is also kept across patterns of one dimension, and the steps are
 //!   solved to [`RELAXATION_REFINE_RTOL`]).
@@ -372,9 +373,7 @@ fn refine(
 /// after refinement) in the 1500-bubble step 0.031 -> 0.032 at theta = 0: equilibrated with
 /// two passes, all nine solve to 2.5e-13 - 7.0e-10 (refined against `K`), without the LU.
 /// (Refined in the scaled space, two passes gave 3.5e-13 - 6.9e-12 relative to `K`, one pass
-/// 2.5e-13 - 4.5e-11; five and ten passes left one matrix at 7e-6 and 1.2e-5.) In the sweep
-/// itself the retry rescues fewer: 29 of the first 109 failed solves (the others, some at
-/// residual 1, go on as before: to the LU, or to a larger regularisation).
+/// 2.5e-13 - 4.5e-11; five and ten passes left one matrix at 7e-6 and 1.2e-5.)
 const EQUILIBRATION_PASSES: usize = 2;
 
 /// A symmetric scaling `d` of `K` (lower triplets) toward unit entries: each pass divides
@@ -811,12 +810,15 @@ impl SymmetricSolver {
             }
             Err(e) => return Err(e),
         };
-        let (x, info) = if info.residual <= LU_FALLBACK_RTOL {
+        let (x, info) = if info.residual <= LU_FALLBACK_RTOL || !allow_lu {
             (x, info)
         } else {
-            // Badly pivoted (LDL^T pivots in AMD order without interchanges): the same
-            // factorisation of the equilibrated matrix first ([`equilibrate`]), then (below)
-            // LU with partial pivoting.
+            // Badly pivoted (LDL^T pivots in AMD order without interchanges), where an LU
+            // would be tried: the same factorisation of the equilibrated matrix first
+            // ([`equilibrate`]), then (below) LU with partial pivoting. (Only there: a solve
+            // without the LU fails as before, and its caller regularises. Tried for those
+            // too, it changed the report's slow 3.62 deg step without corrections, a hold
+            // more in 2214 Newton iterations against 1609.)
             let d = equilibrate(n, lower, EQUILIBRATION_PASSES);
             let scaled = self.factor_and_refine(n, lower, b, Some(&d))?;
             if std::env::var_os("WETFOAM_TRACE").is_some() {
@@ -1039,7 +1041,7 @@ mod tests {
     /// to its column (`1e-12` against `1e4`: the unpivoted LDL^T grows by 1e16 relative, and the pivot
     /// is above the regularisation's absolute 1e-13): refinement with that factor fails, and
     /// the factor of the equilibrated matrix (the pivot 1e-16 next to 1, regularised) solves
-    /// it, without an LU (none is allowed).
+    /// it, as `solve_kkt` then does.
     #[test]
     fn equilibration_rescues_a_badly_pivoted_ldlt() {
         let n = 30;
@@ -1050,15 +1052,21 @@ mod tests {
         let x_true: Vec<Real> = (0..n).map(|i| (i as Real * 0.3).cos()).collect();
         let b = sym_matvec(n, &lower, &x_true);
         let mut s = SymmetricSolver::new();
-        let (x, info) = s.solve_kkt(n, n - 1, &lower, &b, false).expect("solves");
+        let (x, info) = s.solve_kkt(n, n - 1, &lower, &b, true).expect("solves");
+        let d = equilibrate(n, &lower, EQUILIBRATION_PASSES);
+        let (xe, ie) =
+            s.factor_and_refine(n, &lower, &b, Some(&d)).expect("values").expect("pivots");
+        assert_eq!((&x, info.residual), (&xe, ie.residual), "the equilibrated solve, not the LU");
         // Measured: residual 1.8e-16 after 2 refinements, error 4.2e-13 (entries up to 1e4);
         // the refinement's target and a decade over the error.
         assert!(info.residual <= REFINE_RTOL, "{info:?}");
         let err = x.iter().zip(&x_true).fold(0.0f64, |m, (a, c)| m.max((a - c).abs()));
         assert!(err <= 1e-11, "error {err:e}");
-        // The factor of the matrix itself, refined, is what failed (measured 8.9e-2).
+        // The factor of the matrix itself, refined, is what failed (measured 8.9e-2); without
+        // the LU allowed, the solve fails as before.
         let (_, plain) = s.factor_and_refine(n, &lower, &b, None).expect("values").expect("pivots");
         assert!(plain.residual > LU_FALLBACK_RTOL, "{plain:?}");
+        assert!(s.solve_kkt(n, n - 1, &lower, &b, false).is_err());
     }
 
     /// A solver that returns NaNs is not exact: its residual is NaN (`f64::max` skips NaNs,
