@@ -1037,6 +1037,19 @@ mod tests {
         t
     }
 
+    /// `equilibrate` scales a diagonal matrix to unit entries in one pass (the second leaves
+    /// it), keeps 1 for a row of zeros, and balances a symmetric pair by its larger entry.
+    #[test]
+    fn equilibration_scales_to_unit_entries() {
+        let diag = [(0, 0, 4.0), (1, 1, -1e-6), (2, 2, 0.0)];
+        assert_eq!(equilibrate(3, &diag, 2), vec![0.5, 1e3, 1.0]);
+        // [[1e-12, 1e4], [1e4, 1]]: both rows by their 1e4, then the scaled matrix
+        // [[1e-16, 1], [1, 1e-4]] is left as it is.
+        let pair = [(0, 0, 1e-12), (1, 0, 1e4), (1, 1, 1.0)];
+        let d = equilibrate(2, &pair, EQUILIBRATION_PASSES);
+        assert_eq!(d, vec![1e-2, 1e-2]);
+    }
+
     /// A well-conditioned indefinite KKT matrix whose first pivot in AMD order is tiny next
     /// to its column (`1e-12` against `1e4`: the unpivoted LDL^T grows by 1e16 relative, and the pivot
     /// is above the regularisation's absolute 1e-13): refinement with that factor fails, and
