@@ -503,8 +503,13 @@ pub struct SymmetricSolver {
     refine_rtol: Real,
     /// The kept analyses hold at most this many triplets ([`PATTERN_CACHE_TRIPLETS`]).
     cache_triplets: usize,
-    /// The index of the last vanishing pivot ([`Self::factor_and_refine`]).
-    zero_pivot: usize,
+}
+
+/// What [`SymmetricSolver::factor_and_refine`] gave.
+enum Factored {
+    Solved(Vec<Real>, SolveInfo),
+    /// A pivot vanished (its index).
+    ZeroPivot(usize),
 }
 
 impl Default for SymmetricSolver {
@@ -516,7 +521,6 @@ impl Default for SymmetricSolver {
             mem: None,
             kept: None,
             refine_rtol: REFINE_RTOL,
-            zero_pivot: 0,
             cache_triplets: PATTERN_CACHE_TRIPLETS,
         }
     }
@@ -670,14 +674,14 @@ impl SymmetricSolver {
 
     /// Factorise `K` (its pattern analysed, first in `cached`) and solve `K x = b` with
     /// [`refine`]; with `scale` (`d`), factorise `D K D` instead and refine `K x = b` with
-    /// `x = D (D K D)^-1 D r`. `None` for a vanishing pivot (its index in `zero_pivot`).
+    /// `x = D (D K D)^-1 D r`.
     fn factor_and_refine(
         &mut self,
         n: usize,
         lower: &[(usize, usize, Real)],
         b: &[Real],
         scale: Option<&[Real]>,
-    ) -> Result<Option<(Vec<Real>, SolveInfo)>, LinalgError> {
+    ) -> Result<Factored, LinalgError> {
         let a = match self.cached[0].take_numeric(lower, scale, &mut self.vals) {
             Ok(a) => a,
             Err(e) => {
@@ -719,14 +723,13 @@ impl SymmetricSolver {
         };
         self.cached[0].give_back(a);
         if let Some(index) = zero_pivot {
-            self.zero_pivot = index;
-            return Ok(None);
+            return Ok(Factored::ZeroPivot(index));
         }
         let sym = &self.cached[0].cholesky;
         let l_vals = &self.l_vals;
         let mem = &mut self.mem.as_mut().expect("allocated with the pattern").1;
         let ldlt = LdltRef::new(sym, l_vals);
-        Ok(Some(match scale {
+        let (x, info) = match scale {
             None => refine(n, lower, b, self.refine_rtol, |dx| {
                 ldlt.solve_in_place_with_conj(Conj::No, dx.as_mut(), par, MemStack::new(mem))
             }),
@@ -739,7 +742,8 @@ impl SymmetricSolver {
                     dx[(i, 0)] *= di;
                 }
             }),
-        }))
+        };
+        Ok(Factored::Solved(x, info))
     }
 
     /// Solve `K x = b` for the KKT matrix `K` (lower triplets), whose first `n_primal`
@@ -800,15 +804,12 @@ impl SymmetricSolver {
                 self.mem = Some((req, MemBuffer::new(req)));
             }
         }
-        let (x, info) = match self.factor_and_refine(n, lower, b, None) {
-            Ok(Some(solved)) => solved,
-            Ok(None) => {
+        let (x, info) = match self.factor_and_refine(n, lower, b, None)? {
+            Factored::Solved(x, info) => (x, info),
+            Factored::ZeroPivot(pivot) => {
                 // A pivot vanished in AMD order: LU with partial pivoting instead.
-                return self
-                    .lu_fallback(n, lower, b)
-                    .map_err(|_| LinalgError::ZeroPivot { pivot: self.zero_pivot });
+                return self.lu_fallback(n, lower, b).map_err(|_| LinalgError::ZeroPivot { pivot });
             }
-            Err(e) => return Err(e),
         };
         let (x, info) = if info.residual <= LU_FALLBACK_RTOL || !allow_lu {
             (x, info)
@@ -826,14 +827,19 @@ impl SymmetricSolver {
                     "  LDL^T residual {:.1e} after {} refinements; equilibrated: {}",
                     info.residual,
                     info.refinements,
-                    scaled.as_ref().map_or("a zero pivot".to_string(), |(_, i)| format!(
-                        "{:.1e} after {}",
-                        i.residual, i.refinements
-                    ))
+                    match &scaled {
+                        Factored::Solved(_, i) =>
+                            format!("{:.1e} after {}", i.residual, i.refinements),
+                        Factored::ZeroPivot(_) => "a zero pivot".to_string(),
+                    }
                 );
             }
             match scaled {
-                Some((xs, is)) if is.residual < info.residual || info.residual.is_nan() => (xs, is),
+                Factored::Solved(xs, is)
+                    if is.residual < info.residual || info.residual.is_nan() =>
+                {
+                    (xs, is)
+                }
                 _ => (x, info),
             }
         };
@@ -1067,8 +1073,9 @@ mod tests {
         let mut s = SymmetricSolver::new();
         let (x, info) = s.solve_kkt(n, n - 1, &lower, &b, true).expect("solves");
         let d = equilibrate(n, &lower, EQUILIBRATION_PASSES);
-        let (xe, ie) =
-            s.factor_and_refine(n, &lower, &b, Some(&d)).expect("values").expect("pivots");
+        let Ok(Factored::Solved(xe, ie)) = s.factor_and_refine(n, &lower, &b, Some(&d)) else {
+            panic!("the equilibrated matrix factorises");
+        };
         assert_eq!((&x, info.residual), (&xe, ie.residual), "the equilibrated solve, not the LU");
         // Measured: residual 1.8e-16 after 2 refinements, error 4.2e-13 (entries up to 1e4);
         // the refinement's target and a decade over the error.
@@ -1077,7 +1084,9 @@ mod tests {
         assert!(err <= 1e-11, "error {err:e}");
         // The factor of the matrix itself, refined, is what failed (measured 8.9e-2); without
         // the LU allowed, the solve fails as before.
-        let (_, plain) = s.factor_and_refine(n, &lower, &b, None).expect("values").expect("pivots");
+        let Ok(Factored::Solved(_, plain)) = s.factor_and_refine(n, &lower, &b, None) else {
+            panic!("the matrix factorises");
+        };
         assert!(plain.residual > LU_FALLBACK_RTOL, "{plain:?}");
         assert!(s.solve_kkt(n, n - 1, &lower, &b, false).is_err());
     }
