@@ -383,7 +383,7 @@ fn equilibrate(n: usize, lower: &[(usize, usize, Real)], passes: usize) -> Vec<R
     let mut d = vec![1.0; n];
     let mut largest = vec![0.0f64; n];
     for _ in 0..passes {
-        largest.iter_mut().for_each(|v| *v = 0.0);
+        largest.fill(0.0);
         for &(i, j, v) in lower {
             let a = (d[i] * v * d[j]).abs();
             largest[i] = largest[i].max(a);
@@ -403,6 +403,18 @@ fn equilibrate(n: usize, lower: &[(usize, usize, Real)], passes: usize) -> Vec<R
 pub struct SolveInfo {
     pub refinements: usize,
     pub residual: Real,
+}
+
+impl SolveInfo {
+    /// Whether the residual is at most [`LU_FALLBACK_RTOL`] (false for NaN): no retry.
+    fn within_lu_fallback_rtol(&self) -> bool {
+        self.residual <= LU_FALLBACK_RTOL
+    }
+
+    /// Whether this solve's residual is smaller than `other`'s, or `other`'s is NaN.
+    fn improves_on(&self, other: &SolveInfo) -> bool {
+        self.residual < other.residual || other.residual.is_nan()
+    }
 }
 
 /// The cached analysis of one sparsity pattern: the CSC structure, the order in which the
@@ -729,20 +741,19 @@ impl SymmetricSolver {
         let l_vals = &self.l_vals;
         let mem = &mut self.mem.as_mut().expect("allocated with the pattern").1;
         let ldlt = LdltRef::new(sym, l_vals);
-        let (x, info) = match scale {
-            None => refine(n, lower, b, self.refine_rtol, |dx| {
-                ldlt.solve_in_place_with_conj(Conj::No, dx.as_mut(), par, MemStack::new(mem))
-            }),
-            Some(d) => refine(n, lower, b, self.refine_rtol, |dx| {
+        // `x = D (D K D)^-1 D r` with the scaling, `K^-1 r` without.
+        let scale_rows = |dx: &mut Mat<Real>| {
+            if let Some(d) = scale {
                 for (i, di) in d.iter().enumerate() {
                     dx[(i, 0)] *= di;
                 }
-                ldlt.solve_in_place_with_conj(Conj::No, dx.as_mut(), par, MemStack::new(mem));
-                for (i, di) in d.iter().enumerate() {
-                    dx[(i, 0)] *= di;
-                }
-            }),
+            }
         };
+        let (x, info) = refine(n, lower, b, self.refine_rtol, |dx| {
+            scale_rows(dx);
+            ldlt.solve_in_place_with_conj(Conj::No, dx.as_mut(), par, MemStack::new(mem));
+            scale_rows(dx);
+        });
         Ok(Factored::Solved(x, info))
     }
 
@@ -804,22 +815,20 @@ impl SymmetricSolver {
                 self.mem = Some((req, MemBuffer::new(req)));
             }
         }
-        let (x, info) = match self.factor_and_refine(n, lower, b, None)? {
+        let (mut x, mut info) = match self.factor_and_refine(n, lower, b, None)? {
             Factored::Solved(x, info) => (x, info),
             Factored::ZeroPivot(pivot) => {
                 // A pivot vanished in AMD order: LU with partial pivoting instead.
                 return self.lu_fallback(n, lower, b).map_err(|_| LinalgError::ZeroPivot { pivot });
             }
         };
-        let (x, info) = if info.residual <= LU_FALLBACK_RTOL || !allow_lu {
-            (x, info)
-        } else {
+        if allow_lu && !info.within_lu_fallback_rtol() {
             // Badly pivoted (LDL^T pivots in AMD order without interchanges), where an LU
-            // would be tried: the same factorisation of the equilibrated matrix first
-            // ([`equilibrate`]), then (below) LU with partial pivoting. (Only there: a solve
-            // without the LU fails as before, and its caller regularises. Tried for those
-            // too, it changed the report's slow 3.62 deg step without corrections, a hold
-            // more in 2214 Newton iterations against 1609.)
+            // may be tried: the same factorisation of the equilibrated matrix first
+            // ([`equilibrate`]), then LU with partial pivoting. (Only there: a solve without
+            // the LU fails as before, and its caller regularises. Tried for those too, it
+            // changed the report's slow 3.62 deg step without corrections, a hold more in
+            // 2214 Newton iterations against 1609.)
             let d = equilibrate(n, lower, EQUILIBRATION_PASSES);
             let scaled = self.factor_and_refine(n, lower, b, Some(&d))?;
             if std::env::var_os("WETFOAM_TRACE").is_some() {
@@ -834,27 +843,24 @@ impl SymmetricSolver {
                     }
                 );
             }
-            match scaled {
-                Factored::Solved(xs, is)
-                    if is.residual < info.residual || info.residual.is_nan() =>
-                {
-                    (xs, is)
+            if let Factored::Solved(xs, is) = scaled {
+                if is.improves_on(&info) {
+                    (x, info) = (xs, is);
                 }
-                _ => (x, info),
             }
-        };
-        if allow_lu && (info.residual.is_nan() || info.residual > LU_FALLBACK_RTOL) {
-            // Ill-conditioned or badly pivoted, equilibrated too: sparse LU with partial
-            // pivoting, refined the same way.
-            if std::env::var_os("WETFOAM_TRACE").is_some() {
-                eprintln!(
-                    "  LDL^T residual {:.1e} after {} refinements: LU fallback",
-                    info.residual, info.refinements
-                );
-            }
-            if let Ok((xl, il)) = self.lu_fallback(n, lower, b) {
-                if il.residual < info.residual || info.residual.is_nan() {
-                    return Ok((xl, il));
+            if !info.within_lu_fallback_rtol() {
+                // Ill-conditioned, or badly pivoted even so: sparse LU with partial
+                // pivoting, refined the same way.
+                if std::env::var_os("WETFOAM_TRACE").is_some() {
+                    eprintln!(
+                        "  LDL^T residual {:.1e} after {} refinements: LU fallback",
+                        info.residual, info.refinements
+                    );
+                }
+                if let Ok((xl, il)) = self.lu_fallback(n, lower, b) {
+                    if il.improves_on(&info) {
+                        return Ok((xl, il));
+                    }
                 }
             }
         }
