@@ -857,7 +857,19 @@ impl SymmetricSolver {
                         info.residual, info.refinements
                     );
                 }
-                if let Ok((xl, il)) = self.lu_fallback(n, lower, b) {
+                let lu = self.lu_fallback(n, lower, b);
+                if std::env::var_os("WETFOAM_TRACE").is_some() {
+                    match &lu {
+                        Ok((_, il)) => eprintln!(
+                            "  LU residual {:.1e} after {} refinements{}",
+                            il.residual,
+                            il.refinements,
+                            if il.improves_on(&info) { ": kept" } else { ": not kept" }
+                        ),
+                        Err(e) => eprintln!("  LU failed: {e}"),
+                    }
+                }
+                if let Ok((xl, il)) = lu {
                     if il.improves_on(&info) {
                         return Ok((xl, il));
                     }

@@ -264,6 +264,12 @@ pub enum Termination {
     /// converged; the state is the one before that step (where a merged border's sides that
     /// cross on its way to zero area can be split: [`crate::sweep`], the wet T1).
     BorderInverted { face: u32, area: Real },
+    /// The step guard allowed no step along the Newton direction for
+    /// `newton::BLOCKED_ITERATIONS` iterations in a row (edge `edge` blocks it: a half-angle
+    /// at its limit that every direction pushes further out, or a chord of length zero), the
+    /// contacts unchanged: the state cannot move. Not converged; the state is the one it was
+    /// in.
+    StepBlocked { edge: u32 },
 }
 
 /// Outcome of a certification.

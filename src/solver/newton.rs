@@ -119,6 +119,16 @@ const STALL_WINDOW: usize = 10;
 const CONTACT_CLOSE: Real = 1e-3;
 /// Keep `|alpha|` this far from pi.
 const ALPHA_MARGIN: Real = 1e-3;
+/// Newton iterations in a row whose step guard allowed no step at all (an arc at its
+/// half-angle limit `pi - ALPHA_MARGIN` that every direction pushes further out, or a chord of
+/// length zero) end the solve ([`Termination::StepBlocked`]). Such an iteration leaves the
+/// state, its contacts and its multipliers as they were; only the regularisation of the next
+/// KKT solve moves, and from STALL_WINDOW iterations on each iteration reviews the contacts as
+/// a stall. Measured on the report's 100-bubble foam at theta = 0, the step 0.125 -> 0.126:
+/// 12 solves (merge trials, local and whole-foam) made 196-1000 such iterations in a row, to
+/// their iteration caps (6 whole-foam solves of 1000, 21-26 s each, most of the step's 418 s),
+/// and no iteration after such a run ever made a step.
+const BLOCKED_ITERATIONS: usize = 2 * STALL_WINDOW;
 /// A film that a floor will catch ([`SolverParams::hold_new_films`]) may shrink in one step
 /// to this fraction of `film_stop` (below it, so that the film is held at once).
 const BLOCK_FRACTION: Real = 0.5;
@@ -313,8 +323,9 @@ fn hold_new(
     new_holds.push(e);
 }
 
-/// Largest step fraction in `(0, 1]` that keeps every chord from collapsing or turning too
-/// far ([`chord_limit`]) and every half-angle inside `(-pi, pi)`.
+/// Largest step fraction in `[0, 1]` that keeps every chord from collapsing or turning too
+/// far ([`chord_limit`]) and every half-angle inside `(-pi, pi)`, and the edge that allows no
+/// step at all when it is 0 (the first found).
 ///
 /// Films held at a floor (`floored`, by edge) are exempt from the chord limit: the floor
 /// keeps them from collapsing, and a held film of length ~ `L_c` turning under a foam-scale
@@ -328,8 +339,9 @@ fn step_guard(
     params: &SolverParams,
     floored: &[bool],
     may_hold: &[bool],
-) -> Real {
+) -> (Real, Option<u32>) {
     let mut t: Real = 1.0;
+    let mut blocker = None;
     // Films that fall below `film_stop` are held by a floor (`hold_new_films`): such a film may
     // shrink to `BLOCK_FRACTION * film_stop` in one step (the floor then takes it), where the
     // shrink bound would halve it once per iteration.
@@ -348,6 +360,9 @@ fn step_guard(
             };
             t = t.min(limit);
         }
+        if t <= 0.0 && blocker.is_none() {
+            blocker = Some(e as u32);
+        }
         let Some(i) = dof else { continue };
         let da = dz[i].abs();
         if da > params.max_alpha_step {
@@ -360,8 +375,11 @@ fn step_guard(
             let room = lim - z[i].abs().min(lim);
             t = t.min(room / da.max(Real::MIN_POSITIVE));
         }
+        if t <= 0.0 && blocker.is_none() {
+            blocker = Some(e as u32);
+        }
     }
-    t
+    (t, blocker)
 }
 
 /// An active inequality held as an equality while its multiplier says it pushes:
@@ -797,6 +815,9 @@ pub fn minimise_with(
     let mut last_release = 0usize;
     // The last iteration at which the set of contacts changed.
     let mut last_change = 0usize;
+    // The iteration from which every step had length zero, and the edge that blocked the last
+    // ([`BLOCKED_ITERATIONS`]).
+    let mut blocked_since: Option<(usize, u32)> = None;
     let mut reheld: std::collections::BTreeMap<u32, usize> = Default::default();
     // How often each contact was released in this solve (see WEAK_MULTIPLIER).
     let mut released: std::collections::BTreeMap<(u32, u32), usize> = Default::default();
@@ -920,6 +941,13 @@ pub fn minimise_with(
                 break;
             }
         }
+        if let Some((since, edge)) = blocked_since {
+            // (Counted from the last change of the contacts, which changes the problem.)
+            if report.iterations >= since.max(last_change) + BLOCKED_ITERATIONS {
+                report.termination = Termination::StepBlocked { edge };
+                break;
+            }
+        }
         if report.iterations >= params.max_iterations {
             report.termination = Termination::MaxIterations;
             break;
@@ -1037,7 +1065,7 @@ pub fn minimise_with(
                 continue;
             }
         }
-        let t_guard = step_guard(net, &dofs, &z, &dz, params, &floored, &may_hold);
+        let (t_guard, blocker) = step_guard(net, &dofs, &z, &dz, params, &floored, &may_hold);
         let kappa = params.max_chord_change;
         if params.collapse_stop > 0.0 && t_guard < super::COLLAPSE_STEP {
             let edges =
@@ -1205,6 +1233,11 @@ pub fn minimise_with(
         for (pi, pn) in p.iter_mut().zip(&p_new) {
             *pi += t * (pn - *pi);
         }
+        blocked_since = match (blocked_since, blocker) {
+            (Some(b), Some(_)) if t == 0.0 => Some(b),
+            (None, Some(edge)) if t == 0.0 => Some((report.iterations, edge)),
+            _ => None,
+        };
         if trace {
             eprintln!(
                 "iter {} t {t:.3e} guard {t_guard:.3e} delta {delta:.1e} refine {refinements} contacts {} new {} res {:.3e} viol {:.3e}",

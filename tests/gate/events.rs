@@ -1029,6 +1029,41 @@ fn second_order_corrections_find_the_theta_0_state_past_a_fold() {
     }
 }
 
+/// A solve that cannot move stops at once: `reference-data/states/theta0-blocked-phi0.125.json`
+/// is the start of a whole-foam solve of a merge trial in the report's theta = 0 sweep (the
+/// state at phi = 0.125, voronoi-wet, 100 bubbles, seed 1, going on to 0.126, with the
+/// merged border of bubbles 74 and 91 relaxed locally), and
+/// `theta0-blocked-phi0.125.params.json` the event loop's settings for that solve (its held
+/// floors). An arc's half-angle there is past `pi - 1e-3` and every Newton direction pushes
+/// it further, so the step guard allows no step. Measured before the stop: the solve ran to
+/// its cap of 1000 Newton iterations (21-26 s), the state never moving, and the merge was
+/// undone; six such solves made most of the 418 s of that step. Asserted: it ends
+/// `StepBlocked` within a few dozen iterations, on an edge whose half-angle is at its limit,
+/// the state as it was.
+#[test]
+fn a_solve_whose_every_step_is_blocked_stops_at_once() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/reference-data/states/");
+    let path = format!("{dir}theta0-blocked-phi0.125.json");
+    let state = wetfoam::io::state::load(std::path::Path::new(&path)).expect("fixture loads");
+    let text = std::fs::read_to_string(format!("{dir}theta0-blocked-phi0.125.params.json"))
+        .expect("settings read");
+    let params: SolverParams = serde_json::from_str(&text).expect("settings parse");
+    let t = state.physics.tensions();
+    let mut net = state.network.clone();
+    net.bubbles_first();
+    let before = net.clone();
+    let rep = solver::minimise(&mut net, &t, &params);
+    eprintln!("{:?} after {} iterations", rep.termination, rep.iterations);
+    let Termination::StepBlocked { edge } = rep.termination else {
+        panic!("expected StepBlocked, got {:?} after {}", rep.termination, rep.iterations)
+    };
+    // (2 x STALL_WINDOW blocked iterations, and the few before them.)
+    assert!(rep.iterations <= 40, "{} iterations", rep.iterations);
+    let alpha = net.edges[edge as usize].alpha;
+    assert!(alpha.abs() >= std::f64::consts::PI - 1e-3, "edge {edge}: half-angle {alpha}");
+    assert_eq!(net.positions, before.positions, "the state moved");
+}
+
 /// A solve with a used workspace gives the result of one with a fresh workspace
 /// (`solver::Workspace` keeps the KKT analyses and the Newton iterations' storage, never a
 /// number of a solution; `solver::newton::Scratch`). Checked on the theta = 0 fixture above,
