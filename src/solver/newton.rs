@@ -815,8 +815,8 @@ pub fn minimise_with(
     let mut last_release = 0usize;
     // The last iteration at which the set of contacts changed.
     let mut last_change = 0usize;
-    // The iteration from which every step had length zero, and the edge that blocked the last
-    // ([`BLOCKED_ITERATIONS`]).
+    // The iteration from which every step had length zero, and the edge that blocked the first
+    // of them ([`BLOCKED_ITERATIONS`]).
     let mut blocked_since: Option<(usize, u32)> = None;
     let mut reheld: std::collections::BTreeMap<u32, usize> = Default::default();
     // How often each contact was released in this solve (see WEAK_MULTIPLIER).
