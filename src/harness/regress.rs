@@ -134,8 +134,9 @@ pub fn check(b: &Baselines, extra: &[String]) -> Result<Vec<Check>, String> {
 /// Relative tolerance of a rerun row's real columns against its reference row
 /// ([`check_sweeps`]): ten times the sweep's force tolerance (`sweep::SWEEP_TOLERANCE`,
 /// 1e-10), so that a solver change which finds the same states to its tolerance passes and one
-/// that moves the path does not. (The reference rows are what `main` computes bit for bit,
-/// reference-data/sweeps-1500/README.md.)
+/// that moves the path does not. (`main` computes the reference's early rows within 1e-15;
+/// from 0.033 at 9.53 deg it takes another event path, since the inexact KKT solves of
+/// 76f231c: reference-data/sweeps-1500/README.md.)
 pub const SWEEP_ROW_RTOL: Real = 1e-9;
 
 /// The first difference between a rerun `row` and its reference `base`: the column and the
