@@ -829,9 +829,11 @@ impl SymmetricSolver {
             // the LU fails as before, and its caller regularises. Tried for those too, it
             // changed the report's slow 3.62 deg step without corrections, a hold more in
             // 2214 Newton iterations against 1609.)
+            // (Looked up here, on the failure path only: not at every solve.)
+            let trace = std::env::var_os("WETFOAM_TRACE").is_some();
             let d = equilibrate(n, lower, EQUILIBRATION_PASSES);
             let scaled = self.factor_and_refine(n, lower, b, Some(&d))?;
-            if std::env::var_os("WETFOAM_TRACE").is_some() {
+            if trace {
                 eprintln!(
                     "  LDL^T residual {:.1e} after {} refinements; equilibrated: {}",
                     info.residual,
@@ -851,14 +853,14 @@ impl SymmetricSolver {
             if !info.within_lu_fallback_rtol() {
                 // Ill-conditioned, or badly pivoted even so: sparse LU with partial
                 // pivoting, refined the same way.
-                if std::env::var_os("WETFOAM_TRACE").is_some() {
+                if trace {
                     eprintln!(
                         "  LDL^T residual {:.1e} after {} refinements: LU fallback",
                         info.residual, info.refinements
                     );
                 }
                 let lu = self.lu_fallback(n, lower, b);
-                if std::env::var_os("WETFOAM_TRACE").is_some() {
+                if trace {
                     match &lu {
                         Ok((_, il)) => eprintln!(
                             "  LU residual {:.1e} after {} refinements{}",

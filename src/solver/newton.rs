@@ -341,7 +341,6 @@ fn step_guard(
     may_hold: &[bool],
 ) -> (Real, Option<u32>) {
     let mut t: Real = 1.0;
-    let mut blocker = None;
     // Films that fall below `film_stop` are held by a floor (`hold_new_films`): such a film may
     // shrink to `BLOCK_FRACTION * film_stop` in one step (the floor then takes it), where the
     // shrink bound would halve it once per iteration.
@@ -360,26 +359,25 @@ fn step_guard(
             };
             t = t.min(limit);
         }
-        if t <= 0.0 && blocker.is_none() {
-            blocker = Some(e as u32);
+        if let Some(i) = dof {
+            let da = dz[i].abs();
+            if da > params.max_alpha_step {
+                t = t.min(params.max_alpha_step / da);
+            }
+            let lim = std::f64::consts::PI - ALPHA_MARGIN;
+            let a_new = z[i] + t * dz[i];
+            if a_new.abs() > lim {
+                // Largest t with |z + t dz| <= lim.
+                let room = lim - z[i].abs().min(lim);
+                t = t.min(room / da.max(Real::MIN_POSITIVE));
+            }
         }
-        let Some(i) = dof else { continue };
-        let da = dz[i].abs();
-        if da > params.max_alpha_step {
-            t = t.min(params.max_alpha_step / da);
-        }
-        let lim = std::f64::consts::PI - ALPHA_MARGIN;
-        let a_new = z[i] + t * dz[i];
-        if a_new.abs() > lim {
-            // Largest t with |z + t dz| <= lim.
-            let room = lim - z[i].abs().min(lim);
-            t = t.min(room / da.max(Real::MIN_POSITIVE));
-        }
-        if t <= 0.0 && blocker.is_none() {
-            blocker = Some(e as u32);
+        if t <= 0.0 {
+            // (Every limit is at least 0: no later edge changes it.)
+            return (t, Some(e as u32));
         }
     }
-    (t, blocker)
+    (t, None)
 }
 
 /// An active inequality held as an equality while its multiplier says it pushes:
@@ -1233,11 +1231,8 @@ pub fn minimise_with(
         for (pi, pn) in p.iter_mut().zip(&p_new) {
             *pi += t * (pn - *pi);
         }
-        blocked_since = match (blocked_since, blocker) {
-            (Some(b), Some(_)) if t == 0.0 => Some(b),
-            (None, Some(edge)) if t == 0.0 => Some((report.iterations, edge)),
-            _ => None,
-        };
+        // (A blocker means a guard of 0, so the step just taken had length zero.)
+        blocked_since = blocker.map(|edge| blocked_since.unwrap_or((report.iterations, edge)));
         if trace {
             eprintln!(
                 "iter {} t {t:.3e} guard {t_guard:.3e} delta {delta:.1e} refine {refinements} contacts {} new {} res {:.3e} viol {:.3e}",

@@ -955,12 +955,17 @@ fn paper_sweep_scenes_have_their_contact_angles() {
     }
 }
 
+/// The saved state `reference-data/states/{file}`.
+fn fixture_state(file: &str) -> wetfoam::io::state::State {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("reference-data/states").join(file);
+    wetfoam::io::state::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
 /// The theta = 0 fold fixture (`reference-data/states/theta0-fold-phi0.040008.json`, below)
 /// and the event loop's solver settings for it.
 fn fold_fixture() -> (wetfoam::io::state::State, SolverParams) {
-    let path =
-        concat!(env!("CARGO_MANIFEST_DIR"), "/reference-data/states/theta0-fold-phi0.040008.json");
-    let state = wetfoam::io::state::load(std::path::Path::new(path)).expect("fixture loads");
+    let state = fixture_state("theta0-fold-phi0.040008.json");
     let params = SolverParams {
         film_stop: LC,
         hold_new_films: sweep::HOLD_FACTOR * LC,
@@ -1042,9 +1047,8 @@ fn second_order_corrections_find_the_theta_0_state_past_a_fold() {
 /// the state as it was.
 #[test]
 fn a_solve_whose_every_step_is_blocked_stops_at_once() {
+    let state = fixture_state("theta0-blocked-phi0.125.json");
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/reference-data/states/");
-    let path = format!("{dir}theta0-blocked-phi0.125.json");
-    let state = wetfoam::io::state::load(std::path::Path::new(&path)).expect("fixture loads");
     let text = std::fs::read_to_string(format!("{dir}theta0-blocked-phi0.125.params.json"))
         .expect("settings read");
     let params: SolverParams = serde_json::from_str(&text).expect("settings parse");
