@@ -97,12 +97,14 @@ use std::time::Instant;
 thread_local! {
     /// The solver's workspace, kept across a sweep's many solves of the same pattern (the
     /// symbolic analysis is reused; same results as a fresh one: [`solver::minimise_with`]),
-    /// its KKT solves inexact where [`inexact_steps`] says so.
+    /// its KKT solves inexact where the sweep asks for it ([`SweepParams::inexact_steps`])
+    /// and [`inexact_steps`] allows it.
     static WORKSPACE: std::cell::RefCell<solver::Workspace> = Default::default();
 }
 
-/// Whether a sweep's solves at these tensions take inexact Newton steps
-/// ([`solver::Workspace::set_inexact_steps`]): at every contact angle but theta = 0
+/// Whether a sweep's solves at these tensions may take inexact Newton steps
+/// ([`solver::Workspace::set_inexact_steps`], where [`SweepParams::inexact_steps`] asks for
+/// them): at every contact angle but theta = 0
 /// ([`Tensions::zero_contact_angle`]), whose KKT matrices are singular to round-off (their condition estimate 1.9e15
 /// in REPORT.md's extreme cases, the cusp modes of the border corners): there the inexact
 /// steps made the gate's 80-bubble sweep (`held_merges_are_tried_again_at_theta_0`) stop at
@@ -120,13 +122,18 @@ thread_local! {
 }
 
 /// [`solver::minimise`] with this thread's kept workspace, its cost added to this thread's
-/// [`SolveCosts`].
-fn minimise(net: &mut Network, tensions: &Tensions, params: &SolverParams) -> solver::SolveReport {
+/// [`SolveCosts`]; `inexact`: the sweep's [`SweepParams::inexact_steps`].
+fn minimise(
+    net: &mut Network,
+    tensions: &Tensions,
+    params: &SolverParams,
+    inexact: bool,
+) -> solver::SolveReport {
     let t0 = Instant::now();
     let rep = WORKSPACE.with(|ws| {
         let mut ws = ws.borrow_mut();
         // (Set at every solve: a thread's sweeps may alternate contact angles, the report's do.)
-        ws.set_inexact_steps(inexact_steps(tensions));
+        ws.set_inexact_steps(inexact && inexact_steps(tensions));
         solver::minimise_with(net, tensions, params, &mut ws)
     });
     let seconds = t0.elapsed().as_secs_f64();
@@ -360,6 +367,14 @@ pub struct SweepParams {
     /// two such stops, at phi = 0.18443 (1.24 times the tolerance) and 0.24363 (2.9 times),
     /// each deterministic, and each taken past by hand in this way before this setting.
     pub round_off_retry: bool,
+    /// Refine the KKT solves of the Newton steps only to
+    /// [`solver::linalg::RELAXATION_REFINE_RTOL`] (inexact Newton steps, default true; never at
+    /// theta = 0: [`inexact_steps`]). False: to the round-off floor, as every sweep did before
+    /// 76f231c (scene key `sweep.inexact_steps`). The two part at round-off level, and over
+    /// many steps a marginal event can go the other way: at 9.53 deg on 1500 bubbles they
+    /// part at 0.033 (2985 borders against 2984), which is why the reference sweeps of
+    /// `reference-data/sweeps-1500/` are rerun with false.
+    pub inexact_steps: bool,
     pub solver: SolverParams,
     /// Index of the first step to run (`phi = phi_start + k * step` for `k >= start_index`):
     /// a resumed sweep passes the index after its last finished row, so that every `phi` is
@@ -397,6 +412,7 @@ impl Default for SweepParams {
             event_location: EventLocation::Bisection,
             time_limit_s: 0.0,
             round_off_retry: true,
+            inexact_steps: true,
             // Films held at or merged near L_c put the round-off floor of the forces at
             // eps X / L_c ~ 1e-11 (box X ~ 10) to 4e-11 (1500 bubbles): a sweep asks for
             // 1e-10 E/N, above it, instead of the single solve's 1e-12.
@@ -575,6 +591,8 @@ pub struct EventParams {
     /// attempt at the step's end: 10 of them in the step to 0.026, 73 s to 32 s). On 100
     /// bubbles (0.001 to 0.1) the rows then depend more on the step (see the README).
     pub known_holds: Vec<[u32; 2]>,
+    /// See [`SweepParams::inexact_steps`].
+    pub inexact_steps: bool,
 }
 
 impl EventParams {
@@ -591,6 +609,7 @@ impl EventParams {
             trust_local_split_back: p.trust_local_split_back,
             retry_force_factor: p.retry_force_factor,
             known_holds: Vec::new(),
+            inexact_steps: p.inexact_steps,
         }
     }
 }
@@ -797,7 +816,7 @@ fn event_loop(
     // (`holds_only`) The pairs whose merge stood, undone: held at their floors, not tried.
     let mut stood: Vec<[u32; 2]> = Vec::new();
     loop {
-        if let Some(out) = time_up(ev.deadline, net, tensions, &p, events) {
+        if let Some(out) = time_up(ev, net, tensions, &p, events) {
             return out;
         }
         let rep = if let Some(rep) = resume.take() {
@@ -815,7 +834,7 @@ fn event_loop(
                     ..with_holds(net, &p, lc, &[&candidates[..], &stood].concat())
                 };
                 let before = net.clone();
-                let local = minimise(net, tensions, &lp);
+                let local = minimise(net, tensions, &lp, ev.inexact_steps);
                 if trace {
                     eprintln!(
                         "local solve: {:?} ({} it, {:.3} s)",
@@ -896,7 +915,7 @@ fn event_loop(
                 border_inversion_stop: trying.is_some(),
                 ..with_holds(net, &p, lc, &[&candidates[..], &stood].concat())
             };
-            let rep = minimise(net, tensions, &sp);
+            let rep = minimise(net, tensions, &sp, ev.inexact_steps);
             add_candidates(net, &rep.new_holds, &stood, &mut candidates);
             release_grown(net, lc);
             keep_at_floor(net, lc, &mut candidates);
@@ -1163,17 +1182,18 @@ fn local_region(net: &Network, seeds: &[FaceId], rings: usize) -> Vec<bool> {
     free
 }
 
-/// Past `deadline`: the [`TopologyError::TimeLimit`] outcome, with a report of the state as it
-/// is (no iteration).
+/// Past `ev.deadline`: the [`TopologyError::TimeLimit`] outcome, with a report of the state as
+/// it is (no iteration).
 fn time_up(
-    deadline: Option<Instant>,
+    ev: &EventParams,
     net: &mut Network,
     tensions: &Tensions,
     params: &SolverParams,
     events: EventCounts,
 ) -> Option<EventSolve> {
-    deadline.filter(|&d| Instant::now() > d).map(|_| {
-        let report = minimise(net, tensions, &SolverParams { max_iterations: 0, ..params.clone() });
+    ev.deadline.filter(|&d| Instant::now() > d).map(|_| {
+        let p = SolverParams { max_iterations: 0, ..params.clone() };
+        let report = minimise(net, tensions, &p, ev.inexact_steps);
         EventSolve { report, events, error: Some(TopologyError::TimeLimit), event_due: false }
     })
 }
@@ -1368,10 +1388,10 @@ fn solve_clean(
     net: &mut Network,
     tensions: &Tensions,
     params: &SolverParams,
-    lc: Real,
-    split_gap: Real,
+    ev: &EventParams,
     known: &[[u32; 2]],
 ) -> (bool, solver::SolveReport) {
+    let (lc, split_gap) = (ev.critical_length, ev.split_gap_factor * ev.critical_length);
     let p = SolverParams {
         film_stop: lc,
         side_collapse_stop: lc,
@@ -1390,7 +1410,7 @@ fn solve_clean(
                 .collect(),
         );
     }
-    let rep = minimise(net, tensions, &p);
+    let rep = minimise(net, tensions, &p, ev.inexact_steps);
     release_grown(net, lc);
     let clean = rep.converged()
         && merge::short_wet_films(net, lc).is_empty()
@@ -1560,7 +1580,7 @@ fn advance(
         ..params.solver.clone()
     };
     for _ in 0..ev.max_events {
-        if let Some(out) = time_up(deadline, net, tensions, &params.solver, total) {
+        if let Some(out) = time_up(&ev, net, tensions, &params.solver, total) {
             return out;
         }
         let mut trial = net.clone();
@@ -1583,14 +1603,7 @@ fn advance(
             }
             remember_failed_retries(net, &trial);
         } else {
-            let (clean, report) = solve_clean(
-                &mut trial,
-                tensions,
-                &params.solver,
-                lc,
-                ev.split_gap_factor * lc,
-                &[],
-            );
+            let (clean, report) = solve_clean(&mut trial, tensions, &params.solver, &ev, &[]);
             if clean {
                 *net = trial;
                 return EventSolve { report, events: total, error: None, event_due: false };
@@ -1617,9 +1630,8 @@ fn advance(
             let mid = probe(phi_lo, hi, width, guess);
             let mut t = net.clone();
             set_liquid_fraction(&mut t, mid);
-            let gap = ev.split_gap_factor * lc;
             let bisecting = Bisecting::start();
-            let clean = solve_clean(&mut t, tensions, &bisect, lc, gap, &ev.known_holds).0;
+            let clean = solve_clean(&mut t, tensions, &bisect, &ev, &ev.known_holds).0;
             drop(bisecting);
             if clean {
                 if secant {
@@ -1691,7 +1703,7 @@ fn advance(
         }
         phi_lo = hi;
     }
-    let report = minimise(net, tensions, &params.solver);
+    let report = minimise(net, tensions, &params.solver, ev.inexact_steps);
     let error = Some(TopologyError::TooMany { max: ev.max_events });
     EventSolve { report, events: total, error, event_due: false }
 }
@@ -1732,7 +1744,7 @@ pub fn sweep(
         let take = |net: &mut Network, params: &SweepParams| {
             if !params.topology {
                 set_liquid_fraction(net, phi);
-                let report = minimise(net, tensions, &params.solver);
+                let report = minimise(net, tensions, &params.solver, params.inexact_steps);
                 EventSolve { report, events: EventCounts::default(), error: None, event_due: false }
             } else if k == 0 {
                 // The first step solves the start where it is; every later one (also the first

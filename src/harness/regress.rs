@@ -134,9 +134,9 @@ pub fn check(b: &Baselines, extra: &[String]) -> Result<Vec<Check>, String> {
 /// Relative tolerance of a rerun row's real columns against its reference row
 /// ([`check_sweeps`]): ten times the sweep's force tolerance (`sweep::SWEEP_TOLERANCE`,
 /// 1e-10), so that a solver change which finds the same states to its tolerance passes and one
-/// that moves the path does not. (`main` computes the reference's early rows within 1e-15;
-/// from 0.033 at 9.53 deg it takes another event path, since the inexact KKT solves of
-/// 76f231c: reference-data/sweeps-1500/README.md.)
+/// that moves the path does not. (With [`REFERENCE_SETS`] `main` computes the 9.53 deg
+/// reference's rows bit for bit (measured to 0.046); with the inexact KKT solves of 76f231c, the
+/// default, it takes another event path from 0.033: reference-data/sweeps-1500/README.md.)
 pub const SWEEP_ROW_RTOL: Real = 1e-9;
 
 /// The first difference between a rerun `row` and its reference `base`: the column and the
@@ -185,9 +185,13 @@ fn row_difference(base: &SweepRow, row: &SweepRow) -> Option<String> {
 /// with the corrections a step takes another event path (measured from the 2.56 deg state at
 /// 0.215: 1922 borders at 0.216 against the reference's 1923), and they located their events
 /// by bisection ([`crate::sweep::EventLocation`], the default, set here so that a change of
-/// the default does not change what the references are compared with). [`check_known_stops`] also
-/// takes each kept step with the defaults, where only that it ends well is checked.
-pub const REFERENCE_SETS: [&str; 2] = [super::resume::BEFORE_CORRECTIONS, super::resume::BISECTED];
+/// the default does not change what the references are compared with), and they refined
+/// their KKT solves to the round-off floor ([`crate::sweep::SweepParams::inexact_steps`]
+/// false; with the inexact steps, the default since 76f231c, the 9.53 deg sweep parts from
+/// its reference at 0.033). [`check_known_stops`] also takes each kept step with the
+/// defaults, where only that it ends well is checked.
+pub const REFERENCE_SETS: [&str; 3] =
+    [super::resume::BEFORE_CORRECTIONS, super::resume::BISECTED, super::resume::EXACT_STEPS];
 
 /// [`REFERENCE_SETS`], then `extra` (which come later, so they win).
 fn reference_sets(extra: &[String]) -> Vec<String> {

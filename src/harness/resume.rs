@@ -80,7 +80,17 @@ pub struct SweepIdentity {
     /// existed were all bisected sweeps.
     #[serde(default = "bisection")]
     pub event_location: String,
+    /// [`SweepParams::inexact_steps`]. Files written before the setting existed are read as
+    /// true, the program's behaviour since 76f231c; those written before it refined to the
+    /// round-off floor and go on here inexact unless `sweep.inexact_steps=false` is set
+    /// (nothing in such a file says which it was; at theta = 0 it makes no difference).
+    #[serde(default = "inexact")]
+    pub inexact_steps: bool,
     pub wetfoam_version: String,
+}
+
+fn inexact() -> bool {
+    true
 }
 
 fn bisection() -> String {
@@ -175,6 +185,7 @@ impl SweepIdentity {
             critical_length: exact(params.critical_length),
             solver: solver_identity(&params.solver),
             event_location: params.event_location.name().to_string(),
+            inexact_steps: params.inexact_steps,
             wetfoam_version: env!("CARGO_PKG_VERSION").to_string(),
         })
     }
@@ -235,6 +246,12 @@ impl SweepIdentity {
                 said(&self.start)
             ));
         }
+        if self.inexact_steps != now.inexact_steps {
+            return Some(format!(
+                "sweep setting `inexact_steps` (scene key `sweep.inexact_steps`) is {} now, {} when the sweep started",
+                now.inexact_steps, self.inexact_steps
+            ));
+        }
         let needed = self.restoring_sets(now);
         for (key, a, b) in [
             ("critical_length", &self.critical_length, &now.critical_length),
@@ -283,16 +300,21 @@ pub const BEFORE_CORRECTIONS: &str = "sweep.corrections_after_poor_steps=\"never
 /// ([`crate::sweep::EventLocation`]).
 pub const BISECTED: &str = "sweep.event_location=\"bisection\"";
 
+/// The `--set` with which a sweep refines its KKT solves to the round-off floor, as every
+/// sweep did before 76f231c ([`SweepParams::inexact_steps`]).
+pub const EXACT_STEPS: &str = "sweep.inexact_steps=false";
+
 /// Scene keys that a resume compares through their effect, the sweep's `solver` settings
-/// ([`solver_identity`]) and its `event_location`, and not as written: the same solves are the same sweep whether a
+/// ([`solver_identity`]), its `event_location` and its `inexact_steps`, and not as written: the same solves are the same sweep whether a
 /// value is the default or set (a file that set `corrections_after_poor_steps = 2` before
 /// that was the default resumes without it, and one from before the setting existed resumes
 /// with `"never"`).
-const BY_EFFECT: [&str; 4] = [
+const BY_EFFECT: [&str; 5] = [
     "sweep.tolerance",
     "sweep.max_iterations",
     "sweep.corrections_after_poor_steps",
     "sweep.event_location",
+    "sweep.inexact_steps",
 ];
 
 /// The sweep's solver settings as a resume compares them: their `Debug` form, without the
@@ -464,8 +486,28 @@ mod tests {
             critical_length: exact(1e-4),
             solver: "S".into(),
             event_location: "secant".into(),
+            inexact_steps: true,
             wetfoam_version: "0".into(),
         }
+    }
+
+    /// A sweep started with `sweep.inexact_steps=false` goes on only with it, and the refusal
+    /// names the key and both values; a file written before the setting existed (no field)
+    /// reads as true, and a scene that sets the default is the same sweep.
+    #[test]
+    fn the_inexact_steps_setting_is_part_of_a_sweep() {
+        let exact = SweepIdentity { inexact_steps: false, ..identity(&[EXACT_STEPS], 0.001) };
+        let default = identity(&[], 0.001);
+        let m = exact.mismatch(&default).unwrap_or_default();
+        assert!(m.contains("sweep.inexact_steps") && m.contains("true now, false"), "{m}");
+        assert_eq!(exact.mismatch(&exact.clone()), None);
+        let set_true = identity(&["sweep.inexact_steps=true"], 0.001);
+        assert_eq!(set_true.mismatch(&default), None);
+        let mut fields = serde_json::to_value(&default).unwrap();
+        let fields = fields.as_object_mut().unwrap();
+        assert!(fields.remove("inexact_steps").is_some());
+        let back: SweepIdentity = serde_json::from_value(fields.clone().into()).unwrap();
+        assert!(back.inexact_steps);
     }
 
     /// A bisected file from before the corrections resumes with both `--set`s where the

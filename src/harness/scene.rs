@@ -29,6 +29,8 @@
 //!                           # whose solves crawl after events at 1500 bubbles: SolverParams)
 //! event_location = "bisection"   # how a step's events are located: "bisection" (default)
 //!                           # or "secant" (fewer locating solves: crate::sweep::EventLocation)
+//! inexact_steps = true      # KKT solves refined to 1e-10 relative (default; false: to the
+//!                           # round-off floor, the sweeps before 76f231c: SweepParams)
 //! [topology]
 //! enabled = false           # hexagonal Princen scenes: a topological change is a failure
 //! ```
@@ -125,6 +127,9 @@ pub struct Scene {
     /// How `wetfoam sweep` locates a step's events (`sweep.event_location`, `"bisection"` by
     /// default or `"secant"`: [`crate::sweep::EventLocation`]).
     pub sweep_event_location: crate::sweep::EventLocation,
+    /// Whether `wetfoam sweep` takes inexact Newton steps (`sweep.inexact_steps`, true by
+    /// default: [`crate::sweep::SweepParams::inexact_steps`]).
+    pub sweep_inexact_steps: bool,
     pub topology: bool,
 }
 
@@ -173,6 +178,7 @@ const KNOWN: &[&str] = &[
     "sweep.max_iterations",
     "sweep.corrections_after_poor_steps",
     "sweep.event_location",
+    "sweep.inexact_steps",
     "topology.enabled",
     "topology.critical_length",
 ];
@@ -605,6 +611,9 @@ pub fn parse(file: &str, text: &str, sets: &[String]) -> Result<Scene, SceneErro
             return Err(r.invalid("sweep.event_location", &v, LOCATIONS));
         }
     };
+    let sweep_inexact_steps = r
+        .boolean("sweep.inexact_steps")?
+        .unwrap_or(crate::sweep::SweepParams::default().inexact_steps);
     // A Voronoi foam relaxes with T1s unless told not to; a hexagonal one has none.
     let topology_default = matches!(foam, FoamSpec::Voronoi { .. });
     let topology = r.boolean("topology.enabled")?.unwrap_or(topology_default);
@@ -619,6 +628,7 @@ pub fn parse(file: &str, text: &str, sets: &[String]) -> Result<Scene, SceneErro
         solver,
         sweep_solver,
         sweep_event_location,
+        sweep_inexact_steps,
         topology,
     };
     // A hexagonal foam without topological changes exists only up to phim(theta).

@@ -128,6 +128,7 @@ pub fn sweep_params(
         locate_events,
         solver: scene.sweep_solver.clone(),
         event_location: scene.sweep_event_location,
+        inexact_steps: scene.sweep_inexact_steps,
         ..Default::default()
     }
 }

@@ -445,6 +445,7 @@ fn voronoi_scene_reports_the_disordered_observables() {
         ("sweep.corrections_after_poor_steps=\"always\"", "sweep.corrections_after_poor_steps"),
         ("sweep.event_location=\"newton\"", "sweep.event_location"),
         ("sweep.event_location=1", "sweep.event_location"),
+        ("sweep.inexact_steps=\"no\"", "sweep.inexact_steps"),
     ] {
         let err = wetfoam::harness::scene::load(&path, &[set.to_string()]).unwrap_err().to_string();
         assert!(
@@ -466,6 +467,11 @@ fn voronoi_scene_reports_the_disordered_observables() {
     let set = ["sweep.event_location=\"secant\"".to_string()];
     let sc = wetfoam::harness::scene::load(&path, &set).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(sc.sweep_event_location, EventLocation::Secant);
+    // The sweep's Newton steps are inexact unless the scene says false (the sweeps of before).
+    assert!(sc.sweep_inexact_steps);
+    let set = ["sweep.inexact_steps=false".to_string()];
+    let sc = wetfoam::harness::scene::load(&path, &set).unwrap_or_else(|e| panic!("{e}"));
+    assert!(!sc.sweep_inexact_steps);
 }
 
 fn films(net: &Network) -> Vec<EdgeId> {
