@@ -135,8 +135,9 @@ pub fn check(b: &Baselines, extra: &[String]) -> Result<Vec<Check>, String> {
 /// ([`check_sweeps`]): ten times the sweep's force tolerance (`sweep::SWEEP_TOLERANCE`,
 /// 1e-10), so that a solver change which finds the same states to its tolerance passes and one
 /// that moves the path does not. (With [`REFERENCE_SETS`] `main` computes the 9.53 deg
-/// reference's rows bit for bit (measured to 0.046); with the inexact KKT solves of 76f231c, the
-/// default, it takes another event path from 0.033: reference-data/sweeps-1500/README.md.)
+/// reference's rows bit for bit to 0.199 and within 2.4e-15 at 0.200 and 0.201, measured; with
+/// the inexact KKT solves of 76f231c, the default, it takes another event path from 0.033:
+/// reference-data/sweeps-1500/README.md.)
 pub const SWEEP_ROW_RTOL: Real = 1e-9;
 
 /// The first difference between a rerun `row` and its reference `base`: the column and the
