@@ -1193,3 +1193,38 @@ fn a_merge_split_back_at_its_local_solve_can_be_undone_there() {
         costs_n.whole.solves
     );
 }
+
+/// `SweepParams::inexact_steps` reaches a sweep's solves: with it false a sweep's solve is a
+/// fresh workspace's, whose KKT solves are refined to the round-off floor, bit for bit (the
+/// state and E/N); with it true, the default, the same solve stops refining at 1e-10 relative
+/// and lands elsewhere at round-off level on this foam (measured with `wetfoam sweep` on it:
+/// E/N 1.83606366044478 against 1.8360636604447802 at phi = 0.001, and every row of 60 to 0.06
+/// apart), so that a flag that did not reach the solver fails here.
+#[test]
+fn exact_steps_solve_as_a_fresh_workspace() {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let start = decorated(100, 1, 6.26, 0.001);
+    let t = Tensions::from_theta(6.26_f64.to_radians());
+    let base =
+        SweepParams { phi_start: 0.001, phi_end: 0.001, topology: false, ..SweepParams::default() };
+    let swept = |inexact_steps: bool| {
+        let mut net = start.clone();
+        let mut rows = Vec::new();
+        let p = SweepParams { inexact_steps, ..base.clone() };
+        let stop = sweep::sweep(&mut net, &t, &p, |r, _| rows.push(r.clone()));
+        assert_eq!(stop, SweepStop::Completed, "inexact_steps {inexact_steps}");
+        assert_eq!(rows.len(), 1);
+        (rows[0].energy_per_bubble, net)
+    };
+    let mut fresh = start.clone();
+    sweep::set_liquid_fraction(&mut fresh, 0.001);
+    let rep = solver::minimise(&mut fresh, &t, &base.solver);
+    assert!(rep.converged(), "{:?}", rep.termination);
+    let (e_exact, exact) = swept(false);
+    assert!(exact == fresh, "the sweep's exact solve differs from a fresh workspace's");
+    let (e_inexact, inexact) = swept(true);
+    assert!(inexact != fresh, "the inexact solve equals the exact one: this foam tests nothing");
+    // Both converged to the sweep's tolerance (1e-10 E/N in the forces): E/N agrees far
+    // closer than that.
+    assert!((e_inexact - e_exact).abs() <= 1e-12 * e_exact, "E/N {e_inexact} against {e_exact}");
+}
