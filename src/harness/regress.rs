@@ -217,7 +217,7 @@ pub fn check_sweeps(steps: usize, extra: &[String]) -> Result<Vec<Check>, String
         sets.push(format!("physics.phi={from}"));
         let sc = scene::load(&r.scene_path, &sets).map_err(|e| e.to_string())?;
         let net = run::sweep_start(&sc).map_err(|e| format!("{}: {e}", r.stem))?;
-        let (_, rows) = rerun(&sc, net, from, to, step);
+        let (_, rows) = rerun(&sc, net, from, to, step, &r.stem);
         for (k, base) in reference.iter().take(n).enumerate() {
             let what = format!("sweeps-1500/{}.csv row {k}", r.stem);
             out.push(row_check(what, base, rows.get(k), "the rerun stopped before this row"));
@@ -233,18 +233,26 @@ fn six(x: Real) -> Real {
 }
 
 /// Sweep `net` as `wetfoam sweep SCENE --from --to --step` does (events located, the scene's
-/// sweep solver): how it ended and its rows.
+/// sweep solver): how it ended and its rows. A line on stderr at the start and after each row
+/// (`label` names the run): at 1500 bubbles a row takes 5 s to minutes.
 fn rerun(
     sc: &scene::Scene,
     mut net: Network,
     from: Real,
     to: Real,
     step: Real,
+    label: &str,
 ) -> (SweepStop, Vec<SweepRow>) {
     let params = super::sweep_cmd::sweep_params(sc, from, to, step, true);
     let tensions = crate::energy::Tensions::from_theta(sc.theta());
     let mut rows = Vec::new();
-    let stop = crate::sweep::sweep(&mut net, &tensions, &params, |row, _| rows.push(row.clone()));
+    let t0 = std::time::Instant::now();
+    eprintln!("regress: {label}: phi {from} -> {to} in steps of {step}");
+    let stop = crate::sweep::sweep(&mut net, &tensions, &params, |row, _| {
+        let t = t0.elapsed().as_secs_f64();
+        eprintln!("regress: {label}: row at phi {:.6} after {t:.1} s", row.phi);
+        rows.push(row.clone());
+    });
     (stop, rows)
 }
 
@@ -315,13 +323,14 @@ pub fn check_known_stops(extra: &[String]) -> Result<Vec<Check>, String> {
                 ));
             };
             let step = six(base.phi - reference[k].phi);
-            let (stop, rows) = rerun(&sc, net, phi, phi + step, step);
+            let name = file.strip_prefix(root).unwrap_or(&file).display().to_string();
+            let (stop, rows) = rerun(&sc, net, phi, phi + step, step, &name);
             // The rerun's step 1 is the reference's step k + 1.
             let now = rows.get(1).map(|row| SweepRow { step: base.step, ..row.clone() });
-            let name = file.strip_prefix(root).unwrap_or(&file).display().to_string();
             let what = format!("{name} -> row {}", base.step);
             out.push(row_check(what, base, now.as_ref(), &format!("the rerun stopped: {stop:?}")));
-            let (stop, rows) = rerun(&now_sc, default_run, phi, phi + step, step);
+            let label = format!("{name} with the defaults");
+            let (stop, rows) = rerun(&now_sc, default_run, phi, phi + step, step, &label);
             out.push(ends_well(format!("{name} -> row {}, defaults", base.step), &stop, &rows));
         }
     }
