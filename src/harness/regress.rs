@@ -247,7 +247,7 @@ fn rerun(
     let tensions = crate::energy::Tensions::from_theta(sc.theta());
     let mut rows = Vec::new();
     let t0 = std::time::Instant::now();
-    eprintln!("regress: {label}: phi {from} -> {to} in steps of {step}");
+    eprintln!("regress: {label}: phi {from:.6} -> {to:.6} in steps of {step}");
     let stop = crate::sweep::sweep(&mut net, &tensions, &params, |row, _| {
         let t = t0.elapsed().as_secs_f64();
         eprintln!("regress: {label}: row at phi {:.6} after {t:.1} s", row.phi);

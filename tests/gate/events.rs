@@ -1197,9 +1197,9 @@ fn a_merge_split_back_at_its_local_solve_can_be_undone_there() {
 /// `SweepParams::inexact_steps` reaches a sweep's solves: with it false a sweep's solve is a
 /// fresh workspace's, whose KKT solves are refined to the round-off floor, bit for bit (the
 /// state and E/N); with it true, the default, the same solve stops refining at 1e-10 relative
-/// and lands elsewhere at round-off level on this foam (measured with `wetfoam sweep` on it:
-/// E/N 1.83606366044478 against 1.8360636604447802 at phi = 0.001, and every row of 60 to 0.06
-/// apart), so that a flag that did not reach the solver fails here.
+/// and lands elsewhere at round-off level on this foam (measured with `wetfoam sweep` on it,
+/// events on: E/N 1.83606366044478 against 1.8360636604447802 at phi = 0.001, and every row of
+/// 60 to 0.06 apart in the last bits), so that a flag that did not reach the solver fails here.
 #[test]
 fn exact_steps_solve_as_a_fresh_workspace() {
     faer::set_global_parallelism(faer::Par::Seq);
@@ -1224,7 +1224,7 @@ fn exact_steps_solve_as_a_fresh_workspace() {
     assert!(exact == fresh, "the sweep's exact solve differs from a fresh workspace's");
     let (e_inexact, inexact) = swept(true);
     assert!(inexact != fresh, "the inexact solve equals the exact one: this foam tests nothing");
-    // Both converged to the sweep's tolerance (1e-10 E/N in the forces): E/N agrees far
-    // closer than that.
+    // Both converged to the sweep's tolerance (1e-10 E/N in the forces); their E/N differ in
+    // the last bits (measured above: 2e-16), far inside this bound.
     assert!((e_inexact - e_exact).abs() <= 1e-12 * e_exact, "E/N {e_inexact} against {e_exact}");
 }
