@@ -1391,7 +1391,7 @@ fn solve_clean(
     ev: &EventParams,
     known: &[[u32; 2]],
 ) -> (bool, solver::SolveReport) {
-    let (lc, split_gap) = (ev.critical_length, ev.split_gap_factor * ev.critical_length);
+    let lc = ev.critical_length;
     let p = SolverParams {
         film_stop: lc,
         side_collapse_stop: lc,
@@ -1414,7 +1414,7 @@ fn solve_clean(
     release_grown(net, lc);
     let clean = rep.converged()
         && merge::short_wet_films(net, lc).is_empty()
-        && split::side_contacts(net, split_gap + Real::MIN_POSITIVE).is_empty();
+        && contacts_to_split(net, ev).is_empty();
     if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() {
         eprintln!(
             "step solve at phi {:.6}: {:?} ({} it, {:.3} s), clean {clean}",

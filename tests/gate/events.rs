@@ -955,10 +955,14 @@ fn paper_sweep_scenes_have_their_contact_angles() {
     }
 }
 
+/// `reference-data/states/{file}`.
+fn fixture_path(file: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("reference-data/states").join(file)
+}
+
 /// The saved state `reference-data/states/{file}`.
 fn fixture_state(file: &str) -> wetfoam::io::state::State {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("reference-data/states").join(file);
+    let path = fixture_path(file);
     wetfoam::io::state::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
@@ -1048,9 +1052,9 @@ fn second_order_corrections_find_the_theta_0_state_past_a_fold() {
 #[test]
 fn a_solve_whose_every_step_is_blocked_stops_at_once() {
     let state = fixture_state("theta0-blocked-phi0.125.json");
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/reference-data/states/");
-    let text = std::fs::read_to_string(format!("{dir}theta0-blocked-phi0.125.params.json"))
-        .expect("settings read");
+    let settings = fixture_path("theta0-blocked-phi0.125.params.json");
+    let text = std::fs::read_to_string(&settings)
+        .unwrap_or_else(|e| panic!("{}: {e}", settings.display()));
     let params: SolverParams = serde_json::from_str(&text).expect("settings parse");
     let t = state.physics.tensions();
     let mut net = state.network.clone();
