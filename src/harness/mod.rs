@@ -4,7 +4,8 @@
 //! * [`scene`]: scene files, overrides, validation with precise errors;
 //! * [`run`]: build a scene's foam, perturb, solve, check, and summarise as JSON;
 //! * [`report`]: regenerate `REPORT.md` ([`wet_report`]: its wet-sweep sections;
-//!   [`sweeps_1500`]: the paper-size sweeps of `reference-data/`; [`corrections`]: one slow
+//!   [`sweeps_1500`]: the paper-size sweeps of `reference-data/`, [`sweep_statements`]: the
+//!   paper's other statements measured along them; [`corrections`]: one slow
 //!   step of them with and without second-order corrections);
 //! * [`sweep_cmd`], [`resume`]: `wetfoam sweep`, its CSV and its resume file.
 
@@ -17,6 +18,7 @@ pub mod run;
 pub mod scene;
 pub mod svg;
 pub mod sweep_cmd;
+pub mod sweep_statements;
 pub mod sweeps_1500;
 pub mod theory;
 pub mod wet_report;

@@ -10,7 +10,7 @@ use super::report::{e, put_figure, ReportOptions, Section, Verdict};
 use super::wet_report::{energy_rise, median_step_time, row_at, totals, PaperPlots, Trends};
 use super::wet_report::{THETA0_ENERGY_RISE_TOL, WET_LIMIT_PRESSURE};
 use super::wet_report::{TREND_FALL, TREND_FLATTEN, TREND_MIN_R2, TREND_MIN_RATE};
-use super::{run, scene, svg};
+use super::{run, scene, svg, sweep_statements};
 use crate::math::Real;
 use crate::sweep::SweepRow;
 use std::fmt::Write as _;
@@ -371,6 +371,9 @@ the end | dE/dphi over 0.03-0.08 | dE/dphi at the end | checks |\n|---|---|---|-
     let mut stopped = Vec::new();
     // (theta, <A_pb>/pred at the end) of the sweeps that reached 0.25.
     let mut ends: Vec<(Real, Real)> = Vec::new();
+    // (theta, converged rows, mean bubble area) of the same sweeps, for the statements along
+    // them (`sweep_statements`).
+    let mut completed: Vec<(Real, Vec<SweepRow>, Real)> = Vec::new();
     let mut read = Vec::new();
     for r in &refs {
         let th = r.theta_deg;
@@ -473,6 +476,7 @@ goes on with `--resume{sets}`)",
         );
         if last.phi >= 0.25 - 1e-9 {
             ends.push((th, tr.mean));
+            completed.push((th, good.clone(), r.mean_area));
         }
         let label = format!("theta {th:.2}");
         plots = plots.add(&label, &good, r.p);
@@ -493,6 +497,12 @@ goes on with `--resume{sets}`)",
         "\n*Angle ordering* of `<A_pb>/<A_pb>_pred` at phi = 0.25 (smaller angle first): {order}: {}.",
         if ordered { "larger at every smaller angle, as in the paper" } else { "**not ordered by angle**" }
     );
+    let along: Vec<sweep_statements::Sweep<'_>> = completed
+        .iter()
+        .map(|(t, rows, a)| sweep_statements::Sweep { theta_deg: *t, rows, mean_area: *a })
+        .collect();
+    let (statements, pressure) = sweep_statements::statements(&along);
+    body.push_str(&statements);
     if !not_run.is_empty() {
         let _ = writeln!(
             body,
@@ -542,6 +552,22 @@ shown, not judged, and not a reference until it runs to 0.25.",
             plots.energy.to_svg(760.0, 480.0),
             &mut body,
         );
+        if let Some(plot) = pressure {
+            let phi0: Vec<String> = completed
+                .iter()
+                .map(|(t, _, _)| format!("{:.3}", super::theory::phi0(t.to_radians())))
+                .collect();
+            put(
+                "fig-1500-osmotic-pressure.svg",
+                &format!(
+                    "Reduced osmotic pressure against phi, 1500 bubbles (the hexagonal foam's is \
+zero at phi0(theta): {} at these angles)",
+                    phi0.join(", ")
+                ),
+                plot.to_svg(760.0, 420.0),
+                &mut body,
+            );
+        }
         put(
             "fig-1500-borders.svg",
             "Number of Plateau borders against phi, 1500 bubbles (3000 three-sided borders before any merge)",
@@ -768,5 +794,37 @@ mod tests {
         let kept = read_rows(&kept).expect("the kept run");
         assert_eq!(kept.len(), 221, "0.03 -> 0.25");
         assert_eq!(protocol_difference(&kept, &reference), None);
+    }
+
+    /// The paper's statements along the reference sweeps (`sweep_statements`), as measured
+    /// on them (they are shown, not judged, in the report): a reference sweep made again or
+    /// replaced must keep them, or this says which one it broke.
+    #[test]
+    fn the_references_bear_out_the_papers_statements() {
+        let stems = ["2.56", "3.62", "6.26", "9.53", "15.9"];
+        let rows: Vec<Vec<SweepRow>> =
+            stems.iter().map(|t| reference_rows(&format!("{SCENE_PREFIX}{t}"))).collect();
+        let thetas = [2.56, 3.62, 6.26, 9.53, 15.94];
+        let sweeps: Vec<sweep_statements::Sweep<'_>> = rows
+            .iter()
+            .zip(thetas)
+            .map(|(r, t)| sweep_statements::Sweep { theta_deg: t, rows: r, mean_area: 1.0 })
+            .collect();
+        let (text, plot) = sweep_statements::statements(&sweeps);
+        assert!(plot.is_some());
+        // E/N larger at every larger angle from 0.005 (measured: 246 of 250 rows).
+        assert!(text.contains("holds on 246 of 250 rows, on every row from phi = 0.005"), "{text}");
+        let along: Vec<_> = sweeps.iter().map(sweep_statements::Along::of).collect();
+        for (a, t) in along.iter().zip(thetas) {
+            let phi0 = crate::harness::theory::phi0(Real::to_radians(t));
+            let from = a.pi_negative_from.expect("Pi turns negative");
+            assert!(from > phi0 && a.pi_stays_negative, "theta {t}: Pi < 0 from {from}");
+            assert!(a.inset_slopes.1 < a.inset_slopes.0, "theta {t}: the inset is not concave");
+        }
+        // Fewer merges, a larger share of the liquid in the largest border, and an earlier
+        // zero of Pi at every larger angle.
+        assert!(along.windows(2).all(|w| w[0].merges > w[1].merges));
+        assert!(along.windows(2).all(|w| w[0].largest_share < w[1].largest_share));
+        assert!(along.windows(2).all(|w| w[0].pi_negative_from > w[1].pi_negative_from));
     }
 }
