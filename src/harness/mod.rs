@@ -5,7 +5,8 @@
 //! * [`run`]: build a scene's foam, perturb, solve, check, and summarise as JSON;
 //! * [`report`]: regenerate `REPORT.md` ([`wet_report`]: its wet-sweep sections;
 //!   [`sweeps_1500`]: the paper-size sweeps of `reference-data/`, [`sweep_statements`]: the
-//!   paper's other statements measured along them; [`corrections`]: one slow
+//!   paper's other statements measured along them; [`seed_spread`]: the spread of the
+//!   disordered sweeps over independent foams; [`corrections`]: one slow
 //!   step of them with and without second-order corrections);
 //! * [`sweep_cmd`], [`resume`]: `wetfoam sweep`, its CSV and its resume file.
 
@@ -16,6 +17,7 @@ pub mod report;
 pub mod resume;
 pub mod run;
 pub mod scene;
+pub mod seed_spread;
 pub mod svg;
 pub mod sweep_cmd;
 pub mod sweep_statements;

@@ -13,11 +13,11 @@ use crate::sweep::{self, SweepParams, SweepRow, SweepStop};
 use std::fmt::Write as _;
 use std::time::Instant;
 
-struct Outcome {
-    rows: Vec<SweepRow>,
-    stop: SweepStop,
-    net: Network,
-    seconds: Real,
+pub(super) struct Outcome {
+    pub(super) rows: Vec<SweepRow>,
+    pub(super) stop: SweepStop,
+    pub(super) net: Network,
+    pub(super) seconds: Real,
 }
 
 fn scene_with(name: &str, sets: &[String]) -> Result<scene::Scene, String> {
@@ -27,12 +27,16 @@ fn scene_with(name: &str, sets: &[String]) -> Result<scene::Scene, String> {
 }
 
 /// The sweep parameters of the report: `from` to `to` in `step`, the rest default.
-fn span(from: Real, to: Real, step: Real) -> SweepParams {
+pub(super) fn span(from: Real, to: Real, step: Real) -> SweepParams {
     SweepParams { phi_start: from, phi_end: to, step, ..SweepParams::default() }
 }
 
 /// Build a scene at `params.phi_start` (perturbed as the scene says) and sweep it.
-fn sweep_scene(name: &str, sets: &[String], params: &SweepParams) -> Result<Outcome, String> {
+pub(super) fn sweep_scene(
+    name: &str,
+    sets: &[String],
+    params: &SweepParams,
+) -> Result<Outcome, String> {
     sweep_scene_with_states(name, sets, params, &[]).map(|(o, _)| o)
 }
 
@@ -85,7 +89,7 @@ fn final_energy(o: &Outcome) -> Real {
     }
 }
 
-fn stop_text(stop: &SweepStop) -> String {
+pub(super) fn stop_text(stop: &SweepStop) -> String {
     match stop {
         SweepStop::Completed => "completed".into(),
         other => format!("{other:?}").chars().take(160).collect(),
