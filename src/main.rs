@@ -40,10 +40,11 @@ enum Command {
         /// paper-size scenes build theirs at 0.001).
         #[arg(long, default_value_t = 0.03)]
         from: f64,
-        /// Last liquid fraction.
+        /// Last liquid fraction; below --from, a sweep down (the box shrinks), which starts
+        /// from a saved state (--start).
         #[arg(long, default_value_t = 0.25)]
         to: f64,
-        /// Step.
+        /// Step (positive, also for a sweep down).
         #[arg(long, default_value_t = 0.001)]
         step: f64,
         /// Go on from the last finished step of a killed sweep in DIR (DIR/resume.json), with
@@ -296,11 +297,19 @@ fn main() -> ExitCode {
                     return ExitCode::from(EXIT_BAD_INPUT);
                 }
             };
-            if !(from > 0.0 && to < 1.0 && from <= to && step > 0.0) {
-                eprintln!("error: --from {from} --to {to} --step {step}: expected 0 < from <= to < 1 and step > 0");
+            if !(from > 0.0 && from < 1.0 && to > 0.0 && to < 1.0 && step > 0.0) {
+                eprintln!("error: --from {from} --to {to} --step {step}: expected 0 < from, to < 1 and step > 0");
                 return ExitCode::from(EXIT_BAD_INPUT);
             }
-            let params = sweep_cmd::sweep_params(&sc, from, to, step, !events_at_step_end);
+            if to < from && start.is_none() {
+                // (A scene's foam is built, and ramped, up to --from; a sweep down follows a
+                // state that got there.)
+                eprintln!("error: --from {from} --to {to}: a sweep down (--to below --from) starts from a saved state: give --start FILE (a state at --from, e.g. a sweep's --save-at or resume.json)");
+                return ExitCode::from(EXIT_BAD_INPUT);
+            }
+            // A sweep down takes its steps negative.
+            let signed = if to < from { -step } else { step };
+            let params = sweep_cmd::sweep_params(&sc, from, to, signed, !events_at_step_end);
             let job = sweep_cmd::SweepJob {
                 scene: sc,
                 scene_path: scene,

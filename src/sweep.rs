@@ -283,6 +283,8 @@ pub const LOCAL_MAX_ITERATIONS: usize = 200;
 pub struct SweepParams {
     pub phi_start: Real,
     pub phi_end: Real,
+    /// Negative for a sweep down, `phi_end` below `phi_start` (the box shrinks; an event is
+    /// located in the step the same way, its bracket running down).
     pub step: Real,
     /// Critical length `L_c` of the events (films below it merge away, sides closer than
     /// it split).
@@ -1612,7 +1614,8 @@ fn advance(
         let mut hi = phi_to;
         // Narrow down to `step / 2^event_bisections` (not a count of halvings: a step's later
         // events start from a narrower bracket, the rest of the step).
-        let width = params.step / Real::from(1u32 << params.event_bisections.min(30));
+        // (Brackets are measured by their size: a sweep down has `hi` below `phi_lo`.)
+        let width = params.step.abs() / Real::from(1u32 << params.event_bisections.min(30));
         let secant = params.event_location == EventLocation::Secant;
         // The bracket's last two clean states (one topology: no event is made in it).
         let mut clean_states: Vec<(Real, Vec<Real>)> = Vec::new();
@@ -1621,8 +1624,8 @@ fn advance(
         }
         // Whether the last probe, if guessed, halved the bracket at least.
         let mut guesses_help = true;
-        while hi - phi_lo > width * (1.0 + 1e-9) {
-            let before = hi - phi_lo;
+        while (hi - phi_lo).abs() > width * (1.0 + 1e-9) {
+            let before = (hi - phi_lo).abs();
             let guess = match clean_states.as_slice() {
                 [.., a, b] if guesses_help => predicted_crossing(a, b, lc),
                 _ => None,
@@ -1645,7 +1648,7 @@ fn advance(
             } else {
                 hi = mid;
             }
-            guesses_help = guess.is_none() || hi - phi_lo <= 0.5 * before;
+            guesses_help = guess.is_none() || (hi - phi_lo).abs() <= 0.5 * before;
         }
         // The state to go back to if `hi` has no equilibrium with its holds, or none that the
         // solves find (below).

@@ -100,7 +100,7 @@ pub fn first_solve_note(job: &SweepJob, stop: &SweepStop) -> Option<String> {
     };
     let p = &job.params;
     let built_at = job.ramp_from.unwrap_or(p.phi_start);
-    let at_start = (phi - built_at).abs() < 0.5 * p.step && p.start_index == 0;
+    let at_start = (phi - built_at).abs() < 0.5 * p.step.abs() && p.start_index == 0;
     (at_start && job.start.is_none()).then(|| {
         format!(
             "note: the sweep stopped in its first solve, at the liquid fraction its foam was \
@@ -402,7 +402,7 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
             }
             if write_err.is_none() {
                 if let Some(&p) =
-                    job.save_at.iter().find(|&&p| (row.phi - p).abs() < 0.5 * params.step)
+                    job.save_at.iter().find(|&&p| (row.phi - p).abs() < 0.5 * params.step.abs())
                 {
                     write_err = save_snapshot(out_dir, p, net, &physics, &provenance).err();
                 }
@@ -532,7 +532,7 @@ impl RoundOffHint {
         let p = &job.params;
         let next = self.from + p.step;
         let mut opts: String = job.sets.iter().map(|kv| format!(" --set {kv}")).collect();
-        opts.push_str(&format!(" --step {}", p.step));
+        opts.push_str(&format!(" --step {}", p.step.abs()));
         if !p.locate_events {
             opts.push_str(" --events-at-step-end");
         }

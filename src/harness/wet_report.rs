@@ -245,10 +245,20 @@ the end | E/N at 0.14 | homogeneous E/N | E(phi0)/N | stop | time (s) |\n|---|--
             }
         }
     }
+    let paper_case = paper_instability(cells);
+    body.push_str(&paper_case.0);
     let put = |name: &str, caption: &str, text: String, body: &mut String| {
         body.push('\n');
         put_figure(&opts.out_dir, name, caption, &text, body);
     };
+    if let Some(plot) = paper_case.1 {
+        put(
+            "fig7-paper-case.svg",
+            &format!("The paper's case: {cells} x {cells} at theta = 6.26 deg, displaced at phi = 0.085, swept up to 0.14 and back down"),
+            plot.to_svg(760.0, 480.0),
+            &mut body,
+        );
+    }
     put("fig7-ordered-instability.svg", "Energy per bubble along the two sweeps: the small displacement follows the homogeneous branch, the large one cracks and stays near E(phi0)", plot.to_svg(760.0, 480.0), &mut body);
     if let Some(net) = cracked {
         let style = svg::FoamStyle { width_px: 600.0, ..svg::FoamStyle::default() };
@@ -832,6 +842,105 @@ pub fn wet_collapse(n: usize, quick: bool) -> Vec<(String, Result<Collapse, Stri
         })
         .collect()
 }
+
+/// The paper's own case of its figure 7 (section 2): the `cells x cells` hexagonal foam at
+/// theta = 6.26 deg (phi0 = 0.0837), its vertices displaced at phi = 0.085, just above phi0,
+/// by [`PAPER_CASE_DISPLACEMENT`] of the shortest edge (seed 1), swept up to 0.14 and from
+/// there back down to 0.085 in steps of 0.001: "increasing or decreasing the liquid fraction
+/// keeps the foam at roughly constant energy". The markdown (measured, not judged) and the
+/// plot of E/N both ways.
+fn paper_instability(cells: u32) -> (String, Option<svg::Plot>) {
+    let theta_deg = 6.26;
+    let th = Real::to_radians(theta_deg);
+    let (phi0, phim) = (theory::phi0(th), theory::phim(th));
+    let e_phi0 = theory::energy_per_bubble(phi0, th, 1.0);
+    let (lo, hi) = (PAPER_CASE_FROM, PAPER_CASE_TO);
+    let mut out = format!(
+        "\n**The paper's case (figure 7).** The {cells} x {cells} foam at theta = {theta_deg} deg \
+(phi0 = {phi0:.4}, phim = {phim:.4}), its vertices displaced at phi = {lo} by \
+{PAPER_CASE_DISPLACEMENT} of the shortest edge (seed 1), swept up to {hi} in steps of 0.001, \
+then from there back down to {lo} (\"increasing or decreasing the liquid fraction keeps the \
+foam at roughly constant energy\"). Measured, not judged.\n\n| sweep | rows | merges | splits | \
+holds | borders at the end | E/N at the start -> end | lowest -> highest E/N | E(phi0)/N | \
+largest relative departure of E/N from E(phi0)/N | stop | time (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+    );
+    let sets = vec![
+        format!("foam.cells=[{cells},{cells}]"),
+        format!("physics.theta_deg={theta_deg}"),
+        "topology.enabled=true".to_string(),
+        format!("perturb.amplitude={PAPER_CASE_DISPLACEMENT}"),
+        "perturb.seed=1".to_string(),
+    ];
+    let row = |name: &str, rows: &[SweepRow], stop: &SweepStop, seconds: Real| -> String {
+        let [m, s, _, h] = totals(rows);
+        let e: Vec<Real> = rows.iter().map(|r| r.energy_per_bubble).collect();
+        let (emin, emax) =
+            e.iter().fold((Real::INFINITY, Real::NEG_INFINITY), |a, &x| (a.0.min(x), a.1.max(x)));
+        let dev = e.iter().fold(0.0, |a: Real, x| a.max((x / e_phi0 - 1.0).abs()));
+        format!(
+            "| {name} | {} | {m} | {s} | {h} | {} | {:.6} -> {:.6} | {emin:.6} -> {emax:.6} | \
+{e_phi0:.6} | {} | {} | {seconds:.1} |\n",
+            rows.len(),
+            rows.last().map_or(0, |r| r.n_borders),
+            e.first().copied().unwrap_or(Real::NAN),
+            e.last().copied().unwrap_or(Real::NAN),
+            super::report::e(dev),
+            stop_text(stop),
+        )
+    };
+    let up = match sweep_scene("hex-lattice.toml", &sets, &span(lo, hi, 0.001)) {
+        Ok(o) => o,
+        Err(e) => {
+            let _ = writeln!(out, "| up | failed: {e} | | | | | | | | | | |");
+            return (out, None);
+        }
+    };
+    out.push_str(&row(&format!("up, {lo} -> {hi}"), &up.rows, &up.stop, up.seconds));
+    let mut plot = svg::Plot::new(format!(
+        "{cells} x {cells} hexagons, theta = 6.26 deg, displaced at phi = {lo}: up, then down"
+    ))
+    .x_label("liquid fraction phi")
+    .y_label("energy per bubble")
+    .legend(svg::Legend::TopLeft)
+    .series(svg::Series::line(
+        "Princen, homogeneous (to phim)",
+        (0..=40)
+            .map(|k| 0.07 + (phim - 0.07) * k as Real / 40.0)
+            .map(|p| (p, theory::energy_per_bubble(p, th, 1.0)))
+            .collect(),
+    ))
+    .series(svg::Series::line("E(phi0)", vec![(phi0, e_phi0), (hi + 0.005, e_phi0)]))
+    .series(svg::Series::markers(
+        "up",
+        up.rows.iter().map(|r| (r.phi, r.energy_per_bubble)).collect(),
+        svg::Marker::Circle,
+    ));
+    if up.stop == SweepStop::Completed {
+        let t = Tensions::from_theta(th);
+        let mut net = up.net;
+        let params = SweepParams { step: -0.001, ..span(hi, lo, 0.001) };
+        let t0 = Instant::now();
+        let mut rows = Vec::new();
+        let stop = sweep::sweep(&mut net, &t, &params, |r, _| rows.push(r.clone()));
+        let seconds = t0.elapsed().as_secs_f64();
+        out.push_str(&row(&format!("down, {hi} -> {lo}"), &rows, &stop, seconds));
+        plot = plot.series(svg::Series::markers(
+            "back down",
+            rows.iter().map(|r| (r.phi, r.energy_per_bubble)).collect(),
+            svg::Marker::Triangle,
+        ));
+    }
+    (out, Some(plot))
+}
+
+/// [`paper_instability`]'s displacement, in units of the shortest edge: the report's
+/// cracking one of the theta = 10 deg case (0.05 leaves that lattice on its homogeneous
+/// branch).
+pub const PAPER_CASE_DISPLACEMENT: Real = 0.3;
+/// [`paper_instability`]'s range: from just above phi0(6.26 deg) = 0.0837 (the paper: "just
+/// above phi0") to 0.14, past the paper's picture at 0.12.
+pub const PAPER_CASE_FROM: Real = 0.085;
+pub const PAPER_CASE_TO: Real = 0.14;
 
 /// Issue 3's untested assumption of the paper (its figure 10): does `E (1 + p)` collapse at
 /// phi > 0 as it does dry? Foams of different polydispersity at theta = 6.26 deg, swept

@@ -363,6 +363,40 @@ fn a_sweep_above_its_scenes_phi_ramps_there_first() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `sweep --to` below `--from` sweeps down from a saved state: refused without `--start`
+/// (exit 2, naming it); with the state a sweep up saved at its last row, the rows fall by the
+/// step and, on the 4 x 4 lattice below phim (no event either way: one equilibrium per phi),
+/// retrace the sweep up's energies ([`RAMP_ENERGY_TOLERANCE`]'s argument: the same converged
+/// states, E/N stationary).
+#[test]
+fn a_sweep_down_retraces_the_homogeneous_branch() {
+    let dir = scratch("down");
+    let hex = scene("hex-lattice.toml");
+    let (up, down) = (dir.join("up"), dir.join("down"));
+    let sweep = |extra: &[&str], from: &str, to: &str, out: &Path| {
+        let out = out.display().to_string();
+        let mut args =
+            vec!["sweep", &hex, "--set", "foam.cells=[4,4]", "--set", "physics.phi=0.03"];
+        args.extend(["--from", from, "--to", to, "--step", "0.005", "--out", &out]);
+        args.extend(extra);
+        wetfoam(&args)
+    };
+    let o = sweep(&["--save-at", "0.05"], "0.03", "0.05", &up);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    let o = sweep(&[], "0.05", "0.03", &down);
+    assert_bad_input(&o, "a sweep down without --start", &["--start", "sweep down"]);
+    let start = up.join("state-phi0.0500.json").display().to_string();
+    let o = sweep(&["--start", &start], "0.05", "0.03", &down);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    let (u, d) = (sweep_energies(&up.join("sweep.csv")), sweep_energies(&down.join("sweep.csv")));
+    assert_eq!((u.len(), d.len()), (5, 5), "0.03 -> 0.05 and back");
+    for ((pu, eu), (pd, ed)) in u.iter().rev().zip(&d) {
+        assert!((pu - pd).abs() < 1e-12, "phi {pd} against {pu}");
+        assert!((eu - ed).abs() <= RAMP_ENERGY_TOLERANCE * eu, "E/N at {pd}: {ed} against {eu}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// The JSON summary without its wall time.
 fn without_wall_time(stdout: &[u8]) -> serde_json::Value {
     let mut v: serde_json::Value = serde_json::from_slice(stdout).expect("JSON");

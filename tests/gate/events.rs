@@ -23,6 +23,9 @@
 //!   of its shortest edge at phi = 0.075, just above phi0(10 deg) = 0.0712, and swept to
 //!   0.14: borders merge (cracks), and the energy stays near E(phi0) instead of following
 //!   the homogeneous branch.
+//! * `a_cracked_lattice_swept_down_keeps_its_energy`: the paper's own figure 7 case (8 x 8,
+//!   6.26 deg) swept up through its cracks and back down: events on the way down, the
+//!   energy near E(phi0) throughout.
 //! * `disordered_sweep_snapshot` (insta): Plateau-border growth and events of two small
 //!   decorated Voronoi foams (100 bubbles, theta 6.26 and 15.9 deg) from phi = 0.001.
 //! * `merging_a_bubbles_last_film_detaches_it`: the detachment, structurally.
@@ -388,6 +391,81 @@ fn perturbed_lattice_cracks_above_phi0() {
         assert!(validity::check(&net).is_valid());
     }
 }
+
+/// The paper's own case of its figure 7 on 8 x 8 bubbles: theta = 6.26 deg, the vertices
+/// displaced at phi = 0.085 (just above phi0 = 0.0837) by 30 % of the shortest edge, swept
+/// up to 0.14 (the lattice cracks: merges), then **down** from there to 0.085 in steps of
+/// -0.001 (`SweepParams::step` negative). Down, the rows fall by the step, each converged and
+/// valid with its areas exact, events are made (merged borders split again), and the energy
+/// stays near E(phi0) ("increasing or decreasing the liquid fraction keeps the foam at
+/// roughly constant energy"), where the homogeneous branch it left is
+/// [`HOMOGENEOUS_DEPARTURE_AT_0_12`] above it. Measured (one run): 17 merges up, 4 splits
+/// down, E/N within 8.1e-4 of E(phi0) on every row down (the most at 0.14, where the sweep up
+/// left it) and 5.7e-5 at 0.085.
+#[test]
+fn a_cracked_lattice_swept_down_keeps_its_energy() {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let th = 6.26_f64.to_radians();
+    let phi0 = theory::phi0(th);
+    assert!(phi0 < 0.085);
+    let e_phi0 = theory::energy_per_bubble(phi0, th, 1.0);
+    let homogeneous = theory::energy_per_bubble(0.12, th, 1.0) / e_phi0 - 1.0;
+    assert!(homogeneous > HOMOGENEOUS_DEPARTURE_AT_0_12, "{homogeneous:e}");
+    let sc = super::common::load(
+        "hex-lattice.toml",
+        &[
+            "foam.cells=[8,8]",
+            "physics.theta_deg=6.26",
+            "physics.phi=0.085",
+            "topology.enabled=true",
+            "perturb.amplitude=0.3",
+            "perturb.seed=1",
+        ],
+    );
+    let mut net = run::sweep_start(&sc).unwrap_or_else(|e| panic!("{e}"));
+    let t = Tensions::from_theta(sc.theta());
+    let t0 = targets(&net);
+    let up = SweepParams { phi_start: 0.085, phi_end: 0.14, step: 0.001, ..SweepParams::default() };
+    let mut merges = 0;
+    let stop = sweep::sweep(&mut net, &t, &up, |r, n| {
+        check_event(n, &t0, &format!("up, phi {}", r.phi));
+        merges += r.merges;
+    });
+    assert_eq!(stop, SweepStop::Completed);
+    assert!(merges > 0, "the displaced lattice cracks on the way up");
+    let down =
+        SweepParams { phi_start: 0.14, phi_end: 0.085, step: -0.001, ..SweepParams::default() };
+    let mut rows = Vec::new();
+    let stop = sweep::sweep(&mut net, &t, &down, |r, n| {
+        check_event(n, &t0, &format!("down, phi {}", r.phi));
+        rows.push(r.clone());
+    });
+    assert_eq!(stop, SweepStop::Completed);
+    assert_eq!(rows.len(), 56, "0.14 -> 0.085");
+    let mut departure: f64 = 0.0;
+    for (k, r) in rows.iter().enumerate() {
+        assert!((r.phi - (0.14 - 0.001 * k as f64)).abs() < 1e-9, "row {k} at phi {}", r.phi);
+        assert!(r.converged && r.valid, "phi {}", r.phi);
+        assert!(r.max_area_error <= AREA_RTOL, "phi {}: {:e}", r.phi, r.max_area_error);
+        departure = departure.max((r.energy_per_bubble / e_phi0 - 1.0).abs());
+    }
+    let splits: usize = rows.iter().map(|r| r.splits).sum();
+    eprintln!("{merges} merges up, {splits} splits down; E/N within {departure:e} of E(phi0)");
+    assert!(splits > 0, "no event on the way down");
+    assert!(departure <= DOWN_ENERGY_BAND, "{departure:e}");
+    let end = rows.last().expect("rows").energy_per_bubble / e_phi0 - 1.0;
+    assert!(end.abs() <= END_ENERGY_BAND, "at 0.085: {end:e}");
+}
+
+/// How far (relative) the homogeneous branch at theta = 6.26 deg is above E(phi0) at phi =
+/// 0.12, at least (Princen's closed form: 1.7e-3).
+const HOMOGENEOUS_DEPARTURE_AT_0_12: f64 = 1e-3;
+/// [`a_cracked_lattice_swept_down_keeps_its_energy`]: E/N down stays within this of E(phi0)
+/// (measured 8.1e-4 on 8 x 8, 4.4e-4 on 16 x 16 in the report), below the homogeneous
+/// branch's departure at 0.12 ...
+const DOWN_ENERGY_BAND: f64 = 1e-3;
+/// ... and ends at 0.085 within this of it (measured 5.7e-5).
+const END_ENERGY_BAND: f64 = 2e-4;
 
 /// Plateau-border growth of two small decorated Voronoi foams, rounded to 6 significant
 /// digits: the sweep's solves stop below 1e-10 E/N, so energies and areas are exact to
