@@ -341,26 +341,13 @@ mod tests {
         let pred = 0.5 * phi / (1.0 - phi);
         SweepRow {
             step: (phi * 1000.0).round() as usize,
-            phi,
             energy_per_bubble: e,
             n_borders: n_pb,
             mean_border_area: pred * 3000.0 / n_pb as Real,
             max_border_area: max,
             pred_border_area: pred,
-            merges: 0,
             splits,
-            detachments: 0,
-            holds: 0,
-            min_film_length: 1.0,
-            osmotic_pressure: pi,
-            iterations: 1,
-            converged: true,
-            valid: true,
-            max_force_residual: 0.0,
-            max_area_error: 0.0,
-            max_event_area_error: 0.0,
-            wall_time_s: 0.0,
-            tolerance: 1e-10,
+            ..super::super::wet_report::tests::row(phi, pi, true)
         }
     }
 

@@ -1183,11 +1183,12 @@ fails: a soft mode of the nearly free bubble).",
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
-    /// A row of a sweep with only what [`wet_limit`] reads set.
-    fn row(phi: Real, osmotic_pressure: Real, converged: bool) -> SweepRow {
+    /// A row of a sweep with only what [`wet_limit`] reads set (the harness's other tests
+    /// set more over it).
+    pub(in crate::harness) fn row(phi: Real, osmotic_pressure: Real, converged: bool) -> SweepRow {
         SweepRow {
             step: 0,
             phi,
