@@ -1711,6 +1711,45 @@ fn advance(
     EventSolve { report, events: total, error, event_due: false }
 }
 
+/// A sweep's first solve, of the start where it is ([`solve_with_events`]); where it fails
+/// with second-order corrections on ([`SweepParams::solver`]'s
+/// `corrections_after_poor_steps`), it is tried once more from the same start without them.
+/// There is no converged state before it to bisect back to, as a later step has. Measured:
+/// the 200-bubble foam of seed 4 at theta = 3.62 deg (gamma = 0.501), decorated at 0.001 (the
+/// report's `wet-seeds`), stopped there (`SidesCollapsing`: a three-sided border shrinking
+/// to a point, after 28 Newton iterations) with the corrections after 1 or 2 poor steps, and
+/// converges without them; built at 0.0005 or 0.002 it converges either way. A first solve
+/// that converges is as before, bit for bit.
+fn first_solve(
+    net: &mut Network,
+    tensions: &Tensions,
+    params: &SweepParams,
+    ev: &EventParams,
+) -> EventSolve {
+    let start = net.clone();
+    let out = solve_with_events(net, tensions, &params.solver, ev);
+    if out.clean() || params.solver.corrections_after_poor_steps == solver::CORRECTIONS_NEVER {
+        return out;
+    }
+    if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() {
+        eprintln!(
+            "the first solve ended {:?}: tried again without second-order corrections",
+            out.report.termination
+        );
+    }
+    let mut retry = start;
+    let sp = SolverParams {
+        corrections_after_poor_steps: solver::CORRECTIONS_NEVER,
+        ..params.solver.clone()
+    };
+    let again = solve_with_events(&mut retry, tensions, &sp, ev);
+    if again.clean() {
+        *net = retry;
+        return again;
+    }
+    out
+}
+
 /// Give the pairs that `net` holds the larger force `trial` recorded for them: a held pair
 /// whose merge the trial at a step's end tried again, and which failed there, is then not
 /// tried again at the step's earlier events, where it presses less (the trial itself is
@@ -1755,7 +1794,7 @@ pub fn sweep(
                 // `advance`, so a resumed sweep takes the same path as an uninterrupted one.
                 set_liquid_fraction(net, phi);
                 let ev = EventParams { deadline, ..EventParams::from_sweep(params) };
-                solve_with_events(net, tensions, &params.solver, &ev)
+                first_solve(net, tensions, params, &ev)
             } else {
                 advance(net, tensions, params, phi, deadline)
             }

@@ -467,6 +467,39 @@ const DOWN_ENERGY_BAND: f64 = 1e-3;
 /// ... and ends at 0.085 within this of it (measured 5.7e-5).
 const END_ENERGY_BAND: f64 = 2e-4;
 
+/// A sweep's first solve that fails with second-order corrections is tried again without
+/// them (`sweep::sweep`'s first step): the 200-bubble foam of seed 4 at gamma = 0.501
+/// (theta = 3.62 deg), decorated at phi = 0.001, which stopped the report's `wet-seeds`
+/// there. With the corrections its first solve ends `SidesCollapsing` (asserted: a foam that
+/// no longer fails so says the test lost its case); the sweep's first row converges.
+#[test]
+fn a_first_solve_that_fails_with_corrections_is_taken_without() {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let theta = (0.5_f64 / 0.501).acos().to_degrees();
+    let start = decorated(200, 4, theta, 0.001);
+    let t = Tensions::from_theta(theta.to_radians());
+    let params = SweepParams { phi_start: 0.001, phi_end: 0.001, ..SweepParams::default() };
+    assert_ne!(params.solver.corrections_after_poor_steps, solver::CORRECTIONS_NEVER);
+    let mut net = start.clone();
+    let ev = sweep::EventParams { critical_length: params.critical_length, ..Default::default() };
+    let out = sweep::solve_with_events(&mut net, &t, &params.solver, &ev);
+    assert!(
+        matches!(out.report.termination, Termination::SidesCollapsing { .. }),
+        "{:?}",
+        out.report.termination
+    );
+    let mut net = start;
+    let t0 = targets(&net);
+    let mut rows = Vec::new();
+    let stop = sweep::sweep(&mut net, &t, &params, |r, n| {
+        check_event(n, &t0, "first row");
+        rows.push(r.clone());
+    });
+    assert_eq!(stop, SweepStop::Completed);
+    assert_eq!(rows.len(), 1);
+    assert!(rows[0].converged && rows[0].valid && rows[0].max_area_error <= AREA_RTOL);
+}
+
 /// Plateau-border growth of two small decorated Voronoi foams, rounded to 6 significant
 /// digits: the sweep's solves stop below 1e-10 E/N, so energies and areas are exact to
 /// ~1e-10 relative and platform round-off stays far below the rounding, while a solver or
