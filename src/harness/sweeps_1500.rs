@@ -618,7 +618,7 @@ mod tests {
     }
 
     /// The repository's reference sweeps pass the section's checks; the section writes its
-    /// four figures and lists the scenes that have no CSV.
+    /// figures and lists the scenes that have no CSV.
     #[test]
     fn the_reference_sweeps_pass() {
         let out = scratch("sweeps-1500");
@@ -641,7 +641,14 @@ mod tests {
                 None => assert!(line.contains("in progress: "), "{stem}: {line}"),
             }
         }
-        for f in ["fig9-1500-pb-growth.svg", "fig10-1500-energy.svg", "fig-1500-borders.svg"] {
+        let figures = [
+            "fig9-1500-pb-growth.svg",
+            "fig9-1500-inset-mean.svg",
+            "fig10-1500-energy.svg",
+            "fig-1500-borders.svg",
+            "fig-1500-osmotic-pressure.svg",
+        ];
+        for f in figures {
             assert!(out.join("figures").join(f).exists(), "{f}");
         }
         let _ = std::fs::remove_dir_all(out);
