@@ -396,7 +396,8 @@ fn perturbed_lattice_cracks_above_phi0() {
 /// displaced at phi = 0.085 (just above phi0 = 0.0837) by 30 % of the shortest edge, swept
 /// up to 0.14 (the lattice cracks: merges), then **down** from there to 0.085 in steps of
 /// -0.001 (`SweepParams::step` negative). Down, the rows fall by the step, each converged and
-/// valid with its areas exact, events are made (merged borders split again), and the energy
+/// valid with its areas exact, a sweep stopped on the way and taken on from there gives the
+/// same rows bit for bit, events are made (merged borders split again), and the energy
 /// stays near E(phi0) ("increasing or decreasing the liquid fraction keeps the foam at
 /// roughly constant energy"), where the homogeneous branch it left is
 /// [`HOMOGENEOUS_DEPARTURE_AT_0_12`] above it. Measured (one run): 17 merges up, 4 splits
@@ -433,6 +434,7 @@ fn a_cracked_lattice_swept_down_keeps_its_energy() {
     });
     assert_eq!(stop, SweepStop::Completed);
     assert!(merges > 0, "the displaced lattice cracks on the way up");
+    let top = net.clone();
     let down =
         SweepParams { phi_start: 0.14, phi_end: 0.085, step: -0.001, ..SweepParams::default() };
     let mut rows = Vec::new();
@@ -442,6 +444,21 @@ fn a_cracked_lattice_swept_down_keeps_its_energy() {
     });
     assert_eq!(stop, SweepStop::Completed);
     assert_eq!(rows.len(), 56, "0.14 -> 0.085");
+    // Stopped at 0.11 and taken on from its last state (`start_index`, as `--resume` does),
+    // the sweep down gives the same rows bit for bit.
+    let mut part = top;
+    let mut parted = Vec::new();
+    let first = SweepParams { phi_end: 0.11, ..down.clone() };
+    assert_eq!(sweep::sweep(&mut part, &t, &first, |r, _| parted.push(r.clone())), stop);
+    let rest = SweepParams { start_index: parted.len(), ..down.clone() };
+    assert_eq!(sweep::sweep(&mut part, &t, &rest, |r, _| parted.push(r.clone())), stop);
+    let key = |r: &sweep::SweepRow| {
+        (r.phi.to_bits(), r.energy_per_bubble.to_bits(), r.n_borders, r.merges, r.splits, r.holds)
+    };
+    assert_eq!(
+        parted.iter().map(key).collect::<Vec<_>>(),
+        rows.iter().map(key).collect::<Vec<_>>()
+    );
     let mut departure: f64 = 0.0;
     for (k, r) in rows.iter().enumerate() {
         assert!((r.phi - (0.14 - 0.001 * k as f64)).abs() < 1e-9, "row {k} at phi {}", r.phi);
