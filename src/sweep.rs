@@ -1694,11 +1694,7 @@ fn advance(
                 second_order_correction: corrections || params.solver.second_order_correction,
                 ..params.solver.clone()
             };
-            let again = solve_with_events(&mut retry, tensions, &sp, &ev);
-            if again.clean() {
-                *net = retry;
-                out = again;
-            }
+            solve_again(net, &mut out, retry, tensions, &sp, &ev);
         }
         total.add(&out.events);
         if !out.clean() || hi == phi_to {
@@ -1726,28 +1722,41 @@ fn first_solve(
     params: &SweepParams,
     ev: &EventParams,
 ) -> EventSolve {
-    let start = net.clone();
-    let out = solve_with_events(net, tensions, &params.solver, ev);
-    if out.clean() || params.solver.corrections_after_poor_steps == solver::CORRECTIONS_NEVER {
-        return out;
-    }
-    if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() {
-        eprintln!(
-            "the first solve ended {:?}: tried again without second-order corrections",
-            out.report.termination
-        );
-    }
-    let mut retry = start;
-    let sp = SolverParams {
-        corrections_after_poor_steps: solver::CORRECTIONS_NEVER,
-        ..params.solver.clone()
-    };
-    let again = solve_with_events(&mut retry, tensions, &sp, ev);
-    if again.clean() {
-        *net = retry;
-        return again;
+    // (The start is kept only where there is a retry to make.)
+    let never = params.solver.corrections_after_poor_steps == solver::CORRECTIONS_NEVER;
+    let start = (!never).then(|| net.clone());
+    let mut out = solve_with_events(net, tensions, &params.solver, ev);
+    if let Some(start) = start.filter(|_| !out.clean()) {
+        if std::env::var_os("WETFOAM_TRACE_EVENTS").is_some() {
+            eprintln!(
+                "the first solve ended {:?}: tried again without second-order corrections",
+                out.report.termination
+            );
+        }
+        let sp = SolverParams {
+            corrections_after_poor_steps: solver::CORRECTIONS_NEVER,
+            ..params.solver.clone()
+        };
+        solve_again(net, &mut out, start, tensions, &sp, ev);
     }
     out
+}
+
+/// A retry of a solve that did not end clean: `retry` (a state the caller set up) solved with
+/// `sp`; where it ends clean it becomes `net`, and its outcome `out`, else both stay.
+fn solve_again(
+    net: &mut Network,
+    out: &mut EventSolve,
+    mut retry: Network,
+    tensions: &Tensions,
+    sp: &SolverParams,
+    ev: &EventParams,
+) {
+    let again = solve_with_events(&mut retry, tensions, sp, ev);
+    if again.clean() {
+        *net = retry;
+        *out = again;
+    }
 }
 
 /// Give the pairs that `net` holds the larger force `trial` recorded for them: a held pair

@@ -43,9 +43,25 @@ struct Run {
     /// Why it stopped before 0.25 (`None`: completed).
     stop: Option<String>,
     seconds: Real,
+    /// Its trends (the late slope over 0.20-0.25) and what it shows along its rows.
+    trends: Trends,
+    along: Along,
 }
 
 impl Run {
+    fn new(
+        theta_deg: Real,
+        seed: u64,
+        p: Real,
+        rows: Vec<SweepRow>,
+        stop: Option<String>,
+        seconds: Real,
+    ) -> Run {
+        let trends = Trends::of(&rows, (0.20, 0.25));
+        let along = Along::of(&Sweep { theta_deg, rows: &rows, mean_area: 1.0 });
+        Run { theta_deg, seed, p, rows, stop, seconds, trends, along }
+    }
+
     fn at(&self, phi: Real) -> Option<&SweepRow> {
         row_at(&self.rows, phi)
     }
@@ -86,22 +102,22 @@ fn runs(n: usize, gammas: &[Real], seeds: &[u64]) -> Vec<Run> {
             ];
             let t0 = Instant::now();
             match sweep_scene("voronoi-wet.toml", &sets, &span(0.001, 0.25, 0.001)) {
-                Ok(o) => Run {
+                Ok(o) => Run::new(
                     theta_deg,
                     seed,
-                    p: crate::observe::foam_polydispersity(&o.net),
-                    rows: o.rows.into_iter().filter(|r| r.converged && r.valid).collect(),
-                    stop: (o.stop != SweepStop::Completed).then(|| stop_text(&o.stop)),
-                    seconds: o.seconds,
-                },
-                Err(e) => Run {
+                    crate::observe::foam_polydispersity(&o.net),
+                    o.rows.into_iter().filter(|r| r.converged && r.valid).collect(),
+                    (o.stop != SweepStop::Completed).then(|| stop_text(&o.stop)),
+                    o.seconds,
+                ),
+                Err(e) => Run::new(
                     theta_deg,
                     seed,
-                    p: Real::NAN,
-                    rows: Vec::new(),
-                    stop: Some(e),
-                    seconds: t0.elapsed().as_secs_f64(),
-                },
+                    Real::NAN,
+                    Vec::new(),
+                    Some(e),
+                    t0.elapsed().as_secs_f64(),
+                ),
             }
         })
         .collect()
@@ -167,9 +183,6 @@ polydispersity p) narrows the spread of E/N between samples. Measured, not judge
             done.iter().copied().filter(|r| r.theta_deg == th).collect()
         })
         .collect();
-    let trends = |r: &Run| Trends::of(&r.rows, (0.20, 0.25));
-    let along =
-        |r: &Run| Along::of(&Sweep { theta_deg: r.theta_deg, rows: &r.rows, mean_area: 1.0 });
     let _ = writeln!(
         body,
         "| theta (deg) | completed | p | growth rate b of A_pb^max/pred | r^2 (lowest) | \
@@ -187,8 +200,8 @@ merges | largest border's share of the liquid at 0.25 | s (all seeds) |\n\
     let mut reference_points = Vec::new();
     for (k, runs) in by_angle.iter().enumerate() {
         let th = (0.5 / gammas[k]).acos().to_degrees();
-        let tr: Vec<Trends> = runs.iter().map(|r| trends(r)).collect();
-        let al: Vec<Along> = runs.iter().map(|r| along(r)).collect();
+        let tr: Vec<&Trends> = runs.iter().map(|r| &r.trends).collect();
+        let al: Vec<&Along> = runs.iter().map(|r| &r.along).collect();
         let end = |f: &dyn Fn(&SweepRow) -> Real| -> Vec<Real> {
             runs.iter().filter_map(|r| r.at(0.25).map(f)).collect()
         };
@@ -271,11 +284,11 @@ merges | largest border's share of the liquid at 0.25 | s (all seeds) |\n\
     let pi_zero = pairwise(
         &by_angle,
         &seeds,
-        |r| along(r).pi_negative_from.unwrap_or(Real::NAN),
+        |r| r.along.pi_negative_from.unwrap_or(Real::NAN),
         |a, b| a > b,
     );
-    let rate = pairwise(&by_angle, &seeds, |r| trends(r).rate, |a, b| a < b);
-    let merges = pairwise(&by_angle, &seeds, |r| along(r).merges as Real, |a, b| a > b);
+    let rate = pairwise(&by_angle, &seeds, |r| r.trends.rate, |a, b| a < b);
+    let merges = pairwise(&by_angle, &seeds, |r| r.along.merges as Real, |a, b| a > b);
     let _ = writeln!(
         body,
         "\n**Seed by seed** between neighbouring angles (smaller first): in how many of the \
@@ -375,7 +388,7 @@ mod tests {
     }
 
     fn run(theta_deg: Real, seed: u64, p: Real) -> Run {
-        Run { theta_deg, seed, p, rows: Vec::new(), stop: None, seconds: 0.0 }
+        Run::new(theta_deg, seed, p, Vec::new(), None, 0.0)
     }
 
     /// Orderings are counted seed by seed, only over the seeds that completed both angles

@@ -474,14 +474,14 @@ goes on with `--resume{sets}`)",
             tr.late_slope,
             if found.is_empty() { "pass".to_string() } else { format!("**{}**", found.join("; ")) }
         );
-        if last.phi >= 0.25 - 1e-9 {
-            ends.push((th, tr.mean));
-            completed.push((th, good.clone(), r.mean_area));
-        }
         let label = format!("theta {th:.2}");
         plots = plots.add(&label, &good, r.p);
         let n_pb = good.iter().map(|r| (r.phi, r.n_borders as Real)).collect();
         borders = borders.series(svg::Series::line(label, n_pb));
+        if last.phi >= 0.25 - 1e-9 {
+            ends.push((th, tr.mean));
+            completed.push((th, good, r.mean_area));
+        }
     }
     body.push_str(&trends);
     let (protocol, protocol_ok) = protocol_table(root, &refs);

@@ -205,17 +205,12 @@ the end | E/N at 0.14 | homogeneous E/N | E(phi0)/N | stop | time (s) |\n|---|--
     );
     let e_hom = theory::energy_per_bubble(0.14, th, 1.0);
     let e_phi0 = theory::energy_per_bubble(phi0, th, 1.0);
-    let mut plot = svg::Plot::new(format!(
-        "{cells} x {cells} hexagonal foam, theta = 10 deg: displaced just above phi0 (paper figure 7)"
-    ))
-    .x_label("liquid fraction phi")
-    .y_label("energy per bubble")
-    .legend(svg::Legend::TopLeft)
-    .series(svg::Series::line(
-        "Princen, homogeneous",
-        (0..=60).map(|k| 0.06 + 0.09 * k as Real / 60.0).map(|p| (p, theory::energy_per_bubble(p, th, 1.0))).collect(),
-    ))
-    .series(svg::Series::line("E(phi0)", vec![(phi0, e_phi0), (0.15, e_phi0)]));
+    let mut plot = lattice_energy_plot(
+        format!("{cells} x {cells} hexagonal foam, theta = 10 deg: displaced just above phi0 (paper figure 7)"),
+        th,
+        ("Princen, homogeneous", 0.06, 0.09, 60),
+        0.15,
+    );
     let mut cracked: Option<Network> = None;
     for (amp, marker) in [(0.05, svg::Marker::Circle), (0.3, svg::Marker::Triangle)] {
         match sweep_scene("hex-lattice.toml", &sets(cells, amp, 1), &span(0.075, 0.14, 0.005)) {
@@ -896,20 +891,14 @@ largest relative departure of E/N from E(phi0)/N | stop | time (s) |\n|---|---|-
         }
     };
     out.push_str(&row(&format!("up, {lo} -> {hi}"), &up.rows, &up.stop, up.seconds));
-    let mut plot = svg::Plot::new(format!(
-        "{cells} x {cells} hexagons, theta = 6.26 deg, displaced at phi = {lo}: up, then down"
-    ))
-    .x_label("liquid fraction phi")
-    .y_label("energy per bubble")
-    .legend(svg::Legend::TopLeft)
-    .series(svg::Series::line(
-        "Princen, homogeneous (to phim)",
-        (0..=40)
-            .map(|k| 0.07 + (phim - 0.07) * k as Real / 40.0)
-            .map(|p| (p, theory::energy_per_bubble(p, th, 1.0)))
-            .collect(),
-    ))
-    .series(svg::Series::line("E(phi0)", vec![(phi0, e_phi0), (hi + 0.005, e_phi0)]))
+    let mut plot = lattice_energy_plot(
+        format!(
+            "{cells} x {cells} hexagons, theta = 6.26 deg, displaced at phi = {lo}: up, then down"
+        ),
+        th,
+        ("Princen, homogeneous (to phim)", 0.07, phim - 0.07, 40),
+        hi + 0.005,
+    )
     .series(svg::Series::markers(
         "up",
         up.rows.iter().map(|r| (r.phi, r.energy_per_bubble)).collect(),
@@ -931,6 +920,30 @@ largest relative departure of E/N from E(phi0)/N | stop | time (s) |\n|---|---|-
         ));
     }
     (out, Some(plot))
+}
+
+/// The energy plot of a swept hexagonal foam at `theta` (radians) for the paper's figure 7:
+/// Princen's homogeneous branch (`curve`: its label, and `n + 1` points from `from` over
+/// `width` of phi) and the level E(phi0) from phi0 to `level_to`; the sweeps' points go on it.
+fn lattice_energy_plot(
+    title: String,
+    theta: Real,
+    curve: (&str, Real, Real, usize),
+    level_to: Real,
+) -> svg::Plot {
+    let (label, from, width, n) = curve;
+    let phi0 = theory::phi0(theta);
+    let e_phi0 = theory::energy_per_bubble(phi0, theta, 1.0);
+    let branch = (0..=n)
+        .map(|k| from + width * k as Real / n as Real)
+        .map(|p| (p, theory::energy_per_bubble(p, theta, 1.0)))
+        .collect();
+    svg::Plot::new(title)
+        .x_label("liquid fraction phi")
+        .y_label("energy per bubble")
+        .legend(svg::Legend::TopLeft)
+        .series(svg::Series::line(label, branch))
+        .series(svg::Series::line("E(phi0)", vec![(phi0, e_phi0), (level_to, e_phi0)]))
 }
 
 /// [`paper_instability`]'s displacement, in units of the shortest edge: the report's

@@ -253,6 +253,7 @@ fn unperturbed_lattice_makes_no_event_up_to_phim() {
 const STEP_RTOL: f64 = 1e-12;
 
 fn lattice_sweep(
+    theta_deg: f64,
     cells: u32,
     amplitude: f64,
     seed: u64,
@@ -265,7 +266,7 @@ fn lattice_sweep(
         "hex-lattice.toml",
         &[
             &format!("foam.cells=[{cells},{cells}]"),
-            "physics.theta_deg=10",
+            &format!("physics.theta_deg={theta_deg}"),
             &format!("physics.phi={from}"),
             "topology.enabled=true",
             &format!("perturb.amplitude={amplitude}"),
@@ -290,7 +291,7 @@ fn lattice_through_phim_merges_where_films_vanish() {
     let phim = theory::phim(th);
     let mut finals = Vec::new();
     for step in [0.002, 0.004] {
-        let (rows, stop, _) = lattice_sweep(4, 0.0, 1, 0.14, 0.156, step);
+        let (rows, stop, _) = lattice_sweep(10.0, 4, 0.0, 1, 0.14, 0.156, step);
         assert_eq!(stop, SweepStop::Completed, "step {step}");
         let first = rows.iter().position(|r| r.merges > 0).expect("a merge");
         assert!(
@@ -376,7 +377,7 @@ fn perturbed_lattice_cracks_above_phi0() {
     let e_phi0 = theory::energy_per_bubble(phi0, th, 1.0);
     let e_homogeneous = theory::energy_per_bubble(0.14, th, 1.0);
     for seed in [1, 3] {
-        let (rows, stop, net) = lattice_sweep(8, 0.3, seed, 0.075, 0.14, 0.005);
+        let (rows, stop, net) = lattice_sweep(10.0, 8, 0.3, seed, 0.075, 0.14, 0.005);
         assert_eq!(stop, SweepStop::Completed, "seed {seed}");
         let merges: usize = rows.iter().map(|r| r.merges).sum();
         let last = rows.last().expect("rows");
@@ -412,27 +413,12 @@ fn a_cracked_lattice_swept_down_keeps_its_energy() {
     let e_phi0 = theory::energy_per_bubble(phi0, th, 1.0);
     let homogeneous = theory::energy_per_bubble(0.12, th, 1.0) / e_phi0 - 1.0;
     assert!(homogeneous > HOMOGENEOUS_DEPARTURE_AT_0_12, "{homogeneous:e}");
-    let sc = super::common::load(
-        "hex-lattice.toml",
-        &[
-            "foam.cells=[8,8]",
-            "physics.theta_deg=6.26",
-            "physics.phi=0.085",
-            "topology.enabled=true",
-            "perturb.amplitude=0.3",
-            "perturb.seed=1",
-        ],
-    );
-    let mut net = run::sweep_start(&sc).unwrap_or_else(|e| panic!("{e}"));
-    let t = Tensions::from_theta(sc.theta());
-    let t0 = targets(&net);
-    let up = SweepParams { phi_start: 0.085, phi_end: 0.14, step: 0.001, ..SweepParams::default() };
-    let mut merges = 0;
-    let stop = sweep::sweep(&mut net, &t, &up, |r, n| {
-        check_event(n, &t0, &format!("up, phi {}", r.phi));
-        merges += r.merges;
-    });
+    let (up, stop, mut net) = lattice_sweep(6.26, 8, 0.3, 1, 0.085, 0.14, 0.001);
     assert_eq!(stop, SweepStop::Completed);
+    let merges: usize = up.iter().map(|r| r.merges).sum();
+    let t = Tensions::from_theta(th);
+    // (The targets of the start: the sweep up checked at every row that they stay.)
+    let t0 = targets(&net);
     assert!(merges > 0, "the displaced lattice cracks on the way up");
     let top = net.clone();
     let down =
@@ -498,7 +484,8 @@ fn a_first_solve_that_fails_with_corrections_is_taken_without() {
     let params = SweepParams { phi_start: 0.001, phi_end: 0.001, ..SweepParams::default() };
     assert_ne!(params.solver.corrections_after_poor_steps, solver::CORRECTIONS_NEVER);
     let mut net = start.clone();
-    let ev = sweep::EventParams { critical_length: params.critical_length, ..Default::default() };
+    // (The default events are `SweepParams::default()`'s.)
+    let ev = sweep::EventParams::default();
     let out = sweep::solve_with_events(&mut net, &t, &params.solver, &ev);
     assert!(
         matches!(out.report.termination, Termination::SidesCollapsing { .. }),
