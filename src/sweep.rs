@@ -778,6 +778,18 @@ pub fn solve_with_events(
     event_loop(net, tensions, params, ev, false)
 }
 
+/// `params` with the stops of a solve with events at `L_c = lc`: a film shorter than `lc`, a
+/// border side collapsing below it and a border turned inside out end the solve (where the
+/// event loop makes its events, or the bisection learns that the state is not clean).
+fn event_stops(params: &SolverParams, lc: Real) -> SolverParams {
+    SolverParams {
+        film_stop: lc,
+        side_collapse_stop: lc,
+        border_inversion_stop: true,
+        ..params.clone()
+    }
+}
+
 /// [`solve_with_events`]; with `holds_only`, it makes only the holds of merges with no valid
 /// outcome, and ends with [`EventSolve::event_due`] (`net` is then to be discarded) when a
 /// split is due or a merge stood. A merge that stands is undone and its film kept at its
@@ -793,13 +805,7 @@ fn event_loop(
     holds_only: bool,
 ) -> EventSolve {
     let lc = ev.critical_length;
-    let p = SolverParams {
-        film_stop: lc,
-        hold_new_films: HOLD_FACTOR * lc,
-        side_collapse_stop: lc,
-        border_inversion_stop: true,
-        ..params.clone()
-    };
+    let p = SolverParams { hold_new_films: HOLD_FACTOR * lc, ..event_stops(params, lc) };
     net.bubbles_first();
     let trace = std::env::var_os("WETFOAM_TRACE_EVENTS").is_some();
     let mut events = EventCounts::default();
@@ -1394,13 +1400,7 @@ fn solve_clean(
     known: &[[u32; 2]],
 ) -> (bool, solver::SolveReport) {
     let lc = ev.critical_length;
-    let p = SolverParams {
-        film_stop: lc,
-        side_collapse_stop: lc,
-        border_inversion_stop: true,
-        ..params.clone()
-    };
-    let mut p = with_holds(net, &p, lc, &[]);
+    let mut p = with_holds(net, &event_stops(params, lc), lc, &[]);
     if !known.is_empty() {
         // A known hold's film is held where it falls below `lc`, as the event loop would.
         p.hold_new_films = HOLD_FACTOR * lc;
