@@ -384,11 +384,12 @@ impl Network {
     }
 
     /// Area of face `f`: the sum over its loops. A face with a loop that winds around the
-    /// torus gets the remainder of the box.
+    /// torus, and the complement face ([`Self::complement_face`]), get the remainder of the
+    /// box.
     pub fn face_area(&self, f: FaceId) -> Real {
         // (One walk per loop for its area and its winding.)
         let mut winds = false;
-        let area = self.faces[f.idx()]
+        let area: Real = self.faces[f.idx()]
             .loops
             .iter()
             .map(|&h| {
@@ -397,7 +398,11 @@ impl Network {
                 a
             })
             .sum();
-        if winds {
+        // (A border's loops sum to a negative area only where it is the complement face or
+        // turned inside out: only then is the whole network looked at.)
+        let complement =
+            || area < 0.0 && !self.faces[f.idx()].is_bubble() && self.complement_face() == Some(f);
+        if winds || complement() {
             let others: Real = (0..self.faces.len() as u32)
                 .filter(|&g| g != f.0)
                 .map(|g| self.contractible_face_area(FaceId(g)))
@@ -405,6 +410,36 @@ impl Network {
             return self.lattice.area() - others;
         }
         area
+    }
+
+    /// The Plateau border that surrounds the bubbles rather than lying between them, if
+    /// there is one: past the point where the foam comes apart, a merge can leave the bubbles
+    /// as one or more clusters that no longer span the periodic box, and the liquid around
+    /// them is then a face of genus 1 (the torus with the clusters cut out) whose every loop
+    /// is a hole (clockwise, of negative area), and whose area is the rest of the box.
+    /// Measured on 30 bubbles at 6.26 deg swept to 0.43 (`wetfoam sweep` of
+    /// `voronoi-wet.toml` with `foam.n_bubbles=30`): before this the merge at 0.4265 stopped
+    /// the sweep with the face areas summing to 0 instead of the box. Found by the genus of
+    /// the network: with every face a disc with holes, `V - E + sum (2 - loops) = 0` on the
+    /// torus; a larger sum means a face of genus 1, the border of most negative loop area.
+    /// None where there is none (every foam before it comes apart).
+    pub fn complement_face(&self) -> Option<FaceId> {
+        let holes: usize = self.faces.iter().map(|f| f.loops.len()).sum();
+        // `V - E + 2F - holes` is twice the total genus of the faces.
+        let euler = self.n_vertices() + 2 * self.faces.len();
+        if euler <= self.n_edges() + holes {
+            return None;
+        }
+        (0..self.faces.len() as u32)
+            .map(FaceId)
+            .filter(|&g| !self.faces[g.idx()].is_bubble())
+            .filter(|&g| {
+                self.faces[g.idx()].loops.iter().all(|&h| self.loop_winding(h) == Shift::ZERO)
+            })
+            .map(|g| (g, self.contractible_face_area(g)))
+            .filter(|&(_, a)| a < 0.0)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(g, _)| g)
     }
 
     fn contractible_face_area(&self, f: FaceId) -> Real {

@@ -29,6 +29,8 @@
 //! * `disordered_sweep_snapshot` (insta): Plateau-border growth and events of two small
 //!   decorated Voronoi foams (100 bubbles, theta 6.26 and 15.9 deg) from phi = 0.001.
 //! * `merging_a_bubbles_last_film_detaches_it`: the detachment, structurally.
+//! * `a_foam_that_comes_apart_leaves_a_cluster_in_its_liquid`: 30 bubbles swept to 0.44,
+//!   past the merge that leaves them a cluster in a liquid of genus 1.
 //! * `a_bubble_almost_detached_has_arcs_beyond_a_semicircle`: a stiff case of issue 5.
 
 use proptest::prelude::*;
@@ -608,6 +610,52 @@ fn merging_a_bubbles_last_film_detaches_it() {
         "re-solve after the detachment: {:?} in {} iterations",
         rep.termination, rep.iterations
     );
+}
+
+/// Past the point where the foam comes apart (issue 4, the flocculation of the paper's
+/// appendix): 30 bubbles (seed 1, theta = 6.26 deg) swept 0.03 -> 0.44 in the default steps.
+/// The merge at phi = 0.427 leaves the bubbles as one cluster that no longer spans the box,
+/// and the liquid around it is one face of genus 1 whose every loop is a hole
+/// ([`Network::complement_face`]). Before that face was known the sweep stopped there with
+/// the face areas summing to 0 instead of the box. Asserted: the sweep completes, every row
+/// checked as in [`checked_sweep`] (liquid area = box - bubbles among them); no complement
+/// face before the cluster forms, one in every row after it, and the osmotic pressure of the
+/// free cluster vanishes there. Its bound: at equilibrium `2 sum p_i A_i - E` is the virial
+/// `sum F_v . x_v` of the vertex forces, here `<= 1e-12` each (the solver's tolerance) on
+/// ~130 vertices within ~8 of the origin, so `|Pi| <= 1e-9 / (2 x 52)` plus round-off of
+/// `E ~ 50`; `PI_FREE_CLUSTER = 1e-10` is ten times that. Measured 2.7e-16 at the end, and
+/// `|Pi|` between 7e-4 and 2e-2 in the rows with events before the cluster forms.
+/// (3 s in release.)
+#[test]
+fn a_foam_that_comes_apart_leaves_a_cluster_in_its_liquid() {
+    const PI_FREE_CLUSTER: f64 = 1e-10;
+    faer::set_global_parallelism(faer::Par::Seq);
+    let theta = 6.26;
+    let params = SweepParams { phi_start: 0.03, phi_end: 0.44, ..SweepParams::default() };
+    let mut net = decorated(30, 1, theta, params.phi_start);
+    let t = Tensions::from_theta(theta.to_radians());
+    let t0 = targets(&net);
+    assert_eq!(net.complement_face(), None, "the decorated foam spans the box");
+    let mut cluster_at = None;
+    let stop = sweep::sweep(&mut net, &t, &params, |r, n| {
+        check_event(n, &t0, &format!("sweep at phi {}", r.phi));
+        assert!(r.converged && r.valid, "row not converged or invalid: {r:?}");
+        assert!(r.max_area_error <= AREA_RTOL, "areas after the re-solve: {r:?}");
+        assert!(r.max_event_area_error <= EVENT_AREA_RTOL, "areas right after an event: {r:?}");
+        match (n.complement_face(), cluster_at) {
+            (Some(f), _) => {
+                assert!(!n.faces[f.idx()].is_bubble());
+                assert!(r.osmotic_pressure.abs() <= PI_FREE_CLUSTER, "free cluster: {r:?}");
+                cluster_at.get_or_insert(r.phi);
+            }
+            (None, Some(at)) => panic!("the cluster formed at {at} spans the box at {}", r.phi),
+            (None, None) => {}
+        }
+    });
+    assert_eq!(stop, SweepStop::Completed);
+    let at = cluster_at.expect("the foam comes apart below 0.44");
+    eprintln!("cluster from phi = {at}");
+    assert!(at > 0.3, "the foam comes apart at {at}, not early");
 }
 
 /// Stiff case of issue 5, arcs of more than a semicircle (a bubble almost detached): films
