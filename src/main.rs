@@ -297,8 +297,20 @@ fn main() -> ExitCode {
                     return ExitCode::from(EXIT_BAD_INPUT);
                 }
             };
-            if !(from > 0.0 && from < 1.0 && to > 0.0 && to < 1.0 && step > 0.0) {
-                eprintln!("error: --from {from} --to {to} --step {step}: expected 0 < from, to < 1 and step > 0");
+            if !(from > 0.0 && from < 1.0 && to > 0.0 && to < 1.0 && step > 0.0 && step.is_finite())
+            {
+                eprintln!("error: --from {from} --to {to} --step {step}: expected 0 < from, to < 1 and a finite step > 0");
+                return ExitCode::from(EXIT_BAD_INPUT);
+            }
+            let n_steps = sweep_cmd::sweep_step_count(ramp_from, from, to, step);
+            if n_steps > sweep_cmd::MAX_SWEEP_STEPS {
+                let ramp = ramp_from.map_or_else(String::new, |p| {
+                    format!(", the ramp from the scene's physics.phi = {p} included")
+                });
+                eprintln!(
+                    "error: --step {step:e}: {n_steps:.3e} steps from {from} to {to}{ramp}, more than the {max:.0e} a sweep takes on; give a larger --step",
+                    max = sweep_cmd::MAX_SWEEP_STEPS
+                );
                 return ExitCode::from(EXIT_BAD_INPUT);
             }
             if to < from && start.is_none() {

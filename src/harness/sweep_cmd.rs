@@ -85,6 +85,21 @@ pub fn ramp_from(scene_phi: Option<Real>, from: Real, has_start: bool) -> Option
     scene_phi.filter(|&p| !has_start && p > 0.0 && p < from)
 }
 
+/// The most steps, the ramp's included, a `wetfoam sweep` takes on: more is refused as bad
+/// input ([`sweep_step_count`]). The paper's protocol is 220 steps (0.03 to 0.25 in 0.001),
+/// and a step at 1500 bubbles takes a median 2 s (REPORT.md, the paper's protocol at 15.9
+/// deg), at 100 bubbles about 0.24 s: 10^6 steps is some 67 hours even at 100 bubbles, far
+/// past any study here, while a mistyped `--step 1e-9` (2.2 x 10^8 steps) would otherwise
+/// run for years without a word.
+pub const MAX_SWEEP_STEPS: Real = 1e6;
+
+/// How many steps of `step` a sweep from `from` to `to` takes, with its ramp from
+/// `ramp_from` up to `from` ([`ramp_from`]): what [`MAX_SWEEP_STEPS`] bounds.
+pub fn sweep_step_count(ramp_from: Option<Real>, from: Real, to: Real, step: Real) -> Real {
+    let ramp = ramp_from.map_or(0.0, |p| ((from - p) / step).floor().max(0.0));
+    ((to - from).abs() / step).round() + ramp
+}
+
 /// A note for a sweep that stopped in the first solve of a foam built from its scene (no
 /// `--start`), at the liquid fraction it was decorated at: a decorated foam can find no first
 /// equilibrium there. Measured: the paper-size scenes (1500 bubbles) decorated at the default

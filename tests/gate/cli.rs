@@ -305,6 +305,30 @@ fn sweep_saves_states_and_pictures_at_chosen_phi() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A sweep of more steps than `MAX_SWEEP_STEPS`, ramp included, is bad input, refused before
+/// any foam is built or any file written (it would run for years: `--step 1e-300` once ran
+/// on without a word); the message names `--step`, its value and the count.
+#[test]
+fn a_sweep_of_too_many_steps_is_refused_before_it_starts() {
+    let dir = scratch("too-many-steps");
+    let out = dir.join("out");
+    let out_s = out.display().to_string();
+    let lattice = scene("hex-lattice.toml");
+    let run = |extra: &[&str]| {
+        let mut args = vec!["sweep", lattice.as_str(), "--set", "foam.cells=[4,4]"];
+        args.extend(extra);
+        args.extend(["--out", &out_s]);
+        wetfoam(&args)
+    };
+    let o = run(&["--step", "1e-300"]);
+    assert_bad_input(&o, "--step 1e-300", &["--step 1e-300", "2.200e299 steps"]);
+    // 0.1 -> 0.1 is one row, but the ramp from the scene's phi = 0.001 takes 1.98e6 steps.
+    let o = run(&["--set", "physics.phi=0.001", "--from", "0.1", "--to", "0.1", "--step", "5e-8"]);
+    assert_bad_input(&o, "the ramp's steps", &["--step 5e-8", "1.980e6 steps", "ramp"]);
+    assert!(!out.exists(), "a refused sweep wrote {}", out.display());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Liquid fractions and energies per bubble of a sweep CSV, by row.
 fn sweep_energies(csv: &Path) -> Vec<(f64, f64)> {
     let rows = wetfoam::harness::sweeps_1500::read_rows(csv).unwrap_or_else(|e| panic!("{e}"));
