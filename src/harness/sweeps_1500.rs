@@ -381,9 +381,14 @@ the end | dE/dphi over 0.03-0.08 | dE/dphi at the end | checks |\n|---|---|---|-
             Ok(Some(rows)) if !rows.is_empty() => rows,
             Ok(_) => {
                 match (&r.in_progress, &r.stopped) {
-                    (Some(_), Some(_)) => stopped.push(format!("{th:.2}")),
-                    (Some(_), None) => unfinished.push(format!("{th:.2}")),
-                    (None, _) => not_run.push(format!("{th:.2}")),
+                    (Some(p), Some(_)) => {
+                        stopped.push(match p.as_ref().ok().and_then(|p| p.last()) {
+                            Some(l) => format!("theta = {th:.2} deg at phi = {:.5}", l.phi),
+                            None => format!("theta = {th:.2} deg"),
+                        })
+                    }
+                    (Some(_), None) => unfinished.push(format!("theta = {th:.2} deg")),
+                    (None, _) => not_run.push(format!("theta = {th:.2} deg")),
                 }
                 // An unfinished run is shown, not judged; but one this program cannot go
                 // on with fails the section.
@@ -506,7 +511,7 @@ goes on with `--resume{sets}`)",
     if !not_run.is_empty() {
         let _ = writeln!(
             body,
-            "\n*Not run* at this size: theta = {} deg (their scenes are there; the README's \
+            "\n*Not run* at this size: {} (their scenes are there; the README's \
 speed section says why they are not).",
             not_run.join(", ")
         );
@@ -514,7 +519,7 @@ speed section says why they are not).",
     if !unfinished.is_empty() {
         let _ = writeln!(
             body,
-            "\n*In progress*: theta = {} deg, kept in `{IN_PROGRESS_DIR}/` to go on with \
+            "\n*In progress*: {}, kept in `{IN_PROGRESS_DIR}/` to go on with \
 `wetfoam sweep SCENE --from 0.001 --to 0.25 --out DIR --resume` (its README); shown, not judged.",
             unfinished.join(", ")
         );
@@ -522,7 +527,7 @@ speed section says why they are not).",
     if !stopped.is_empty() {
         let _ = writeln!(
             body,
-            "\n*Stopped*: theta = {} deg: the sweep stopped before 0.25 (why, in the table), its rows \
+            "\n*Stopped*: {}: the sweep stopped before 0.25 (why, in the table), its rows \
 and resume file kept in `{IN_PROGRESS_DIR}/`, whose README says what was tried past the stop; \
 shown, not judged, and not a reference until it runs to 0.25.",
             stopped.join(", ")
@@ -580,16 +585,16 @@ zero at phi0(theta): {} at these angles)",
         title: "The paper's 1500-bubble sweeps".into(),
         verdict: if ok { Verdict::Pass } else { Verdict::Fail },
         headline: format!(
-            "{} of {} sweeps read (theta = {} deg){}: {}",
+            "{} of {} sweeps read (theta = {} deg): {}{}",
             read.len(),
             refs.len(),
             read.join(", "),
+            if ok { "rows and trends as the paper's" } else { "see the table" },
             [("stopped", &stopped), ("in progress", &unfinished), ("not run", &not_run)]
                 .iter()
                 .filter(|(_, v)| !v.is_empty())
-                .map(|(k, v)| format!("; {k}: {}", v.join(", ")))
+                .map(|(k, v)| format!("; {k} (not judged): {}", v.join(", ")))
                 .collect::<String>(),
-            if ok { "rows and trends as the paper's" } else { "see the table" }
         ),
         tolerance: format!(
             "area {AREA_RTOL:e}; rate >= {TREND_MIN_RATE}, r^2 >= {TREND_MIN_R2}; E/N slope <= -{TREND_FALL}, then <= {TREND_FLATTEN} of it"
