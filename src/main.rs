@@ -472,13 +472,7 @@ fn state_of(sc: &scene::Scene, sets: &[String], out: &run::RunOutcome) -> state:
     state::State {
         network: out.network.clone(),
         physics: state::Physics { theta_deg: sc.theta_deg, gamma: out.summary.gamma },
-        provenance: state::Provenance {
-            scene: sc.name.clone(),
-            scene_file: sc.file.clone(),
-            seed: sc.perturb.seed,
-            overrides: sets.to_vec(),
-            wetfoam_version: env!("CARGO_PKG_VERSION").to_string(),
-        },
+        provenance: sc.provenance(sets),
         solve: Some(state::SolveRecord::from_report(
             &out.network,
             &out.report,

@@ -134,6 +134,22 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// Where a state of this scene, with these `--set` overrides, came from: the scene, its
+    /// seeds (the perturbation's and, for a disordered foam, the foam's) and this program.
+    pub fn provenance(&self, overrides: &[String]) -> crate::io::state::Provenance {
+        crate::io::state::Provenance {
+            scene: self.name.clone(),
+            scene_file: self.file.clone(),
+            seed: self.perturb.seed,
+            foam_seed: match &self.foam {
+                FoamSpec::Voronoi { disorder, .. } => Some(disorder.seed),
+                FoamSpec::Hexagonal { .. } => None,
+            },
+            overrides: overrides.to_vec(),
+            wetfoam_version: env!("CARGO_PKG_VERSION").to_string(),
+        }
+    }
+
     pub fn theta(&self) -> Real {
         self.theta_deg.to_radians()
     }

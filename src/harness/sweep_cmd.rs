@@ -246,13 +246,7 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
     )
     .map_err(SweepError::Input)?;
     let physics = state::Physics::from_theta_deg(job.scene.theta_deg);
-    let provenance = state::Provenance {
-        scene: job.scene.name.clone(),
-        scene_file: job.scene.file.clone(),
-        seed: job.scene.perturb.seed,
-        overrides: job.sets.clone(),
-        wetfoam_version: env!("CARGO_PKG_VERSION").to_string(),
-    };
+    let provenance = job.scene.provenance(&job.sets);
     let fresh = Resume {
         sweep: identity.clone(),
         status: Status::Running,

@@ -109,9 +109,10 @@ pub fn to_fe(state: &State) -> Result<String, FeError> {
     if !p.scene.is_empty() {
         let _ = writeln!(
             s,
-            "// state of scene {} (file {}, seed {}{}{}), saved by wetfoam {}",
+            "// state of scene {} (file {}, {}perturbation seed {}{}{}), saved by wetfoam {}",
             comment(&p.scene),
             comment(&p.scene_file),
+            p.foam_seed.map_or_else(String::new, |f| format!("foam seed {f}, ")),
             p.seed,
             if p.overrides.is_empty() { "" } else { ", --set " },
             comment(&p.overrides.join(" --set ")),

@@ -1,6 +1,6 @@
 //! Versioned JSON state files (issue 6, item 2): the whole network (topology, positions,
 //! half-angles, box, bubble targets), its physics (`theta`, `gamma`), where it came from
-//! (scene, seed, overrides, program version) and how its solve ended.
+//! (scene, seeds: the perturbation's `seed` and a disordered foam's `foam_seed`, overrides, program version) and how its solve ended.
 //!
 //! Format `wetfoam-state`, version [`FORMAT_VERSION`] = 1:
 //!
@@ -108,8 +108,13 @@ pub struct Provenance {
     pub scene: String,
     /// Scene file as given on the command line.
     pub scene_file: String,
-    /// Seed of the scene's random choices (perturbation, point process).
+    /// Seed of the scene's perturbation of its start (`perturb.seed`).
     pub seed: u64,
+    /// Seed of the scene's disordered foam, its points and areas (`foam.seed`); `None` for a
+    /// foam with no random choice (a hexagonal lattice) and in states written before it was
+    /// recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub foam_seed: Option<u64>,
     /// `KEY=VALUE` overrides applied to the scene, in order.
     pub overrides: Vec<String>,
     /// Version of the program that wrote the state.

@@ -270,6 +270,31 @@ fn save_state_then_export_writes_a_datafile() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A state names the seeds that made it: a disordered foam's own (`foam.seed`) beside the
+/// perturbation's, in the state file and in the exported datafile's header (the state
+/// recorded only `perturb.seed`, so a Voronoi foam of seed 7 said "seed 0").
+#[test]
+fn a_state_records_the_seeds_that_made_it() {
+    let dir = scratch("seeds");
+    let json = dir.join("v.json");
+    let fe = dir.join("v.fe");
+    let (json_s, fe_s) = (json.display().to_string(), fe.display().to_string());
+    let sets = ["--set", "foam.n_bubbles=16", "--set", "foam.seed=7"];
+    let voronoi = scene("voronoi-dry.toml");
+    let mut args = vec!["run", voronoi.as_str()];
+    args.extend(sets);
+    args.extend(["--save-state", &json_s]);
+    let o = wetfoam(&args);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    let st = wetfoam::io::state::load(&json).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!((st.provenance.foam_seed, st.provenance.seed), (Some(7), 0));
+    let o = wetfoam(&["export", &json_s, "--format", "fe", "--out", &fe_s]);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&fe).unwrap();
+    assert!(text.contains("foam seed 7, perturbation seed 0"), "{}", &text[..300.min(text.len())]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// `sweep --save-at`: a state file and a picture at each asked liquid fraction; the state
 /// loads back (`export` reads it) and is the row's foam.
 #[test]

@@ -56,13 +56,7 @@ fn solved_state(scene: &str, sets: &[&str]) -> (State, RunOutcome) {
     let st = State {
         network: out.network.clone(),
         physics: Physics::from_theta_deg(sc.theta_deg),
-        provenance: Provenance {
-            scene: sc.name.clone(),
-            scene_file: sc.file.clone(),
-            seed: sc.perturb.seed,
-            overrides: sets.iter().map(|s| s.to_string()).collect(),
-            wetfoam_version: env!("CARGO_PKG_VERSION").into(),
-        },
+        provenance: sc.provenance(&sets.iter().map(|s| s.to_string()).collect::<Vec<_>>()),
         solve: Some(SolveRecord::from_report(&out.network, &out.report, out.validity.is_valid())),
     };
     (st, out)
