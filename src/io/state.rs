@@ -1,6 +1,7 @@
 //! Versioned JSON state files (issue 6, item 2): the whole network (topology, positions,
 //! half-angles, box, bubble targets), its physics (`theta`, `gamma`), where it came from
-//! (scene, seeds: the perturbation's `seed` and a disordered foam's `foam_seed`, overrides, program version) and how its solve ended.
+//! (scene; seeds: the perturbation's `seed` and a disordered foam's `foam_seed`; overrides;
+//! program version) and how its solve ended.
 //!
 //! Format `wetfoam-state`, version [`FORMAT_VERSION`] = 1:
 //!
