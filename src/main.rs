@@ -313,6 +313,14 @@ fn main() -> ExitCode {
                 );
                 return ExitCode::from(EXIT_BAD_INPUT);
             }
+            let (lo, hi) = (from.min(to) - 0.5 * step, from.max(to) + 0.5 * step);
+            if let Some(p) = save_at.iter().find(|&&p| p.is_nan() || p <= lo || p >= hi) {
+                eprintln!(
+                    "error: --save-at {p}: outside the sweep from {from} to {to}: a state is saved at the row within half a step ({}) of each value",
+                    0.5 * step
+                );
+                return ExitCode::from(EXIT_BAD_INPUT);
+            }
             if to < from && start.is_none() {
                 // (A scene's foam is built, and ramped, up to --from; a sweep down follows a
                 // state that got there.)

@@ -563,6 +563,9 @@ impl RoundOffHint {
 /// making the events, observing and writing).
 pub fn cost_summary(costs: &sweep::SolveCosts, wall_s: Real) -> String {
     let kind = |name: &str, c: &sweep::SolveCost| {
+        if c.iterations == 0 {
+            return format!("{name} {} ({:.1} s)", c.solves, c.seconds);
+        }
         format!(
             "{name} {} ({} Newton iterations, {:.1} s, {:.1} ms each)",
             c.solves,

@@ -327,6 +327,29 @@ fn sweep_saves_states_and_pictures_at_chosen_phi() {
         assert!((got - phi.parse::<f64>().unwrap()).abs() < 1e-12, "state at {phi}: phi {got}");
     }
     assert!(!dir.join("state-phi0.0300.json").exists(), "only the asked fractions");
+    // A fraction the sweep never reaches would save nothing: refused, before anything runs.
+    let refused = dir.join("refused");
+    let refused_s = refused.display().to_string();
+    for bad in ["0.9", "NaN"] {
+        let o = wetfoam(&[
+            "sweep",
+            &scene("hex-lattice.toml"),
+            "--set",
+            "foam.cells=[4,4]",
+            "--to",
+            "0.05",
+            "--save-at",
+            &format!("0.04,{bad}"),
+            "--out",
+            &refused_s,
+        ]);
+        assert_bad_input(
+            &o,
+            "--save-at outside the sweep",
+            &[&format!("--save-at {bad}"), "outside"],
+        );
+    }
+    assert!(!refused.exists(), "a refused sweep wrote {}", refused.display());
     let _ = std::fs::remove_dir_all(&dir);
 }
 
