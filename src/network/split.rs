@@ -59,7 +59,8 @@ pub enum SplitError {
 #[derive(Clone, Debug, PartialEq)]
 pub struct SplitEvent {
     pub bubbles: [FaceId; 2],
-    /// The border that was split and the new border (equal when a loop was lost instead).
+    /// The border that was split and the new border (equal when a loop was lost instead, or
+    /// when the cut joined a free cluster to its own image and the border became a band).
     pub borders: [FaceId; 2],
     pub film: EdgeId,
 }
@@ -349,7 +350,15 @@ fn split_in_place(
         net.face_of[h.idx()] = f;
     }
     let mut new_border = p;
-    if same_loop {
+    // A cut that joins a free cluster to its own periodic image (the foam spanning the box
+    // again, on a sweep down from where it came apart) does not separate the liquid around
+    // it (the complement face, `Network::complement_face`, of genus 1): both pieces of the
+    // loop it cuts wind round the box, one each way, and stay one border, now a band. A
+    // cut of a loop that separates leaves at least one piece that does not wind (on a
+    // planar face every cut does; a piece that bounds a disc does not wind).
+    let rejoins =
+        same_loop && net.loop_winding(h1a) != Shift::ZERO && net.loop_winding(h1b) != Shift::ZERO;
+    if same_loop && !rejoins {
         // The loop through h2a -> h1b becomes a new border; other loops of the old border go
         // where they lie.
         let q_face = FaceId(net.faces.len() as u32);

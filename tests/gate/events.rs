@@ -624,7 +624,8 @@ fn merging_a_bubbles_last_film_detaches_it() {
 /// `sum F_v . x_v` of the vertex forces, here `<= 1e-12` each (the solver's tolerance) on
 /// ~130 vertices within ~8 of the origin, so `|Pi| <= 1e-9 / (2 x 52)` plus round-off of
 /// `E ~ 50`; `PI_FREE_CLUSTER = 1e-10` is ten times that. Measured 2.7e-16 at the end, and
-/// `|Pi|` between 7e-4 and 2e-2 in the rows with events before the cluster forms.
+/// `|Pi|` between 7e-4 and 2e-2 in the rows with events before the cluster forms. Then
+/// back down to 0.2, through the cluster meeting its own image (below).
 /// (3 s in release.)
 #[test]
 fn a_foam_that_comes_apart_leaves_a_cluster_in_its_liquid() {
@@ -656,6 +657,39 @@ fn a_foam_that_comes_apart_leaves_a_cluster_in_its_liquid() {
     let at = cluster_at.expect("the foam comes apart below 0.44");
     eprintln!("cluster from phi = {at}");
     assert!(at > 0.3, "the foam comes apart at {at}, not early");
+    // And back down: as the box shrinks the cluster meets its own periodic image, and the
+    // split there joins it to itself across the box. That cut does not separate the liquid:
+    // the complement face becomes one border with two loops winding round the box, a band
+    // (`wet_split`). Before, the split made two borders of it and the sweep stopped with the
+    // face areas summing to 55.6 instead of the box's 40.1 (`wetfoam sweep` of this foam
+    // from its state at 0.44 down to 0.05, phi = 0.2522). Asserted: the sweep down
+    // completes with every row checked as above, the foam spans the box again after a
+    // split, and its osmotic pressure is positive at 0.2 (measured 7.0e-3).
+    let down = SweepParams { phi_start: 0.44, phi_end: 0.2, step: -0.001, ..params };
+    let mut spans_at: Option<(f64, usize)> = None;
+    let mut pi_at_end = 0.0;
+    let stop = sweep::sweep(&mut net, &t, &down, |r, n| {
+        check_event(n, &t0, &format!("sweep down at phi {}", r.phi));
+        assert!(r.converged && r.valid, "row not converged or invalid: {r:?}");
+        assert!(r.max_area_error <= AREA_RTOL, "areas after the re-solve: {r:?}");
+        assert!(r.max_event_area_error <= EVENT_AREA_RTOL, "areas right after an event: {r:?}");
+        match (n.complement_face(), spans_at) {
+            (Some(_), None) => {
+                assert!(r.osmotic_pressure.abs() <= PI_FREE_CLUSTER, "free cluster: {r:?}")
+            }
+            (Some(_), Some((phi, _))) => panic!("spanning at {phi}, apart again at {}", r.phi),
+            (None, None) => spans_at = Some((r.phi, r.splits)),
+            (None, Some(_)) => {}
+        }
+        pi_at_end = r.osmotic_pressure;
+    });
+    assert_eq!(stop, SweepStop::Completed);
+    let (phi, splits) = spans_at.expect("the cluster meets its image above 0.2");
+    eprintln!(
+        "spanning again from phi = {phi} ({splits} splits in that step), Pi {pi_at_end:e} at 0.2"
+    );
+    assert!(splits >= 1, "the foam spans the box again at {phi} without a split");
+    assert!(pi_at_end > 0.0, "Pi = {pi_at_end} at 0.2: the spanning foam pushes on the box");
 }
 
 /// Stiff case of issue 5, arcs of more than a semicircle (a bubble almost detached): films
