@@ -10,6 +10,7 @@
 //!   step of them with and without second-order corrections);
 //! * [`sweep_cmd`], [`resume`]: `wetfoam sweep`, its CSV and its resume file.
 
+pub mod cluster_report;
 pub mod corrections;
 pub mod princen;
 pub mod regress;

@@ -886,6 +886,7 @@ fn sections() -> Vec<(&'static str, SectionFn)> {
         ("wet-disordered", super::wet_report::disordered),
         ("sweeps-1500", super::sweeps_1500::section),
         ("corrections", super::corrections::section),
+        ("wet-cluster", super::cluster_report::section),
         ("wet-polydisperse", super::wet_report::polydisperse),
         ("wet-seeds", super::seed_spread::section),
         ("stiff-disordered", super::wet_report::stiff),
