@@ -124,7 +124,7 @@ enum Command {
         /// A subset of every section, in well under two minutes.
         #[arg(long)]
         quick: bool,
-        /// Only this section (princen-energy, critical-fractions, lattice, dry, extreme, timing, work-precision, figures, wet-ordered, wet-disordered, sweeps-1500, corrections, wet-polydisperse, wet-seeds, stiff-disordered).
+        /// Only this section (princen-energy, critical-fractions, lattice, dry, extreme, timing, work-precision, figures, wet-ordered, wet-disordered, sweeps-1500, corrections, wet-cluster, wet-polydisperse, wet-seeds, stiff-disordered).
         #[arg(long)]
         only: Option<String>,
         /// With --only: put the section into this whole report (REPORT.md) instead, replacing
