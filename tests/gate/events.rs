@@ -39,7 +39,7 @@ use wetfoam::harness::wet_report::{Trends, TREND_MIN_R2, TREND_MIN_RATE};
 use wetfoam::harness::{run, theory};
 use wetfoam::network::{merge, split, EdgeId, EdgeKind, Network};
 use wetfoam::solver::{self, validity, SolverParams, Termination};
-use wetfoam::sweep::{self, SweepParams, SweepStop};
+use wetfoam::sweep::{self, SweepParams, SweepRow, SweepStop};
 
 /// After a re-solve the areas are on target to the solver's area tolerance (1e-13), with
 /// room for the sum of O(10) arc terms.
@@ -637,12 +637,16 @@ fn a_foam_that_comes_apart_leaves_a_cluster_in_its_liquid() {
     let t = Tensions::from_theta(theta.to_radians());
     let t0 = targets(&net);
     assert_eq!(net.complement_face(), None, "the decorated foam spans the box");
-    let mut cluster_at = None;
-    let stop = sweep::sweep(&mut net, &t, &params, |r, n| {
-        check_event(n, &t0, &format!("sweep at phi {}", r.phi));
+    // Every row, both ways: the invariants, converged and valid, the areas on target.
+    let check_row = |r: &SweepRow, n: &Network, way: &str| {
+        check_event(n, &t0, &format!("sweep {way} at phi {}", r.phi));
         assert!(r.converged && r.valid, "row not converged or invalid: {r:?}");
         assert!(r.max_area_error <= AREA_RTOL, "areas after the re-solve: {r:?}");
         assert!(r.max_event_area_error <= EVENT_AREA_RTOL, "areas right after an event: {r:?}");
+    };
+    let mut cluster_at = None;
+    let stop = sweep::sweep(&mut net, &t, &params, |r, n| {
+        check_row(r, n, "up");
         match (n.complement_face(), cluster_at) {
             (Some(f), _) => {
                 assert!(!n.faces[f.idx()].is_bubble());
@@ -669,10 +673,7 @@ fn a_foam_that_comes_apart_leaves_a_cluster_in_its_liquid() {
     let mut spans_at: Option<(f64, usize)> = None;
     let mut pi_at_end = 0.0;
     let stop = sweep::sweep(&mut net, &t, &down, |r, n| {
-        check_event(n, &t0, &format!("sweep down at phi {}", r.phi));
-        assert!(r.converged && r.valid, "row not converged or invalid: {r:?}");
-        assert!(r.max_area_error <= AREA_RTOL, "areas after the re-solve: {r:?}");
-        assert!(r.max_event_area_error <= EVENT_AREA_RTOL, "areas right after an event: {r:?}");
+        check_row(r, n, "down");
         match (n.complement_face(), spans_at) {
             (Some(_), None) => {
                 assert!(r.osmotic_pressure.abs() <= PI_FREE_CLUSTER, "free cluster: {r:?}")
