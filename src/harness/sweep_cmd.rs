@@ -349,7 +349,20 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
     let mut ramp_costs = sweep::SolveCosts::default();
     let mut net = match (&prev, start) {
         (Some((_, net, _)), _) => net.clone(),
-        (None, Some((net, _))) => net,
+        (None, Some((net, _))) => {
+            // The first row moves the state to --from in one go: far from where it is, that
+            // one step can cross events a sweep would have located (a 30-bubble free cluster
+            // at 0.44 moved to 0.03 stops at once, its cluster overlapping its images).
+            let at = sweep::liquid_fraction(&net);
+            if (at - job.params.phi_start).abs() > job.params.step.abs() {
+                eprintln!(
+                    "note: --start {}: its foam is at phi = {at:.4}, and the first row moves it to --from {} in one step; give --from {at:.4} to sweep from where it is",
+                    job.start.as_deref().unwrap_or(Path::new("")).display(),
+                    job.params.phi_start
+                );
+            }
+            net
+        }
         (None, None) => {
             let mut sc = job.scene.clone();
             sc.phi = Some(job.ramp_from.unwrap_or(job.params.phi_start));

@@ -460,6 +460,12 @@ fn a_sweep_down_retraces_the_homogeneous_branch() {
     let start = up.join("state-phi0.0500.json").display().to_string();
     let o = sweep(&["--start", &start], "0.05", "0.03", &down);
     assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("note: --start"), "a start where it is: {}", stderr(&o));
+    // A start far from --from is taken there in one step, and the sweep says so.
+    let jump = dir.join("jump");
+    let o = sweep(&["--start", &start], "0.03", "0.035", &jump);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    assert!(stderr(&o).contains("its foam is at phi = 0.0500"), "{}", stderr(&o));
     let (u, d) = (sweep_energies(&up.join("sweep.csv")), sweep_energies(&down.join("sweep.csv")));
     assert_eq!((u.len(), d.len()), (5, 5), "0.03 -> 0.05 and back");
     for ((pu, eu), (pd, ed)) in u.iter().rev().zip(&d) {
