@@ -7,9 +7,9 @@
 //! cluster's osmotic pressure vanishes (the gate's bound). The rest is measured.
 
 use super::report::{put_figure, ReportOptions, Section, Verdict};
+use super::run;
 use super::svg;
-use super::wet_report::{span, stop_text, totals};
-use super::{run, scene};
+use super::wet_report::{scene_with, span, stop_text, totals};
 use crate::energy::Tensions;
 use crate::math::Real;
 use crate::math::Shift;
@@ -70,7 +70,6 @@ struct Leg {
     seconds: Real,
     /// The state of the first row of each layout met (phi, layout, state).
     firsts: Vec<(Real, Liquid, Network)>,
-    net: Network,
 }
 
 fn leg(net: &mut Network, t: &Tensions, from: Real, to: Real, step: Real) -> Leg {
@@ -85,7 +84,7 @@ fn leg(net: &mut Network, t: &Tensions, from: Real, to: Real, step: Real) -> Leg
         rows.push(r.clone());
         layout.push(l);
     });
-    Leg { rows, layout, stop, seconds: t0.elapsed().as_secs_f64(), firsts, net: net.clone() }
+    Leg { rows, layout, stop, seconds: t0.elapsed().as_secs_f64(), firsts }
 }
 
 /// What the section judges of a leg: `None` if it holds, else what failed.
@@ -135,10 +134,7 @@ and at 0.75 in steps of 0.01, README).\n\n"
         format!("physics.theta_deg={theta}"),
         "physics.phi=0.03".into(),
     ];
-    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("validation/scenes/voronoi-wet.toml");
-    let built =
-        scene::load(&path, &sets).map_err(|e| e.to_string()).and_then(|sc| run::sweep_start(&sc));
+    let built = scene_with("voronoi-wet.toml", &sets).and_then(|sc| run::sweep_start(&sc));
     let mut net = match built {
         Ok(net) => net,
         Err(e) => {
@@ -192,35 +188,33 @@ and at 0.75 in steps of 0.01, README).\n\n"
             faults.push(format!("{name}: {f}"));
         }
     }
-    let series = |l: &Leg, f: fn(&SweepRow) -> Real| -> Vec<(Real, Real)> {
-        l.rows.iter().filter(|r| r.converged).map(|r| (r.phi, f(r))).collect()
-    };
-    let energy = svg::Plot::new("Energy per bubble, up and back down")
-        .x_label("liquid fraction phi")
-        .y_label("E/N")
-        .legend(svg::Legend::TopRight)
-        .series(svg::Series::line("up", series(&up, |r| r.energy_per_bubble)))
-        .series(svg::Series::line("down", series(&down, |r| r.energy_per_bubble)));
     body.push('\n');
-    put_figure(
-        &opts.out_dir,
+    // One quantity of the rows, up and down, as a figure.
+    let mut figure = |file: &str, title: &str, y: &str, caption: &str, f: fn(&SweepRow) -> Real| {
+        let series = |l: &Leg| -> Vec<(Real, Real)> {
+            l.rows.iter().filter(|r| r.converged).map(|r| (r.phi, f(r))).collect()
+        };
+        let plot = svg::Plot::new(title)
+            .x_label("liquid fraction phi")
+            .y_label(y)
+            .legend(svg::Legend::TopRight)
+            .series(svg::Series::line("up", series(&up)))
+            .series(svg::Series::line("down", series(&down)));
+        put_figure(&opts.out_dir, file, caption, &plot.to_svg(640.0, 400.0), &mut body);
+    };
+    figure(
         "fig-cluster-energy.svg",
+        "Energy per bubble, up and back down",
+        "E/N",
         "Energy per bubble of the foam swept up until it comes apart and back down",
-        &energy.to_svg(640.0, 400.0),
-        &mut body,
+        |r| r.energy_per_bubble,
     );
-    let pressure = svg::Plot::new("Osmotic pressure, up and back down")
-        .x_label("liquid fraction phi")
-        .y_label("Pi sqrt(<A>) / (2 gamma_f)")
-        .legend(svg::Legend::TopRight)
-        .series(svg::Series::line("up", series(&up, |r| r.osmotic_pressure)))
-        .series(svg::Series::line("down", series(&down, |r| r.osmotic_pressure)));
-    put_figure(
-        &opts.out_dir,
+    figure(
         "fig-cluster-pressure.svg",
+        "Osmotic pressure, up and back down",
+        "Pi sqrt(<A>) / (2 gamma_f)",
         "Osmotic pressure of the same sweeps (zero for a free cluster)",
-        &pressure.to_svg(640.0, 400.0),
-        &mut body,
+        |r| r.osmotic_pressure,
     );
     // The first state of each layout on the way up, and the foam back at the start.
     let mut pictures: Vec<(String, &Network)> = up
@@ -228,7 +222,7 @@ and at 0.75 in steps of 0.01, README).\n\n"
         .iter()
         .map(|(p, k, n)| (format!("Up: {} from phi = {p:.3}", k.name()), n))
         .collect();
-    pictures.push(("Back down at phi = 0.03".into(), &down.net));
+    pictures.push(("Back down at phi = 0.03".into(), &net));
     for (k, (caption, n)) in pictures.iter().enumerate() {
         let name = format!("fig-cluster-{k}.svg");
         let style = svg::FoamStyle { width_px: 360.0, ..svg::FoamStyle::default() };

@@ -20,7 +20,7 @@ pub(super) struct Outcome {
     pub(super) seconds: Real,
 }
 
-fn scene_with(name: &str, sets: &[String]) -> Result<scene::Scene, String> {
+pub(super) fn scene_with(name: &str, sets: &[String]) -> Result<scene::Scene, String> {
     let path =
         std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("validation/scenes").join(name);
     scene::load(&path, sets).map_err(|e| e.to_string())

@@ -356,9 +356,13 @@ fn split_in_place(
     // loop it cuts wind round the box, one each way, and stay one border, now a band. A
     // cut of a loop that separates leaves at least one piece that does not wind (on a
     // planar face every cut does; a piece that bounds a disc does not wind).
-    let rejoins =
-        same_loop && net.loop_winding(h1a) != Shift::ZERO && net.loop_winding(h1b) != Shift::ZERO;
-    if same_loop && !rejoins {
+    // (Whether each piece winds: walked once, for this and for where the old loops go.)
+    let (old_wind, new_wind) = if same_loop {
+        (net.loop_winding(h1a) != Shift::ZERO, net.loop_winding(h1b) != Shift::ZERO)
+    } else {
+        (false, false)
+    };
+    if same_loop && !(old_wind && new_wind) {
         // The loop through h2a -> h1b becomes a new border; other loops of the old border go
         // where they lie.
         let q_face = FaceId(net.faces.len() as u32);
@@ -369,8 +373,6 @@ fn split_in_place(
         }
         let old_loops = net.faces[p.idx()].loops.clone();
         let rest: Vec<HalfEdgeId> = net.loop_iter(h1a).collect();
-        let new_wind = net.loop_winding(h1b) != Shift::ZERO;
-        let old_wind = net.loop_winding(h1a) != Shift::ZERO;
         for l in old_loops {
             if net.face_of[l.idx()] != p || rest.contains(&l) || hs.contains(&l) {
                 continue;
