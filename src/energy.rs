@@ -8,11 +8,13 @@
 //! Values of the areas come from [`Network::face_area`] (relative coordinates, accurate);
 //! the per-edge formulas give their exact derivatives.
 //!
-//! Unknowns `z`: the two coordinates of every vertex but the pinned one, then one half-angle
-//! per edge ([`Dofs`]). Constraint rows: one per bubble.
+//! Unknowns `z`: the coordinates of every vertex but the gauge's (one vertex pinned in each
+//! connected piece of the network, and one more coordinate in a piece that does not wind round
+//! the box, [`rigid_gauge`]), then one half-angle per edge ([`Dofs`]). Constraint rows: one
+//! per bubble.
 
 use crate::geometry::arc::{arc_local, expand_grad, expand_hess};
-use crate::math::{perp_right, Real};
+use crate::math::{perp_right, Real, Shift, Vec2};
 use crate::network::{EdgeId, EdgeKind, FaceId, Network, VertexId};
 use serde::{Deserialize, Serialize};
 
@@ -48,8 +50,9 @@ impl Tensions {
 /// Map from network entities to unknowns and constraint rows.
 #[derive(Clone, Debug)]
 pub struct Dofs {
-    /// Index of the x coordinate of each vertex (y is next), `None` for the pinned vertex.
-    pub vertex: Vec<Option<usize>>,
+    /// Index of the x and y coordinates of each vertex, `None` for a coordinate held fixed
+    /// (the gauge, or a held vertex of a local solve).
+    pub vertex: Vec<[Option<usize>; 2]>,
     /// Index of the half-angle of each edge, `None` for an edge held fixed (a local solve).
     pub edge: Vec<Option<usize>>,
     /// Number of unknowns.
@@ -70,17 +73,22 @@ pub struct Dofs {
 }
 
 impl Dofs {
-    /// Number the unknowns of `net`, pinning vertex `pinned` (translation gauge).
+    /// Number the unknowns of `net` with the rigid motions removed ([`rigid_gauge`]): vertex
+    /// `pinned` is held in its connected piece of the network (the whole foam, where it spans
+    /// the box), and the rest as the gauge says.
     pub fn new(net: &Network, tensions: &Tensions, pinned: VertexId) -> Dofs {
+        let held = rigid_gauge(net, pinned);
         let mut vertex = Vec::with_capacity(net.n_vertices());
         let mut n = 0;
-        for v in 0..net.n_vertices() {
-            if v == pinned.idx() {
-                vertex.push(None);
-            } else {
-                vertex.push(Some(n));
-                n += 2;
+        for fixed in &held {
+            let mut idx = [None; 2];
+            for (slot, &f) in idx.iter_mut().zip(fixed) {
+                if !f {
+                    *slot = Some(n);
+                    n += 1;
+                }
             }
+            vertex.push(idx);
         }
         let edge: Vec<Option<usize>> = (0..net.n_edges()).map(|e| Some(n + e)).collect();
         n += net.n_edges();
@@ -97,7 +105,7 @@ impl Dofs {
     fn with_rows(
         net: &Network,
         tensions: &Tensions,
-        vertex: Vec<Option<usize>>,
+        vertex: Vec<[Option<usize>; 2]>,
         edge: Vec<Option<usize>>,
         n: usize,
         has_row: impl Fn(usize) -> bool,
@@ -148,12 +156,13 @@ impl Dofs {
     /// translations.
     pub fn new_local(net: &Network, tensions: &Tensions, free: &[bool]) -> Dofs {
         let mut n = 0;
-        let vertex: Vec<Option<usize>> = (0..net.n_vertices())
-            .map(|v| {
-                free[v].then(|| {
+        let vertex: Vec<[Option<usize>; 2]> = (0..net.n_vertices())
+            .map(|v| match free[v] {
+                true => {
                     n += 2;
-                    n - 2
-                })
+                    [Some(n - 2), Some(n - 1)]
+                }
+                false => [None; 2],
             })
             .collect();
         let edge: Vec<Option<usize>> = net
@@ -177,18 +186,20 @@ impl Dofs {
     /// The five local unknowns `(a_x, a_y, b_x, b_y, alpha)` of edge `e`.
     pub fn local(&self, net: &Network, e: usize) -> [Option<usize>; 5] {
         let ed = &net.edges[e];
-        let a = self.vertex[ed.tail.idx()];
-        let b = self.vertex[ed.head.idx()];
-        [a, a.map(|i| i + 1), b, b.map(|i| i + 1), self.edge[e]]
+        let [ax, ay] = self.vertex[ed.tail.idx()];
+        let [bx, by] = self.vertex[ed.head.idx()];
+        [ax, ay, bx, by, self.edge[e]]
     }
 
     /// Read the unknowns from the network.
     pub fn gather(&self, net: &Network) -> Vec<Real> {
         let mut z = vec![0.0; self.n];
-        for (v, d) in self.vertex.iter().enumerate() {
-            if let Some(i) = *d {
+        for (v, [dx, dy]) in self.vertex.iter().enumerate() {
+            if let Some(i) = *dx {
                 z[i] = net.positions[v].x;
-                z[i + 1] = net.positions[v].y;
+            }
+            if let Some(i) = *dy {
+                z[i] = net.positions[v].y;
             }
         }
         for (e, d) in self.edge.iter().enumerate() {
@@ -201,10 +212,12 @@ impl Dofs {
 
     /// Write the unknowns into the network.
     pub fn scatter(&self, z: &[Real], net: &mut Network) {
-        for (v, d) in self.vertex.iter().enumerate() {
-            if let Some(i) = *d {
+        for (v, [dx, dy]) in self.vertex.iter().enumerate() {
+            if let Some(i) = *dx {
                 net.positions[v].x = z[i];
-                net.positions[v].y = z[i + 1];
+            }
+            if let Some(i) = *dy {
+                net.positions[v].y = z[i];
             }
         }
         for (e, d) in self.edge.iter().enumerate() {
@@ -213,6 +226,89 @@ impl Dofs {
             }
         }
     }
+}
+
+/// The vertex coordinates held fixed to remove the rigid motions of `net` (`[x, y]` per
+/// vertex, `true` for held), which cost no energy and change no area: each connected piece of
+/// the network (vertices joined by edges) can be translated, and a piece that does not wind
+/// round the box can also be turned. In each piece one vertex is held (`pinned` in its own
+/// piece, the lowest-numbered vertex in any other), and in a piece that does not wind, one
+/// coordinate of the vertex farthest from it (the one a turn about the held vertex moves
+/// most). A foam that spans the box is one piece that winds: only `pinned` is held.
+///
+/// A free cluster of bubbles (the liquid round it, [`Network::complement_face`]) or a
+/// detached bubble in its border is a piece that does not wind. Held by translation alone,
+/// its turn is a zero mode of the KKT matrix, whose regularisation then slows every nearly
+/// flat mode: measured on a 30-bubble free cluster at theta = 2.56 deg (seed 2, phi =
+/// 0.6718), 1000 Newton iterations at the smallest regularisation took the force residual
+/// only from 2.32e-10 to 2.00e-10, against a tolerance of 1e-10.
+pub fn rigid_gauge(net: &Network, pinned: VertexId) -> Vec<[bool; 2]> {
+    let nv = net.n_vertices();
+    // Neighbours of each vertex with the shift to them (tail to head: `+shift`).
+    let mut start = vec![0usize; nv + 1];
+    for ed in &net.edges {
+        start[ed.tail.idx() + 1] += 1;
+        start[ed.head.idx() + 1] += 1;
+    }
+    for v in 0..nv {
+        start[v + 1] += start[v];
+    }
+    let mut fill = start.clone();
+    let mut nbr = vec![(0usize, Shift::ZERO); start[nv]];
+    for ed in &net.edges {
+        nbr[fill[ed.tail.idx()]] = (ed.head.idx(), ed.shift);
+        fill[ed.tail.idx()] += 1;
+        nbr[fill[ed.head.idx()]] = (ed.tail.idx(), -ed.shift);
+        fill[ed.head.idx()] += 1;
+    }
+    let mut held = vec![[false; 2]; nv];
+    // The image of each visited vertex that the piece's walk reached (lattice offset).
+    let mut offset: Vec<Option<Shift>> = vec![None; nv];
+    let roots = std::iter::once(pinned.idx()).filter(|&v| v < nv).chain(0..nv);
+    let mut piece = Vec::new();
+    for root in roots {
+        if offset[root].is_some() {
+            continue;
+        }
+        held[root] = [true, true];
+        offset[root] = Some(Shift::ZERO);
+        piece.clear();
+        piece.push(root);
+        let mut winds = false;
+        let mut k = 0;
+        while k < piece.len() {
+            let v = piece[k];
+            k += 1;
+            let ov = offset[v].unwrap_or(Shift::ZERO);
+            for &(w, s) in &nbr[start[v]..start[v + 1]] {
+                let ow = Shift::new(ov.i + s.i, ov.j + s.j);
+                match offset[w] {
+                    None => {
+                        offset[w] = Some(ow);
+                        piece.push(w);
+                    }
+                    Some(o) => winds |= o != ow,
+                }
+            }
+        }
+        if winds {
+            continue;
+        }
+        let at = |v: usize| net.positions[v] + net.lattice.shift(offset[v].unwrap_or(Shift::ZERO));
+        let (mut far, mut d) = (root, Vec2::zeros());
+        for &v in &piece {
+            let dv = at(v) - at(root);
+            if dv.norm_squared() > d.norm_squared() {
+                (far, d) = (v, dv);
+            }
+        }
+        if far != root {
+            // A turn by w moves `far` by w (-d_y, d_x).
+            let coord = if d.y.abs() >= d.x.abs() { 0 } else { 1 };
+            held[far][coord] = true;
+        }
+    }
+    held
 }
 
 /// The faces on either side of an edge with an unknown half-angle (`edge[e]` is `Some`).

@@ -265,8 +265,8 @@ fn turn_limit(c: &nalgebra::Vector2<Real>, dc: &nalgebra::Vector2<Real>, kappa: 
 
 /// The change of edge `e`'s chord under the step `dz` (held vertices do not move).
 fn chord_step(net: &Network, dofs: &Dofs, e: usize, dz: &[Real]) -> nalgebra::Vector2<Real> {
-    let d = |v: Option<usize>| {
-        v.map_or(nalgebra::Vector2::zeros(), |i| nalgebra::Vector2::new(dz[i], dz[i + 1]))
+    let d = |[x, y]: [Option<usize>; 2]| {
+        nalgebra::Vector2::new(x.map_or(0.0, |i| dz[i]), y.map_or(0.0, |i| dz[i]))
     };
     let ed = &net.edges[e];
     d(dofs.vertex[ed.head.idx()]) - d(dofs.vertex[ed.tail.idx()])
@@ -410,13 +410,12 @@ fn tangent_gradient(
     let l2 = c.norm_squared();
     // d atan2(c) / dc = (-c_y, c_x) / |c|^2; c = x_target + shift - x_origin.
     let g = nalgebra::Vector2::new(-c.y, c.x) / l2;
-    if let Some(i) = dofs.vertex[net.origin(o).idx()] {
-        out.push((i, -sign * g.x));
-        out.push((i + 1, -sign * g.y));
-    }
-    if let Some(i) = dofs.vertex[net.target(o).idx()] {
-        out.push((i, sign * g.x));
-        out.push((i + 1, sign * g.y));
+    for (v, s) in [(net.origin(o), -sign), (net.target(o), sign)] {
+        for (i, gi) in dofs.vertex[v.idx()].into_iter().zip([g.x, g.y]) {
+            if let Some(i) = i {
+                out.push((i, s * gi));
+            }
+        }
     }
     let da = if o.dir() == 0 { 1.0 } else { -1.0 };
     if let Some(i) = dofs.edge[o.edge().idx()] {
@@ -435,30 +434,31 @@ fn add_chord_hessian(
     scale: Real,
     out: &mut Vec<(usize, usize, Real)>,
 ) {
-    let va = dofs.vertex[net.origin(o).idx()];
-    let vb = dofs.vertex[net.target(o).idx()];
-    let blocks = [(va, va, 1.0), (vb, vb, 1.0), (vb, va, -1.0)];
-    for (bi, bj, sgn) in blocks {
-        if let (Some(i0), Some(j0)) = (bi, bj) {
-            for (di, row) in h.iter().enumerate() {
-                for (dj, hv) in row.iter().enumerate() {
-                    let (i, j) = (i0 + di, j0 + dj);
-                    let v = scale * sgn * hv;
-                    if i0 == j0 && sgn < 0.0 {
-                        // An arc from a vertex to its own image: both cross blocks land on
-                        // the diagonal block.
-                        if i >= j {
-                            out.push((i, j, 2.0 * v));
-                        }
-                    } else if i0 == j0 {
-                        if i >= j {
-                            out.push((i, j, v));
-                        }
-                    } else if i >= j {
-                        out.push((i, j, v));
-                    } else {
-                        out.push((j, i, v));
+    let (a, b) = (net.origin(o), net.target(o));
+    let (va, vb) = (dofs.vertex[a.idx()], dofs.vertex[b.idx()]);
+    // (`same`: the block lies on the diagonal block of one vertex.)
+    let blocks = [(va, va, 1.0, true), (vb, vb, 1.0, true), (vb, va, -1.0, a == b)];
+    for (bi, bj, sgn, same) in blocks {
+        for (di, row) in h.iter().enumerate() {
+            for (dj, hv) in row.iter().enumerate() {
+                let (Some(i), Some(j)) = (bi[di], bj[dj]) else {
+                    continue;
+                };
+                let v = scale * sgn * hv;
+                if same && sgn < 0.0 {
+                    // An arc from a vertex to its own image: both cross blocks land on the
+                    // diagonal block.
+                    if i >= j {
+                        out.push((i, j, 2.0 * v));
                     }
+                } else if same {
+                    if i >= j {
+                        out.push((i, j, v));
+                    }
+                } else if i >= j {
+                    out.push((i, j, v));
+                } else {
+                    out.push((j, i, v));
                 }
             }
         }
@@ -536,13 +536,12 @@ impl Contact {
                 let h = edge.half(0);
                 let c = net.chord(h);
                 let u = c / c.norm();
-                if let Some(i) = dofs.vertex[net.origin(h).idx()] {
-                    g.push((i, -u.x));
-                    g.push((i + 1, -u.y));
-                }
-                if let Some(i) = dofs.vertex[net.target(h).idx()] {
-                    g.push((i, u.x));
-                    g.push((i + 1, u.y));
+                for (v, s) in [(net.origin(h), -1.0), (net.target(h), 1.0)] {
+                    for (i, ui) in dofs.vertex[v.idx()].into_iter().zip([u.x, u.y]) {
+                        if let Some(i) = i {
+                            g.push((i, s * ui));
+                        }
+                    }
                 }
             }
         }
@@ -843,7 +842,7 @@ pub fn minimise_with(
         let mut keys: std::collections::HashSet<(u32, u32)> =
             contacts.iter().map(contact_key).collect();
         for rot in &rotations {
-            if dofs.vertex[net.origin(rot[0]).idx()].is_none() && local.is_some() {
+            if dofs.vertex[net.origin(rot[0]).idx()][0].is_none() && local.is_some() {
                 // A held vertex of a local solve: its arcs' tangents barely move (only
                 // through the half-angles of edges with a free far end), and a contact
                 // there is nearly dependent on its neighbours' (measured: a singular KKT

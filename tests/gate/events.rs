@@ -34,10 +34,10 @@
 //! * `a_bubble_almost_detached_has_arcs_beyond_a_semicircle`: a stiff case of issue 5.
 
 use proptest::prelude::*;
-use wetfoam::energy::Tensions;
+use wetfoam::energy::{rigid_gauge, Tensions};
 use wetfoam::harness::wet_report::{Trends, TREND_MIN_R2, TREND_MIN_RATE};
 use wetfoam::harness::{run, theory};
-use wetfoam::network::{merge, split, EdgeId, EdgeKind, Network};
+use wetfoam::network::{merge, split, EdgeId, EdgeKind, Network, VertexId};
 use wetfoam::solver::{self, validity, SolverParams, Termination};
 use wetfoam::sweep::{self, SweepParams, SweepRow, SweepStop};
 
@@ -637,6 +637,9 @@ fn a_foam_that_comes_apart_leaves_a_cluster_in_its_liquid() {
     let t = Tensions::from_theta(theta.to_radians());
     let t0 = targets(&net);
     assert_eq!(net.complement_face(), None, "the decorated foam spans the box");
+    let spanning = rigid_gauge(&net, VertexId(0));
+    assert_eq!(spanning.iter().flatten().filter(|h| **h).count(), 2, "one piece that winds");
+    assert_eq!(spanning[0], [true, true], "the pinned vertex");
     // Every row, both ways: the invariants, converged and valid, the areas on target.
     let check_row = |r: &SweepRow, n: &Network, way: &str| {
         check_event(n, &t0, &format!("sweep {way} at phi {}", r.phi));
@@ -661,6 +664,22 @@ fn a_foam_that_comes_apart_leaves_a_cluster_in_its_liquid() {
     let at = cluster_at.expect("the foam comes apart below 0.44");
     eprintln!("cluster from phi = {at}");
     assert!(at > 0.3, "the foam comes apart at {at}, not early");
+    // A free cluster turns as well as moves at no cost: the gauge holds a third coordinate
+    // (`energy::rigid_gauge`), and a solve of the cluster a little further on needs no
+    // regularisation of its KKT matrices (measured: 3 iterations, none regularised). Held by
+    // vertex 0 alone, the turn was a zero mode: the same solve took 4 iterations, one of them
+    // regularised.
+    let held: usize = rigid_gauge(&net, VertexId(0)).iter().flatten().filter(|h| **h).count();
+    assert_eq!(held, 3, "a free cluster's gauge: one vertex and one more coordinate");
+    let mut further = net.clone();
+    sweep::set_liquid_fraction(&mut further, params.phi_end + 0.002);
+    let rep = solver::minimise(&mut further, &t, &params.solver);
+    eprintln!(
+        "free cluster re-solved: {} iterations, {} regularisations",
+        rep.iterations, rep.regularisations
+    );
+    assert_eq!(rep.termination, Termination::Converged, "{rep:?}");
+    assert_eq!(rep.regularisations, 0, "{} iterations", rep.iterations);
     // And back down: as the box shrinks the cluster meets its own periodic image, and the
     // split there joins it to itself across the box. That cut does not separate the liquid:
     // the complement face becomes one border with two loops winding round the box, a band
@@ -668,7 +687,9 @@ fn a_foam_that_comes_apart_leaves_a_cluster_in_its_liquid() {
     // face areas summing to 55.6 instead of the box's 40.1 (`wetfoam sweep` of this foam
     // from its state at 0.44 down to 0.05, phi = 0.2522). Asserted: the sweep down
     // completes with every row checked as above, the foam spans the box again after a
-    // split, and its osmotic pressure is positive at 0.2 (measured 7.0e-3).
+    // split, and its osmotic pressure is positive at 0.2 (measured 3.2e-2; where the cluster
+    // meets its image depends on where it lies and how it is turned, which cost nothing:
+    // 0.393 with the gauge of `rigid_gauge`, 0.252 before it).
     let down = SweepParams { phi_start: 0.44, phi_end: 0.2, step: -0.001, ..params };
     let mut spans_at: Option<(f64, usize)> = None;
     let mut pi_at_end = 0.0;
