@@ -113,6 +113,11 @@ enum Command {
         /// Output file.
         #[arg(long, value_name = "FILE")]
         out: PathBuf,
+        /// Export a state whose network breaks an invariant (a sweep stopped by a
+        /// topological change that went wrong saves such a stopped-state.json), saying which;
+        /// the file must still read as a network (indices, loops, finite numbers)
+        #[arg(long)]
+        unchecked: bool,
     },
     /// Regenerate REPORT.md and its figures.
     Report {
@@ -241,9 +246,23 @@ fn main() -> ExitCode {
             }
             ExitCode::from(if failed { EXIT_FAILED } else { EXIT_OK })
         }
-        Command::Export { state: path, format, out } => {
-            let st = match state::load(&path) {
-                Ok(st) => st,
+        Command::Export { state: path, format, out, unchecked } => {
+            let st = match state::load_unchecked(&path) {
+                Ok((st, None)) => st,
+                Ok((st, Some(broken))) if unchecked => {
+                    eprintln!(
+                        "note: {}: exported as it is, though its network breaks an invariant: {broken}",
+                        path.display()
+                    );
+                    st
+                }
+                Ok((_, Some(broken))) => {
+                    eprintln!(
+                        "error: {}: invalid state: {broken}; --unchecked exports it as it is (it reads as a network)",
+                        path.display()
+                    );
+                    return ExitCode::from(EXIT_BAD_INPUT);
+                }
                 Err(e) => {
                     eprintln!("error: {e}");
                     return ExitCode::from(EXIT_BAD_INPUT);

@@ -46,6 +46,8 @@
 //! expected, never read into a wrong foam. Then every index is range-checked, `next` must be
 //! a permutation, the loops must cover every half-edge once, all numbers must be finite,
 //! `|alpha| < pi`, and the network invariants ([`Network::check_invariants`]) must hold.
+//! [`load_unchecked`] reads a state that breaks those invariants and says which (a stopped
+//! sweep's `stopped-state.json`, to draw or export, never to solve).
 
 use crate::energy::Tensions;
 use crate::math::{cross, Lattice, Real, Shift, Vec2};
@@ -179,12 +181,26 @@ pub fn save(path: &Path, state: &State) -> Result<(), StateError> {
 /// Load and check a state file.
 pub fn load(path: &Path) -> Result<State, StateError> {
     let file = path.display().to_string();
+    let (state, broken) = load_unchecked(path)?;
+    match broken {
+        Some(what) => Err(StateError::Invalid { file, what }),
+        None => Ok(state),
+    }
+}
+
+/// Load a state file whose network may break the invariants of DESIGN.md section 4 (a stopped
+/// sweep's `stopped-state.json` after a topological change went wrong), with the first broken
+/// invariant, if any. Everything else is checked as by [`load`]: the format, every index in
+/// range, `next` a permutation, every half-edge on exactly one face loop, so that the
+/// network can be walked (drawn, exported) but not solved or swept.
+pub fn load_unchecked(path: &Path) -> Result<(State, Option<String>), StateError> {
+    let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| StateError::Io {
         file: file.clone(),
         action: "read",
         message: e.to_string(),
     })?;
-    State::from_json(&file, &text)
+    State::from_json_unchecked(&file, &text)
 }
 
 impl State {
@@ -249,6 +265,18 @@ impl State {
 
     /// Parse and check a state file's text (`file` names it in errors).
     pub fn from_json(file: &str, text: &str) -> Result<State, StateError> {
+        match State::from_json_unchecked(file, text)? {
+            (_, Some(what)) => Err(StateError::Invalid { file: file.to_string(), what }),
+            (state, None) => Ok(state),
+        }
+    }
+
+    /// [`State::from_json`] without the network's invariants: the state, and the first
+    /// invariant it breaks ([`load_unchecked`]).
+    pub fn from_json_unchecked(
+        file: &str,
+        text: &str,
+    ) -> Result<(State, Option<String>), StateError> {
         let parse_err = |e: serde_json::Error| StateError::Parse {
             file: file.to_string(),
             message: e.to_string(),
@@ -509,7 +537,7 @@ struct FileWire {
 }
 
 impl FileWire {
-    fn into_state(self, file: &str) -> Result<State, StateError> {
+    fn into_state(self, file: &str) -> Result<(State, Option<String>), StateError> {
         let bad = |what: String| StateError::Invalid { file: file.to_string(), what };
         let finite2 = |v: &[X; 2]| v[0].0.is_finite() && v[1].0.is_finite();
 
@@ -650,7 +678,7 @@ impl FileWire {
         let hold_forces = self.hold_forces.into_iter().map(|(p, f)| (p, f.0)).collect();
         let network =
             Network { lattice, positions, edges, next, face_of, faces, held_films, hold_forces };
-        network.check_invariants().map_err(|e| bad(e.to_string()))?;
+        let broken = network.check_invariants().err().map(|e| e.to_string());
         let solve = self.solve.map(|s| SolveRecord {
             termination: s.termination,
             converged: s.converged,
@@ -662,12 +690,13 @@ impl FileWire {
             max_area_error: s.max_area_error.0,
             pressures: s.pressures.iter().map(|p| p.0).collect(),
         });
-        Ok(State {
+        let state = State {
             network,
             physics: Physics { theta_deg, gamma },
             provenance: self.provenance,
             solve,
-        })
+        };
+        Ok((state, broken))
     }
 }
 

@@ -227,6 +227,22 @@ fn export_errors_exit_2_naming_the_file() {
     let f = newer.display().to_string();
     let o = wetfoam(&["export", &f, "--format", "fe", "--out", &out]);
     assert_bad_input(&o, "newer state", &[&f, "version 2", "expected version 1", "newer"]);
+    // A state that reads as a network but breaks an invariant (its bubble made a border, so
+    // that every film lies between borders), as a sweep stopped by a topological change gone
+    // wrong can save: refused, naming the invariant and --unchecked; exported with it.
+    let bubble = r#"{"kind":"bubble","target":1.0,"loops":[1]}"#;
+    assert!(text.contains(bubble), "the hexagonal cell's bubble: {text}");
+    let broken = dir.join("broken.json");
+    std::fs::write(&broken, text.replacen(bubble, r#"{"kind":"border","loops":[1]}"#, 1)).unwrap();
+    let b = broken.display().to_string();
+    let o = wetfoam(&["export", &b, "--format", "fe", "--out", &out]);
+    assert_bad_input(&o, "broken state", &[&b, "invalid state", "edge 0", "--unchecked"]);
+    assert!(!Path::new(&out).exists());
+    let o = wetfoam(&["export", &b, "--format", "fe", "--out", &out, "--unchecked"]);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    assert!(stderr(&o).contains("breaks an invariant"), "{}", stderr(&o));
+    assert!(std::fs::read_to_string(&out).unwrap().contains("\nEDGES\n"));
+    std::fs::remove_file(&out).unwrap();
     // An unknown format is a usage error (clap: exit 2).
     let o = wetfoam(&["export", &good, "--format", "obj", "--out", &out]);
     assert_bad_input(&o, "format", &["obj"]);
