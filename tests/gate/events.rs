@@ -28,7 +28,8 @@
 //!   energy near E(phi0) throughout.
 //! * `disordered_sweep_snapshot` (insta): Plateau-border growth and events of two small
 //!   decorated Voronoi foams (100 bubbles, theta 6.26 and 15.9 deg) from phi = 0.001.
-//! * `merging_a_bubbles_last_film_detaches_it`: the detachment, structurally.
+//! * `merging_a_bubbles_last_film_detaches_it`: the detachment, structurally, and the gauge
+//!   that holds the detached circle against moving and turning.
 //! * `a_foam_that_comes_apart_leaves_a_cluster_in_its_liquid`: 30 bubbles swept to 0.44,
 //!   past the merge that leaves them a cluster in a liquid of genus 1.
 //! * `a_bubble_almost_detached_has_arcs_beyond_a_semicircle`: a stiff case of issue 5.
@@ -605,6 +606,14 @@ fn merging_a_bubbles_last_film_detaches_it() {
     for h in &arcs {
         assert_eq!(out[net.origin(*h).idx()].len(), 2, "its vertices have degree 2");
     }
+    // The circle is a piece of the network of its own that does not wind: the gauge holds one
+    // of its vertices and a coordinate of the other (`energy::rigid_gauge`), besides the one
+    // vertex of the lattice, which winds.
+    let gauge = rigid_gauge(&net, VertexId(0));
+    let circle: Vec<usize> = arcs.iter().map(|h| net.origin(*h).idx()).collect();
+    let on_circle: usize = circle.iter().map(|&v| gauge[v].iter().filter(|h| **h).count()).sum();
+    let elsewhere = gauge.iter().flatten().filter(|h| **h).count() - on_circle;
+    assert_eq!((on_circle, elsewhere), (3, 2), "held coordinates on the circle and elsewhere");
     let rep = solve(&mut net, 10.0);
     eprintln!(
         "re-solve after the detachment: {:?} in {} iterations",
