@@ -247,14 +247,17 @@ fn main() -> ExitCode {
             ExitCode::from(if failed { EXIT_FAILED } else { EXIT_OK })
         }
         Command::Export { state: path, format, out, unchecked } => {
-            let st = match state::load_unchecked(&path) {
-                Ok((st, None)) => st,
+            let (st, note) = match state::load_unchecked(&path) {
+                Ok((st, None)) => (st, None),
                 Ok((st, Some(broken))) if unchecked => {
                     eprintln!(
                         "note: {}: exported as it is, though its network breaks an invariant: {broken}",
                         path.display()
                     );
-                    st
+                    let note = format!(
+                        "exported with --unchecked: the state breaks an invariant of wetfoam's network ({broken})"
+                    );
+                    (st, Some(note))
                 }
                 Ok((_, Some(broken))) => {
                     eprintln!(
@@ -269,7 +272,7 @@ fn main() -> ExitCode {
                 }
             };
             match format {
-                ExportFormat::Fe => match fe::write(&out, &st) {
+                ExportFormat::Fe => match fe::write_noted(&out, &st, note.as_deref()) {
                     Ok(()) => ExitCode::from(EXIT_OK),
                     Err(e @ fe::FeError::Io { .. }) => {
                         eprintln!("error: --out: {e}");

@@ -226,7 +226,17 @@ pub fn to_fe(state: &State) -> Result<String, FeError> {
 
 /// Write the datafile of `state` to `path` atomically.
 pub fn write(path: &Path, state: &State) -> Result<(), FeError> {
-    let text = to_fe(state)?;
+    write_noted(path, state, None)
+}
+
+/// [`write`], with `note` as a `//` comment after the datafile's first line (`wetfoam
+/// export --unchecked` names there the invariant the state breaks).
+pub fn write_noted(path: &Path, state: &State, note: Option<&str>) -> Result<(), FeError> {
+    let mut text = to_fe(state)?;
+    if let Some(note) = note {
+        let at = text.find('\n').map_or(text.len(), |k| k + 1);
+        text.insert_str(at, &format!("// {}\n", comment(note)));
+    }
     super::write_atomic(path, text.as_bytes())
         .map_err(|e| FeError::Io { file: path.display().to_string(), message: e.to_string() })
 }

@@ -241,7 +241,10 @@ fn export_errors_exit_2_naming_the_file() {
     let o = wetfoam(&["export", &b, "--format", "fe", "--out", &out, "--unchecked"]);
     assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
     assert!(stderr(&o).contains("breaks an invariant"), "{}", stderr(&o));
-    assert!(std::fs::read_to_string(&out).unwrap().contains("\nEDGES\n"));
+    let fe = std::fs::read_to_string(&out).unwrap();
+    assert!(fe.contains("\nEDGES\n"), "{fe}");
+    let second = fe.lines().nth(1).unwrap_or("");
+    assert!(second.starts_with("// ") && second.contains("edge 0 separates two borders"), "{fe}");
     std::fs::remove_file(&out).unwrap();
     // An unknown format is a usage error (clap: exit 2).
     let o = wetfoam(&["export", &good, "--format", "obj", "--out", &out]);
