@@ -238,10 +238,12 @@ impl Dofs {
 ///
 /// A free cluster of bubbles (the liquid round it, [`Network::complement_face`]) or a
 /// detached bubble in its border is a piece that does not wind. Held by translation alone,
-/// its turn is a zero mode of the KKT matrix, whose regularisation then slows every nearly
-/// flat mode: measured on a 30-bubble free cluster at theta = 2.56 deg (seed 2, phi =
-/// 0.6718), 1000 Newton iterations at the smallest regularisation took the force residual
-/// only from 2.32e-10 to 2.00e-10, against a tolerance of 1e-10.
+/// its turn is a zero mode of the KKT matrix, which the Newton steps then regularise.
+/// Measured on the gate's 30-bubble free cluster (theta = 6.26 deg, seed 1, its state at
+/// phi = 0.44 solved at 0.442): 4 iterations, one regularised, held by translation alone; 3,
+/// none regularised, with the turn held. Its sweep 0.03 -> 0.9 (steps of 0.002) took 861
+/// Newton iterations past 0.43 before, 705 with it, the largest force residual there 2.5e-12
+/// before and 1.9e-13 with it.
 pub fn rigid_gauge(net: &Network, pinned: VertexId) -> Vec<[bool; 2]> {
     let nv = net.n_vertices();
     // Neighbours of each vertex with the shift to them (tail to head: `+shift`).
