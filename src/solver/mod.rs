@@ -1,7 +1,9 @@
 //! Energy minimisation at fixed bubble areas (DESIGN.md section 5).
 //!
 //! [`minimise`] runs a sparse KKT Newton method on vertex positions and half-angles with
-//! one area constraint per bubble, translation pinned by fixing one vertex:
+//! one area constraint per bubble, the rigid motions removed by holding one vertex of each
+//! connected piece of the network (and one more coordinate in a piece that does not wind round
+//! the box, which could otherwise turn: [`crate::energy::rigid_gauge`]):
 //!
 //! ```text
 //! [ W   J^T ] [ dz ]     [ grad E - J^T p ]
