@@ -393,7 +393,7 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
     };
     let params = SweepParams { start_index, ..job.params.clone() };
     let n_steps = ((params.phi_end - params.phi_start) / params.step).round().max(0.0) as u64 + 1;
-    let bar = steps_bar(n_steps, "")?;
+    let mut bar = Steps::new(n_steps, "")?;
     bar.set_position(start_index as u64);
     let mut write_err: Option<SweepError> = None;
     // The step before `prev` (where a sweep that stops at `prev` can be resumed from), and the
@@ -429,17 +429,16 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
                     write_err = save_snapshot(out_dir, p, net, &physics, &provenance).err();
                 }
             }
-            bar.set_message(format!(
+            bar.step(format!(
                 "phi {:.4} E/N {:.6} borders {} events {}",
                 row.phi,
                 row.energy_per_bubble,
                 row.n_borders,
                 row.merges + row.splits + row.detachments
             ));
-            bar.inc(1);
         })
     });
-    bar.finish_and_clear();
+    bar.finish();
     let costs = (ramp_costs + solve_costs, run_start.elapsed().as_secs_f64());
     if let Some(e) = write_err {
         return Err(e);
@@ -488,25 +487,85 @@ fn ramp(
         start_index: 0,
         ..params.clone()
     };
-    let bar = steps_bar(steps as u64 + 1, "ramp to --from: ")?;
+    let mut bar = Steps::new(steps as u64 + 1, "ramp to --from: ")?;
     let out = sweep::measure_solves(|| {
         sweep::sweep(net, tensions, &ramp, |row, _| {
-            bar.set_message(format!("phi {:.4} borders {}", row.phi, row.n_borders));
-            bar.inc(1);
+            bar.step(format!("phi {:.4} borders {}", row.phi, row.n_borders));
         })
     });
-    bar.finish_and_clear();
+    bar.finish();
     Ok(out)
 }
 
-/// A progress bar of `len` sweep steps on stderr (hidden when it is not a terminal), its line
-/// starting with `prefix`.
-fn steps_bar(len: u64, prefix: &str) -> Result<indicatif::ProgressBar, SweepError> {
-    let template =
-        format!("{prefix}{{bar:30}} {{pos}}/{{len}} steps {{msg}} [{{elapsed}} < {{eta}}]");
-    let style = indicatif::ProgressStyle::with_template(&template)
-        .map_err(|e| SweepError::Failed(e.to_string()))?;
-    Ok(indicatif::ProgressBar::new(len).with_style(style))
+/// Seconds between two progress lines of a sweep whose stderr is not a terminal (a log file,
+/// `nohup`); the environment variable `WETFOAM_PROGRESS_EVERY_S` sets another interval (0: a
+/// line per step).
+pub const PROGRESS_LINE_EVERY_S: Real = 60.0;
+
+/// A sweep's progress on stderr: a bar on a terminal (indicatif hides it elsewhere); where
+/// stderr is not a terminal, a plain line at most every [`PROGRESS_LINE_EVERY_S`] seconds, so
+/// that a long run's log says how far it is.
+struct Steps {
+    bar: indicatif::ProgressBar,
+    prefix: String,
+    /// (start, time of the last line, interval, position at the start).
+    plain: Option<(std::time::Instant, std::time::Instant, Real, u64)>,
+}
+
+impl Steps {
+    /// Progress of `len` sweep steps, its line starting with `prefix`.
+    fn new(len: u64, prefix: &str) -> Result<Steps, SweepError> {
+        use std::io::IsTerminal;
+        let template =
+            format!("{prefix}{{bar:30}} {{pos}}/{{len}} steps {{msg}} [{{elapsed}} < {{eta}}]");
+        let style = indicatif::ProgressStyle::with_template(&template)
+            .map_err(|e| SweepError::Failed(e.to_string()))?;
+        let bar = indicatif::ProgressBar::new(len).with_style(style);
+        let plain = (!std::io::stderr().is_terminal()).then(|| {
+            let every = std::env::var("WETFOAM_PROGRESS_EVERY_S")
+                .ok()
+                .and_then(|v| v.parse::<Real>().ok())
+                .filter(|v| *v >= 0.0)
+                .unwrap_or(PROGRESS_LINE_EVERY_S);
+            let now = std::time::Instant::now();
+            (now, now, every, 0)
+        });
+        Ok(Steps { bar, prefix: prefix.to_string(), plain })
+    }
+
+    fn set_position(&mut self, pos: u64) {
+        self.bar.set_position(pos);
+        if let Some(p) = &mut self.plain {
+            p.3 = pos;
+        }
+    }
+
+    /// A step done: `msg` says where the sweep is.
+    fn step(&mut self, msg: String) {
+        self.bar.set_message(msg.clone());
+        self.bar.inc(1);
+        let Some((start, last, every, from)) = &mut self.plain else { return };
+        let now = std::time::Instant::now();
+        if now.duration_since(*last).as_secs_f64() < *every {
+            return;
+        }
+        *last = now;
+        let (pos, len) = (self.bar.position(), self.bar.length().unwrap_or(0));
+        let elapsed = now.duration_since(*start).as_secs_f64();
+        let done = pos.saturating_sub(*from);
+        let left = match done {
+            0 => String::new(),
+            d => format!(
+                ", about {:.0} s left",
+                elapsed / d as Real * len.saturating_sub(pos) as Real
+            ),
+        };
+        eprintln!("{}step {pos}/{len}: {msg}, {elapsed:.0} s{left}", self.prefix);
+    }
+
+    fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
 }
 
 /// How to go on past a step whose whole-foam solve stopped at the round-off floor of the

@@ -316,6 +316,42 @@ fn a_state_records_the_seeds_that_made_it() {
 
 /// `sweep --save-at`: a state file and a picture at each asked liquid fraction; the state
 /// loads back (`export` reads it) and is the row's foam.
+/// A sweep whose stderr is not a terminal (a log file) says how far it is in plain lines, at
+/// most one every `PROGRESS_LINE_EVERY_S` seconds: none in a run of a second, one per step with
+/// `WETFOAM_PROGRESS_EVERY_S=0`.
+#[test]
+fn a_sweep_logs_its_progress_where_stderr_is_not_a_terminal() {
+    let dir = scratch("progress");
+    let out = dir.display().to_string();
+    let hex = scene("hex-lattice.toml");
+    let args = [
+        "sweep",
+        &hex,
+        "--set",
+        "foam.cells=[4,4]",
+        "--from",
+        "0.03",
+        "--to",
+        "0.05",
+        "--step",
+        "0.005",
+        "--out",
+        &out,
+    ];
+    let o = wetfoam_env(&args, &[("WETFOAM_PROGRESS_EVERY_S", "0")]);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    let lines: Vec<String> =
+        stderr(&o).lines().filter(|l| l.starts_with("step ")).map(String::from).collect();
+    assert_eq!(lines.len(), 5, "one line per step (0.03 to 0.05 by 0.005): {lines:?}");
+    assert!(lines[0].starts_with("step 1/5: phi 0.0300 E/N "), "{lines:?}");
+    assert!(lines[4].starts_with("step 5/5: phi 0.0500 E/N ") && lines[4].contains(" s left"));
+    let _ = std::fs::remove_dir_all(&dir);
+    let o = wetfoam(&args);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    assert!(!stderr(&o).lines().any(|l| l.starts_with("step ")), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn sweep_saves_states_and_pictures_at_chosen_phi() {
     let dir = scratch("save-at");
