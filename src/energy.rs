@@ -246,28 +246,13 @@ impl Dofs {
 /// before and 1.9e-13 with it.
 pub fn rigid_gauge(net: &Network, pinned: VertexId) -> Vec<[bool; 2]> {
     let nv = net.n_vertices();
-    // Neighbours of each vertex with the shift to them (tail to head: `+shift`).
-    let mut start = vec![0usize; nv + 1];
-    for ed in &net.edges {
-        start[ed.tail.idx() + 1] += 1;
-        start[ed.head.idx() + 1] += 1;
-    }
-    for v in 0..nv {
-        start[v + 1] += start[v];
-    }
-    let mut fill = start.clone();
-    let mut nbr = vec![(0usize, Shift::ZERO); start[nv]];
-    for ed in &net.edges {
-        nbr[fill[ed.tail.idx()]] = (ed.head.idx(), ed.shift);
-        fill[ed.tail.idx()] += 1;
-        nbr[fill[ed.head.idx()]] = (ed.tail.idx(), -ed.shift);
-        fill[ed.head.idx()] += 1;
-    }
+    let out = net.outgoing();
     let mut held = vec![[false; 2]; nv];
-    // The image of each visited vertex that the piece's walk reached (lattice offset).
+    // The lattice offset of the image of each vertex that its piece's walk reached.
     let mut offset: Vec<Option<Shift>> = vec![None; nv];
     let roots = std::iter::once(pinned.idx()).filter(|&v| v < nv).chain(0..nv);
-    let mut piece = Vec::new();
+    // The piece being walked: its vertices with their offsets.
+    let mut piece: Vec<(usize, Shift)> = Vec::new();
     for root in roots {
         if offset[root].is_some() {
             continue;
@@ -275,19 +260,18 @@ pub fn rigid_gauge(net: &Network, pinned: VertexId) -> Vec<[bool; 2]> {
         held[root] = [true, true];
         offset[root] = Some(Shift::ZERO);
         piece.clear();
-        piece.push(root);
+        piece.push((root, Shift::ZERO));
         let mut winds = false;
         let mut k = 0;
         while k < piece.len() {
-            let v = piece[k];
+            let (v, ov) = piece[k];
             k += 1;
-            let ov = offset[v].unwrap_or(Shift::ZERO);
-            for &(w, s) in &nbr[start[v]..start[v + 1]] {
-                let ow = Shift::new(ov.i + s.i, ov.j + s.j);
+            for &h in &out[v] {
+                let (w, ow) = (net.target(h).idx(), ov + net.shift(h));
                 match offset[w] {
                     None => {
                         offset[w] = Some(ow);
-                        piece.push(w);
+                        piece.push((w, ow));
                     }
                     Some(o) => winds |= o != ow,
                 }
@@ -296,12 +280,12 @@ pub fn rigid_gauge(net: &Network, pinned: VertexId) -> Vec<[bool; 2]> {
         if winds {
             continue;
         }
-        let at = |v: usize| net.positions[v] + net.lattice.shift(offset[v].unwrap_or(Shift::ZERO));
+        let at = |(v, o): (usize, Shift)| net.positions[v] + net.lattice.shift(o);
         let (mut far, mut d) = (root, Vec2::zeros());
-        for &v in &piece {
-            let dv = at(v) - at(root);
+        for &entry in &piece {
+            let dv = at(entry) - at(piece[0]);
             if dv.norm_squared() > d.norm_squared() {
-                (far, d) = (v, dv);
+                (far, d) = (entry.0, dv);
             }
         }
         if far != root {

@@ -508,8 +508,18 @@ pub const PROGRESS_LINE_EVERY_S: Real = 60.0;
 struct Steps {
     bar: indicatif::ProgressBar,
     prefix: String,
-    /// (start, time of the last line, interval, position at the start).
-    plain: Option<(std::time::Instant, std::time::Instant, Real, u64)>,
+    /// The plain lines, where stderr is not a terminal.
+    plain: Option<PlainLines>,
+}
+
+/// When a sweep's plain progress lines come.
+struct PlainLines {
+    /// Seconds between two lines.
+    every: Real,
+    /// When the last line was written (the start before the first).
+    last: std::time::Instant,
+    /// The position the sweep started from (a resumed sweep's first step), for the time left.
+    from: u64,
 }
 
 impl Steps {
@@ -521,14 +531,14 @@ impl Steps {
         let style = indicatif::ProgressStyle::with_template(&template)
             .map_err(|e| SweepError::Failed(e.to_string()))?;
         let bar = indicatif::ProgressBar::new(len).with_style(style);
-        let plain = (!std::io::stderr().is_terminal()).then(|| {
-            let every = std::env::var("WETFOAM_PROGRESS_EVERY_S")
+        let plain = (!std::io::stderr().is_terminal()).then(|| PlainLines {
+            every: std::env::var("WETFOAM_PROGRESS_EVERY_S")
                 .ok()
                 .and_then(|v| v.parse::<Real>().ok())
                 .filter(|v| *v >= 0.0)
-                .unwrap_or(PROGRESS_LINE_EVERY_S);
-            let now = std::time::Instant::now();
-            (now, now, every, 0)
+                .unwrap_or(PROGRESS_LINE_EVERY_S),
+            last: std::time::Instant::now(),
+            from: 0,
         });
         Ok(Steps { bar, prefix: prefix.to_string(), plain })
     }
@@ -536,7 +546,7 @@ impl Steps {
     fn set_position(&mut self, pos: u64) {
         self.bar.set_position(pos);
         if let Some(p) = &mut self.plain {
-            p.3 = pos;
+            p.from = pos;
         }
     }
 
@@ -544,20 +554,19 @@ impl Steps {
     fn step(&mut self, msg: String) {
         self.bar.set_message(msg.clone());
         self.bar.inc(1);
-        let Some((start, last, every, from)) = &mut self.plain else { return };
+        let Some(p) = &mut self.plain else { return };
         let now = std::time::Instant::now();
-        if now.duration_since(*last).as_secs_f64() < *every {
+        if now.duration_since(p.last).as_secs_f64() < p.every {
             return;
         }
-        *last = now;
+        p.last = now;
         let (pos, len) = (self.bar.position(), self.bar.length().unwrap_or(0));
-        let elapsed = now.duration_since(*start).as_secs_f64();
-        let done = pos.saturating_sub(*from);
-        let left = match done {
+        let elapsed = self.bar.elapsed().as_secs_f64();
+        let left = match pos.saturating_sub(p.from) {
             0 => String::new(),
-            d => format!(
+            done => format!(
                 ", about {:.0} s left",
-                elapsed / d as Real * len.saturating_sub(pos) as Real
+                elapsed / done as Real * len.saturating_sub(pos) as Real
             ),
         };
         eprintln!("{}step {pos}/{len}: {msg}, {elapsed:.0} s{left}", self.prefix);

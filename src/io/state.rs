@@ -180,12 +180,8 @@ pub fn save(path: &Path, state: &State) -> Result<(), StateError> {
 
 /// Load and check a state file.
 pub fn load(path: &Path) -> Result<State, StateError> {
-    let file = path.display().to_string();
-    let (state, broken) = load_unchecked(path)?;
-    match broken {
-        Some(what) => Err(StateError::Invalid { file, what }),
-        None => Ok(state),
-    }
+    let (file, text) = read(path)?;
+    State::from_json(&file, &text)
 }
 
 /// Load a state file whose network may break the invariants of DESIGN.md section 4 (a stopped
@@ -194,13 +190,17 @@ pub fn load(path: &Path) -> Result<State, StateError> {
 /// range, `next` a permutation, every half-edge on exactly one face loop, so that the
 /// network can be walked (drawn, exported) but not solved or swept.
 pub fn load_unchecked(path: &Path) -> Result<(State, Option<String>), StateError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| StateError::Io {
-        file: file.clone(),
-        action: "read",
-        message: e.to_string(),
-    })?;
+    let (file, text) = read(path)?;
     State::from_json_unchecked(&file, &text)
+}
+
+/// The file's name for errors, and its text.
+fn read(path: &Path) -> Result<(String, String), StateError> {
+    let file = path.display().to_string();
+    match std::fs::read_to_string(path) {
+        Ok(text) => Ok((file, text)),
+        Err(e) => Err(StateError::Io { file, action: "read", message: e.to_string() }),
+    }
 }
 
 impl State {

@@ -398,6 +398,25 @@ enum Contact {
     FilmFloor { edge: crate::network::EdgeId, length: Real },
 }
 
+/// Push the gradient of a function of the chord of half-edge `o` (`x_target + shift -
+/// x_origin`) whose derivative by the chord is `g`: `-g` on the origin's free coordinates,
+/// `+g` on the target's, as `(dof, value)` entries.
+fn push_chord_gradient(
+    net: &Network,
+    dofs: &Dofs,
+    o: HalfEdgeId,
+    g: nalgebra::Vector2<Real>,
+    out: &mut Vec<(usize, Real)>,
+) {
+    for (v, s) in [(net.origin(o), -1.0), (net.target(o), 1.0)] {
+        for (i, gi) in dofs.vertex[v.idx()].into_iter().zip([g.x, g.y]) {
+            if let Some(i) = i {
+                out.push((i, s * gi));
+            }
+        }
+    }
+}
+
 /// Gradient of the tangent angle of outgoing half-edge `o`, as `(dof, value)` entries.
 fn tangent_gradient(
     net: &Network,
@@ -410,13 +429,7 @@ fn tangent_gradient(
     let l2 = c.norm_squared();
     // d atan2(c) / dc = (-c_y, c_x) / |c|^2; c = x_target + shift - x_origin.
     let g = nalgebra::Vector2::new(-c.y, c.x) / l2;
-    for (v, s) in [(net.origin(o), -sign), (net.target(o), sign)] {
-        for (i, gi) in dofs.vertex[v.idx()].into_iter().zip([g.x, g.y]) {
-            if let Some(i) = i {
-                out.push((i, s * gi));
-            }
-        }
-    }
+    push_chord_gradient(net, dofs, o, sign * g, out);
     let da = if o.dir() == 0 { 1.0 } else { -1.0 };
     if let Some(i) = dofs.edge[o.edge().idx()] {
         out.push((i, sign * da));
@@ -535,14 +548,7 @@ impl Contact {
             Contact::FilmFloor { edge, .. } => {
                 let h = edge.half(0);
                 let c = net.chord(h);
-                let u = c / c.norm();
-                for (v, s) in [(net.origin(h), -1.0), (net.target(h), 1.0)] {
-                    for (i, ui) in dofs.vertex[v.idx()].into_iter().zip([u.x, u.y]) {
-                        if let Some(i) = i {
-                            g.push((i, s * ui));
-                        }
-                    }
-                }
+                push_chord_gradient(net, dofs, h, c / c.norm(), &mut g);
             }
         }
         g

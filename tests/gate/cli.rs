@@ -314,30 +314,24 @@ fn a_state_records_the_seeds_that_made_it() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// `sweep --save-at`: a state file and a picture at each asked liquid fraction; the state
-/// loads back (`export` reads it) and is the row's foam.
+/// The arguments of a sweep of the 4 x 4 hexagonal foam from 0.03 to 0.05 in five steps
+/// into `out`, with `extra` before `--out`.
+fn small_hex_sweep(hex: &str, out: &str, extra: &[&str]) -> Vec<String> {
+    let mut args = ["sweep", hex, "--set", "foam.cells=[4,4]"].map(String::from).to_vec();
+    args.extend(["--from", "0.03", "--to", "0.05", "--step", "0.005"].map(String::from));
+    args.extend(extra.iter().map(|a| a.to_string()));
+    args.extend(["--out".to_string(), out.to_string()]);
+    args
+}
+
 /// A sweep whose stderr is not a terminal (a log file) says how far it is in plain lines, at
 /// most one every `PROGRESS_LINE_EVERY_S` seconds: none in a run of a second, one per step with
 /// `WETFOAM_PROGRESS_EVERY_S=0`.
 #[test]
 fn a_sweep_logs_its_progress_where_stderr_is_not_a_terminal() {
     let dir = scratch("progress");
-    let out = dir.display().to_string();
-    let hex = scene("hex-lattice.toml");
-    let args = [
-        "sweep",
-        &hex,
-        "--set",
-        "foam.cells=[4,4]",
-        "--from",
-        "0.03",
-        "--to",
-        "0.05",
-        "--step",
-        "0.005",
-        "--out",
-        &out,
-    ];
+    let args = small_hex_sweep(&scene("hex-lattice.toml"), &dir.display().to_string(), &[]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let o = wetfoam_env(&args, &[("WETFOAM_PROGRESS_EVERY_S", "0")]);
     assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
     let lines: Vec<String> =
@@ -352,26 +346,14 @@ fn a_sweep_logs_its_progress_where_stderr_is_not_a_terminal() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `sweep --save-at`: a state file and a picture at each asked liquid fraction; the state
+/// loads back (`export` reads it) and is the row's foam.
 #[test]
 fn sweep_saves_states_and_pictures_at_chosen_phi() {
     let dir = scratch("save-at");
     let out = dir.display().to_string();
-    let o = wetfoam(&[
-        "sweep",
-        &scene("hex-lattice.toml"),
-        "--set",
-        "foam.cells=[4,4]",
-        "--from",
-        "0.03",
-        "--to",
-        "0.05",
-        "--step",
-        "0.005",
-        "--save-at",
-        "0.04,0.05",
-        "--out",
-        &out,
-    ]);
+    let args = small_hex_sweep(&scene("hex-lattice.toml"), &out, &["--save-at", "0.04,0.05"]);
+    let o = wetfoam(&args.iter().map(String::as_str).collect::<Vec<_>>());
     assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
     for phi in ["0.0400", "0.0500"] {
         let json = dir.join(format!("state-phi{phi}.json"));

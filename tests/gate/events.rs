@@ -56,6 +56,11 @@ const EVENT_AREA_RTOL: f64 = 1e-11;
 /// The critical length of the sweeps (DESIGN.md section 6).
 const LC: f64 = 1e-4;
 
+/// How many coordinates a gauge (`energy::rigid_gauge`) holds.
+fn held_coordinates(gauge: &[[bool; 2]]) -> usize {
+    gauge.iter().flatten().filter(|h| **h).count()
+}
+
 fn decorated(n: usize, seed: u64, theta_deg: f64, phi: f64) -> Network {
     let sc = super::common::load(
         "voronoi-wet.toml",
@@ -611,8 +616,8 @@ fn merging_a_bubbles_last_film_detaches_it() {
     // vertex of the lattice, which winds.
     let gauge = rigid_gauge(&net, VertexId(0));
     let circle: Vec<usize> = arcs.iter().map(|h| net.origin(*h).idx()).collect();
-    let on_circle: usize = circle.iter().map(|&v| gauge[v].iter().filter(|h| **h).count()).sum();
-    let elsewhere = gauge.iter().flatten().filter(|h| **h).count() - on_circle;
+    let on_circle: usize = circle.iter().map(|&v| held_coordinates(&gauge[v..=v])).sum();
+    let elsewhere = held_coordinates(&gauge) - on_circle;
     assert_eq!((on_circle, elsewhere), (3, 2), "held coordinates on the circle and elsewhere");
     let rep = solve(&mut net, 10.0);
     eprintln!(
@@ -647,7 +652,7 @@ fn a_foam_that_comes_apart_leaves_a_cluster_in_its_liquid() {
     let t0 = targets(&net);
     assert_eq!(net.complement_face(), None, "the decorated foam spans the box");
     let spanning = rigid_gauge(&net, VertexId(0));
-    assert_eq!(spanning.iter().flatten().filter(|h| **h).count(), 2, "one piece that winds");
+    assert_eq!(held_coordinates(&spanning), 2, "one piece that winds");
     assert_eq!(spanning[0], [true, true], "the pinned vertex");
     // Every row, both ways: the invariants, converged and valid, the areas on target.
     let check_row = |r: &SweepRow, n: &Network, way: &str| {
@@ -678,7 +683,7 @@ fn a_foam_that_comes_apart_leaves_a_cluster_in_its_liquid() {
     // regularisation of its KKT matrices (measured: 3 iterations, none regularised). Held by
     // vertex 0 alone, the turn was a zero mode: the same solve took 4 iterations, one of them
     // regularised.
-    let held: usize = rigid_gauge(&net, VertexId(0)).iter().flatten().filter(|h| **h).count();
+    let held = held_coordinates(&rigid_gauge(&net, VertexId(0)));
     assert_eq!(held, 3, "a free cluster's gauge: one vertex and one more coordinate");
     let mut further = net.clone();
     sweep::set_liquid_fraction(&mut further, params.phi_end + 0.002);
