@@ -1,4 +1,4 @@
-//! The `wetfoam` command line: `run`, `export`, `sweep`, `regress`, `report`.
+//! The `wetfoam` command line: `run`, `export`, `sweep`, `plot`, `regress`, `report`.
 //!
 //! Exit statuses: 0 success; 2 bad input (scene, override, state file, output path, a
 //! `sweep --resume` of another sweep), with a message naming the file, the key and value and
@@ -118,6 +118,23 @@ enum Command {
         /// the file must still read as a network (indices, loops, finite numbers)
         #[arg(long)]
         unchecked: bool,
+    },
+    /// Draw sweeps' curves (borders, border areas over predicted, E/N, Pi, events) in one SVG.
+    Plot {
+        /// Sweeps to draw over each other: each a sweep.csv or the directory of a sweep
+        /// (`wetfoam sweep --out DIR`) holding one.
+        #[arg(required = true, value_name = "CSV_OR_DIR")]
+        sweeps: Vec<PathBuf>,
+        /// A sweep's name in the legend, one per sweep in their order [default: the CSV's
+        /// directory].
+        #[arg(long = "label", value_name = "NAME")]
+        labels: Vec<String>,
+        /// The figure's title [default: the sweep's name, rows and range; or how many].
+        #[arg(long)]
+        title: Option<String>,
+        /// Output file (SVG).
+        #[arg(long, value_name = "FILE.svg")]
+        out: PathBuf,
     },
     /// Regenerate REPORT.md and its figures.
     Report {
@@ -245,6 +262,22 @@ fn main() -> ExitCode {
                 }
             }
             ExitCode::from(if failed { EXIT_FAILED } else { EXIT_OK })
+        }
+        Command::Plot { sweeps, labels, title, out } => {
+            use wetfoam::harness::sweep_plot;
+            let runs = match sweep_plot::read_runs(&sweeps, &labels) {
+                Ok(r) => r,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(EXIT_BAD_INPUT);
+                }
+            };
+            let svg = sweep_plot::figure(&runs, title.as_deref().unwrap_or(""));
+            if let Err(e) = sweep_plot::write_picture(&out, &svg) {
+                eprintln!("error: --out {e}");
+                return ExitCode::from(EXIT_BAD_INPUT);
+            }
+            ExitCode::from(EXIT_OK)
         }
         Command::Export { state: path, format, out, unchecked } => {
             let (st, note) = match state::load_unchecked(&path) {

@@ -8,7 +8,8 @@
 //!   paper's other statements measured along them; [`seed_spread`]: the spread of the
 //!   disordered sweeps over independent foams; [`corrections`]: one slow
 //!   step of them with and without second-order corrections);
-//! * [`sweep_cmd`], [`resume`]: `wetfoam sweep`, its CSV and its resume file.
+//! * [`sweep_cmd`], [`resume`]: `wetfoam sweep`, its CSV and its resume file;
+//!   [`sweep_plot`]: the picture of its curves, and `wetfoam plot`.
 
 pub mod cluster_report;
 pub mod corrections;
@@ -21,6 +22,7 @@ pub mod scene;
 pub mod seed_spread;
 pub mod svg;
 pub mod sweep_cmd;
+pub mod sweep_plot;
 pub mod sweep_statements;
 pub mod sweeps_1500;
 pub mod theory;

@@ -1052,6 +1052,48 @@ impl Plot {
         s
     }
 
+    /// Plots as panels of one picture, `columns` to a row, each `width` x `height` pixels,
+    /// under a figure title (none if empty). Each panel is drawn as [`Plot::to_svg`] would
+    /// draw it alone; their ids are `p0`, `p1`, ... so that their clip paths stay apart.
+    pub fn panels_svg(
+        plots: &[Plot],
+        columns: usize,
+        width: Real,
+        height: Real,
+        title: &str,
+    ) -> String {
+        let cols = columns.clamp(1, plots.len().max(1));
+        let rows = plots.len().div_ceil(cols).max(1);
+        let w = if width.is_finite() && width > 0.0 { width } else { 420.0 };
+        let h = if height.is_finite() && height > 0.0 { height } else { 300.0 };
+        let font = plots.first().map_or(13.0, |p| p.font_size);
+        let head = if title.is_empty() { 0.0 } else { 2.2 * font };
+        let (tw, th) = (w * cols as Real, head + h * rows as Real);
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{tw:.0}\" height=\"{th:.0}\" \
+             viewBox=\"0 0 {tw:.2} {th:.2}\" font-family=\"DejaVu Sans, Arial, Helvetica, sans-serif\">"
+        );
+        let _ = writeln!(s, "<rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>");
+        if !title.is_empty() {
+            let _ = writeln!(
+                s,
+                "<text x=\"{:.2}\" y=\"{:.2}\" font-size=\"{:.1}\" text-anchor=\"middle\" font-weight=\"bold\">{}</text>",
+                0.5 * tw,
+                1.4 * font,
+                1.15 * font,
+                esc(title)
+            );
+        }
+        for (k, plot) in plots.iter().enumerate() {
+            let (c, r) = ((k % cols) as Real, (k / cols) as Real);
+            plot.render(&mut s, [c * w, head + r * h, w, h], plot.font_size, &format!("p{k}"));
+        }
+        s.push_str("</svg>\n");
+        s
+    }
+
     fn valid(&self, p: &(Real, Real)) -> bool {
         p.0.is_finite()
             && p.1.is_finite()

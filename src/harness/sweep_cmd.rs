@@ -28,6 +28,7 @@
 use super::resume::{self, Resume, Status, SweepIdentity};
 use super::run;
 use super::scene::Scene;
+use super::sweep_plot;
 use crate::energy::Tensions;
 use crate::io::{state, write_atomic};
 use crate::math::Real;
@@ -402,6 +403,9 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
     let mut last_good: Option<SweepRow> = None;
     // E/N of the last row (the stopped one, for a stop's [`round_off_hint`]).
     let mut last_energy = Real::NAN;
+    // The curves' picture: redrawn at most every PICTURE_EVERY_S on a long run, and at its end.
+    let heading = picture_heading(job);
+    let mut last_picture = std::time::Instant::now();
     let (stop, solve_costs) = sweep::measure_solves(|| {
         sweep::sweep(&mut net, &tensions, &params, |row, net| {
             if row.converged && row.valid {
@@ -429,6 +433,12 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
                     write_err = save_snapshot(out_dir, p, net, &physics, &provenance).err();
                 }
             }
+            if write_err.is_none()
+                && last_picture.elapsed().as_secs_f64() >= sweep_plot::PICTURE_EVERY_S
+            {
+                last_picture = std::time::Instant::now();
+                redraw_picture(&csv_path, &heading);
+            }
             bar.step(format!(
                 "phi {:.4} E/N {:.6} borders {} events {}",
                 row.phi,
@@ -443,6 +453,7 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
     if let Some(e) = write_err {
         return Err(e);
     }
+    redraw_picture(&csv_path, &heading);
     let mut stopped_state = None;
     match &stop {
         SweepStop::Completed => save_point(Status::Completed, None, &prev)?,
@@ -465,6 +476,19 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
         round_off_hint(&stop, last_energy, job.params.phi(*k), job.params.solver.tolerance)
     });
     Ok(SweepEnd::Ran { stop, stopped_state, wet_limit, costs, round_off, in_ramp: None })
+}
+
+/// The title of a sweep's picture: its scene and contact angle.
+fn picture_heading(job: &SweepJob) -> String {
+    format!("{}, theta = {} deg", job.scene.name, job.scene.theta_deg)
+}
+
+/// Redraw `DIR/sweep.svg` from the CSV so far. A picture that cannot be made loses nothing
+/// (the CSV is written): a note on stderr says why, and the sweep goes on.
+fn redraw_picture(csv: &Path, heading: &str) {
+    if let Err(e) = sweep_plot::redraw(csv, heading) {
+        eprintln!("note: the sweep's picture was not drawn: {e}");
+    }
 }
 
 /// The ramp of [`SweepJob::ramp_from`]: sweep `net`, built at `built_at`, to the last

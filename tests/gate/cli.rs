@@ -346,6 +346,64 @@ fn a_sweep_logs_its_progress_where_stderr_is_not_a_terminal() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A sweep draws its curves next to its CSV (`DIR/sweep.svg`: six panels, titled with the
+/// scene, its rows and range), and `wetfoam plot` draws sweeps over each other, one legend
+/// entry per sweep; bad input exits 2 naming the file, the row or the option.
+#[test]
+fn a_sweep_draws_its_curves_and_plot_overlays_sweeps() {
+    let dir = scratch("plot");
+    let d = dir.display().to_string();
+    let args = small_hex_sweep(&scene("hex-lattice.toml"), &d, &[]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = wetfoam(&args);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    let svg = std::fs::read_to_string(dir.join("sweep.svg")).expect("the sweep's picture");
+    assert!(svg.contains("hex-lattice, theta = 6.26 deg: 5 rows, phi 0.0300 to 0.0500"), "{svg}");
+    for k in 0..6 {
+        assert!(svg.contains(&format!("id=\"p{k}\"")), "panel {k}");
+    }
+    // Two sweeps (the same one twice, named apart) over each other.
+    let two = dir.join("two.svg");
+    let t = two.display().to_string();
+    let o = wetfoam(&[
+        "plot",
+        &d,
+        &format!("{d}/sweep.csv"),
+        "--label",
+        "first",
+        "--label",
+        "second",
+        "--out",
+        &t,
+    ]);
+    assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
+    let svg = std::fs::read_to_string(&two).expect("the plot");
+    assert!(
+        svg.contains("2 sweeps") && svg.contains(">first<") && svg.contains(">second<"),
+        "{svg}"
+    );
+    // Bad input, each named.
+    let missing = format!("{d}/none/sweep.csv");
+    let o = wetfoam(&["plot", &missing, "--out", &t]);
+    assert_eq!(o.status.code(), Some(EXIT_BAD_INPUT));
+    assert!(stderr(&o).contains(&format!("{missing}: no such file")), "{}", stderr(&o));
+    let o = wetfoam(&["plot", &d, "--label", "a", "--label", "b", "--out", &t]);
+    assert_eq!(o.status.code(), Some(EXIT_BAD_INPUT));
+    assert!(stderr(&o).contains("--label given 2 times for 1 sweeps"), "{}", stderr(&o));
+    let broken = dir.join("broken.csv");
+    let text = std::fs::read_to_string(dir.join("sweep.csv")).expect("the CSV");
+    let header = text.lines().next().expect("a header");
+    std::fs::write(&broken, format!("{header}\n0,not-a-number\n")).expect("write");
+    let b = broken.display().to_string();
+    let o = wetfoam(&["plot", &b, "--out", &t]);
+    assert_eq!(o.status.code(), Some(EXIT_BAD_INPUT));
+    assert!(stderr(&o).contains(&format!("{b}: row 1:")), "{}", stderr(&o));
+    let o = wetfoam(&["plot", &d, "--out", &format!("{d}/no/such/dir/x.svg")]);
+    assert_eq!(o.status.code(), Some(EXIT_BAD_INPUT));
+    assert!(stderr(&o).contains("--out ") && stderr(&o).contains("cannot write"), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// `sweep --save-at`: a state file and a picture at each asked liquid fraction; the state
 /// loads back (`export` reads it) and is the row's foam.
 #[test]

@@ -116,7 +116,14 @@ fn killed_sweep_resumes_to_the_uninterrupted_csv() {
         .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
         .collect();
     files.sort();
-    assert_eq!(files, ["resume.json", "sweep.csv"], "temporary files left by the kills");
+    assert_eq!(
+        files,
+        ["resume.json", "sweep.csv", "sweep.svg"],
+        "temporary files left by the kills"
+    );
+    // The picture drawn at the end of the resumed run has every row, the killed runs' too.
+    let svg = std::fs::read_to_string(dir.join("sweep.svg")).expect("the sweep's picture");
+    assert!(svg.contains(&format!(": {N_ROWS} rows, phi ")), "{svg}");
 
     let (got_header, got) = table(&dir.join("sweep.csv"));
     assert_eq!(got_header, header);

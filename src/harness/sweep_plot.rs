@@ -1,0 +1,299 @@
+//! Pictures of sweeps: the curves of `wetfoam sweep`'s CSV, one panel per observable (the
+//! paper's figures 9 and 10, and what a sweep's log would otherwise have to be read for).
+//!
+//! * `wetfoam sweep` writes [`PICTURE_NAME`] next to its `sweep.csv`: at the end of the run
+//!   (completed or stopped) and, on a long run, at most every [`PICTURE_EVERY_S`] seconds, so
+//!   that a killed run leaves a picture at most that old;
+//! * `wetfoam plot CSV... --out FILE.svg` draws one or more sweeps over each other (a CSV, or
+//!   the directory of a sweep holding one), each run in one colour in every panel.
+//!
+//! The panels: the number of Plateau borders; the mean border area and the largest one over
+//! the predicted mean `<A_pb>_pred` (the largest on a log axis, as in figure 9); the energy per
+//! bubble; the osmotic pressure; the events so far (merges, splits and detachments, summed
+//! from the first row). Only rows whose state is converged and valid are drawn: the row a
+//! sweep stopped on is named in the figure's title instead.
+
+use super::svg::{Legend, Marker, Plot, Series, PALETTE};
+use crate::math::Real;
+use crate::sweep::SweepRow;
+use std::path::{Path, PathBuf};
+
+/// The picture `wetfoam sweep` writes in its directory.
+pub const PICTURE_NAME: &str = "sweep.svg";
+
+/// Seconds between two refreshes of a running sweep's [`PICTURE_NAME`].
+pub const PICTURE_EVERY_S: Real = 60.0;
+
+/// A run with at most this many drawn rows is drawn with markers on its line (a line
+/// through a handful of points hides where they are; one point draws no line at all).
+const MARKERS_UP_TO: usize = 40;
+
+/// Width and height of one panel, pixels.
+const PANEL: (Real, Real) = (420.0, 300.0);
+
+/// Panels to a row.
+const COLUMNS: usize = 3;
+
+/// One sweep to draw: its name in the legend and its rows (in the CSV's order).
+#[derive(Clone, Debug)]
+pub struct Run {
+    pub label: String,
+    pub rows: Vec<SweepRow>,
+}
+
+/// The last row of `rows` when it is not drawn (not converged or not valid): where a sweep
+/// stopped.
+fn stopped_row(rows: &[SweepRow]) -> Option<&SweepRow> {
+    rows.last().filter(|r| !(r.converged && r.valid))
+}
+
+/// The figure's title: for one run its name, its rows and its range, and where it stopped;
+/// for several, how many.
+fn title(runs: &[Run], heading: &str) -> String {
+    let mut t = heading.to_string();
+    if let [run] = runs {
+        let drawn: Vec<&SweepRow> = run.rows.iter().filter(|r| r.converged && r.valid).collect();
+        if t.is_empty() {
+            t = run.label.clone();
+        }
+        match (drawn.first(), drawn.last()) {
+            (Some(a), Some(b)) => {
+                t += &format!(": {} rows, phi {:.4} to {:.4}", drawn.len(), a.phi, b.phi)
+            }
+            _ => t += ": no converged, valid row",
+        }
+        if let Some(s) = stopped_row(&run.rows) {
+            let why = if s.converged { "invalid" } else { "not converged" };
+            t += &format!("; stopped at phi {:.6} ({why})", s.phi);
+        }
+    } else {
+        if t.is_empty() {
+            t = format!("{} sweeps", runs.len());
+        }
+        let stopped: Vec<&str> = runs
+            .iter()
+            .filter(|r| stopped_row(&r.rows).is_some())
+            .map(|r| r.label.as_str())
+            .collect();
+        if !stopped.is_empty() {
+            t += &format!("; stopped: {}", stopped.join(", "));
+        }
+    }
+    t
+}
+
+/// The SVG of `runs`, titled `heading` (or, when empty, by the runs themselves).
+pub fn figure(runs: &[Run], heading: &str) -> String {
+    type Curve = fn(&SweepRow) -> Real;
+    let panels: [(&str, &str, bool, Curve); 5] = [
+        ("Plateau borders", "N_pb", false, |r| r.n_borders as Real),
+        ("Mean border area over predicted", "<A_pb> / <A_pb>_pred", false, |r| {
+            r.mean_border_area / r.pred_border_area
+        }),
+        ("Largest border over predicted mean", "A_pb^max / <A_pb>_pred", true, |r| {
+            r.max_border_area / r.pred_border_area
+        }),
+        ("Energy per bubble", "E / N", false, |r| r.energy_per_bubble),
+        ("Osmotic pressure", "Pi", false, |r| r.osmotic_pressure),
+    ];
+    let several = runs.len() > 1;
+    let style = |k: usize, name: &str, points: Vec<(Real, Real)>| {
+        let n = points.len();
+        let s = if n <= MARKERS_UP_TO {
+            Series::line_markers(name, points, Marker::Circle)
+        } else {
+            Series::line(name, points)
+        };
+        s.with_colour(PALETTE[k % PALETTE.len()])
+    };
+    let mut plots: Vec<Plot> = panels
+        .iter()
+        .enumerate()
+        .map(|(p, &(name, y, log, f))| {
+            let mut plot = Plot::new(name)
+                .x_label("phi")
+                .y_label(y)
+                .y_log(log)
+                .legend(if several && p == 0 { Legend::TopRight } else { Legend::Hidden });
+            for (k, run) in runs.iter().enumerate() {
+                let pts = run
+                    .rows
+                    .iter()
+                    .filter(|r| r.converged && r.valid)
+                    .map(|r| (r.phi, f(r)))
+                    .collect();
+                plot = plot.series(style(k, &run.label, pts));
+            }
+            plot
+        })
+        .collect();
+    // The events so far, summed over the drawn rows.
+    let mut events = Plot::new("Events so far")
+        .x_label("phi")
+        .y_label("merges + splits + detachments")
+        .legend(Legend::Hidden);
+    for (k, run) in runs.iter().enumerate() {
+        let mut sum = 0usize;
+        let pts = run
+            .rows
+            .iter()
+            .filter(|r| r.converged && r.valid)
+            .map(|r| {
+                sum += r.merges + r.splits + r.detachments;
+                (r.phi, sum as Real)
+            })
+            .collect();
+        events = events.series(style(k, &run.label, pts));
+    }
+    plots.push(events);
+    Plot::panels_svg(&plots, COLUMNS, PANEL.0, PANEL.1, &title(runs, heading))
+}
+
+/// The CSV a `wetfoam plot` argument names: the file itself, or a sweep directory's
+/// `sweep.csv`.
+fn csv_of(path: &Path) -> PathBuf {
+    if path.is_dir() {
+        path.join(super::sweep_cmd::CSV_NAME)
+    } else {
+        path.to_path_buf()
+    }
+}
+
+/// A run's default name: the directory of its CSV (`DIR` of `DIR/sweep.csv`), else the file's
+/// stem.
+fn default_label(arg: &Path, csv: &Path) -> String {
+    let from_dir = if arg.is_dir() { Some(arg) } else { csv.parent() };
+    from_dir
+        .and_then(|d| d.file_name())
+        .or_else(|| csv.file_stem())
+        .map_or_else(|| csv.display().to_string(), |s| s.to_string_lossy().into_owned())
+}
+
+/// Read the sweeps that `wetfoam plot` names: each path a CSV or a sweep's directory, named by
+/// `labels` (as many as the paths) or by their directories. Errors name the file and what is
+/// wrong with it (a missing file, a row that does not parse, a CSV without rows).
+pub fn read_runs(paths: &[PathBuf], labels: &[String]) -> Result<Vec<Run>, String> {
+    if paths.is_empty() {
+        return Err("no sweep given: name at least one sweep.csv or sweep directory".into());
+    }
+    if !labels.is_empty() && labels.len() != paths.len() {
+        return Err(format!(
+            "--label given {} times for {} sweeps: give one per sweep, in their order, or none",
+            labels.len(),
+            paths.len()
+        ));
+    }
+    paths
+        .iter()
+        .enumerate()
+        .map(|(k, arg)| {
+            let csv = csv_of(arg);
+            if !csv.is_file() {
+                return Err(if arg.is_dir() {
+                    format!(
+                        "{}: no {} in this directory",
+                        arg.display(),
+                        super::sweep_cmd::CSV_NAME
+                    )
+                } else {
+                    format!("{}: no such file", csv.display())
+                });
+            }
+            let rows = super::sweeps_1500::read_rows(&csv)?;
+            if rows.is_empty() {
+                return Err(format!("{}: no rows (only a header, or empty)", csv.display()));
+            }
+            let label = labels.get(k).cloned().unwrap_or_else(|| default_label(arg, &csv));
+            Ok(Run { label, rows })
+        })
+        .collect()
+}
+
+/// Write `svg` to `path` whole or not at all ([`crate::io::write_atomic`]: a reader, or a
+/// kill, never sees half a picture).
+pub fn write_picture(path: &Path, svg: &str) -> Result<(), String> {
+    crate::io::write_atomic(path, svg.as_bytes())
+        .map_err(|e| format!("{}: cannot write: {e}", path.display()))
+}
+
+/// Redraw a sweep's own picture, `DIR/sweep.svg`, from its CSV `csv`, titled `heading`.
+pub fn redraw(csv: &Path, heading: &str) -> Result<PathBuf, String> {
+    let rows = super::sweeps_1500::read_rows(csv)?;
+    let dir = csv.parent().unwrap_or(Path::new("."));
+    let label = default_label(dir, csv);
+    let path = dir.join(PICTURE_NAME);
+    write_picture(&path, &figure(&[Run { label, rows }], heading))?;
+    Ok(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(step: usize, phi: Real, converged: bool) -> SweepRow {
+        SweepRow {
+            step,
+            phi,
+            energy_per_bubble: 1.8 - phi,
+            n_borders: 200 - step,
+            mean_border_area: 0.01 * (1.0 + phi),
+            max_border_area: 0.02 * (1.0 + 10.0 * phi),
+            pred_border_area: 0.01,
+            merges: 1,
+            splits: step % 2,
+            detachments: 0,
+            holds: 0,
+            min_film_length: 1e-3,
+            osmotic_pressure: 0.1 - phi,
+            iterations: 3,
+            converged,
+            valid: true,
+            max_force_residual: 1e-12,
+            max_area_error: 1e-14,
+            max_event_area_error: 0.0,
+            wall_time_s: step as Real,
+            tolerance: 1e-10,
+        }
+    }
+
+    /// Six panels, one series per run in each, the same colour for a run in all of them; the
+    /// stopped row is named in the title and not drawn.
+    #[test]
+    fn a_figure_has_six_panels_and_names_the_stop() {
+        let a = Run {
+            label: "a".into(),
+            rows: (0..5).map(|k| row(k, 0.03 + 0.001 * k as Real, true)).collect(),
+        };
+        let mut rows: Vec<SweepRow> =
+            (0..3).map(|k| row(k, 0.03 + 0.001 * k as Real, true)).collect();
+        rows.push(row(3, 0.0335, false));
+        let b = Run { label: "b".into(), rows };
+        let one = figure(std::slice::from_ref(&b), "");
+        assert!(
+            one.contains(
+                "b: 3 rows, phi 0.0300 to 0.0320; stopped at phi 0.033500 (not converged)"
+            ),
+            "{one}"
+        );
+        for k in 0..6 {
+            assert!(one.contains(&format!("id=\"p{k}\"")), "panel {k}");
+        }
+        assert!(!one.contains("id=\"p6\""));
+        let two = figure(&[a, b], "");
+        assert!(two.contains("2 sweeps; stopped: b"), "{two}");
+        // Each run's colour in each of the six panels (and the legend of the first).
+        assert!(two.matches(PALETTE[0]).count() >= 6);
+        assert!(two.matches(PALETTE[1]).count() >= 6);
+    }
+
+    /// Bad input is named: no paths, labels that do not match, a missing file.
+    #[test]
+    fn plot_input_errors_name_what_is_wrong() {
+        assert!(read_runs(&[], &[]).unwrap_err().contains("no sweep given"));
+        let p = vec![PathBuf::from("/nonexistent/x/sweep.csv")];
+        let e = read_runs(&p, &["a".into(), "b".into()]).unwrap_err();
+        assert!(e.contains("--label given 2 times for 1 sweeps"), "{e}");
+        let e = read_runs(&p, &[]).unwrap_err();
+        assert!(e.contains("/nonexistent/x/sweep.csv: no such file"), "{e}");
+    }
+}
