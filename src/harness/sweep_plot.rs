@@ -82,6 +82,35 @@ fn title(runs: &[Run], heading: &str) -> String {
     t
 }
 
+/// The osmotic pressure's panel.
+const PRESSURE_PANEL: &str = "Osmotic pressure";
+
+/// The share of the liquid-fraction range, from its low end, left out of the osmotic
+/// pressure's vertical range.
+const PRESSURE_RANGE_SKIP: Real = 0.1;
+
+/// The osmotic pressure's vertical range: that of the drawn rows past the first
+/// [`PRESSURE_RANGE_SKIP`] of the runs' liquid-fraction range. Towards the dry limit the
+/// pressure grows as `phi^(-1/2)` (5.3 at phi = 0.001 against 0.21 at 0.03 on the 1500-bubble
+/// sweeps), and drawn whole it flattens the rest, where it goes through zero (the curves are
+/// clipped at the top instead). `None` when fewer than two rows lie past it.
+fn pressure_range(runs: &[Run]) -> Option<(Real, Real)> {
+    let drawn = || runs.iter().flat_map(|r| &r.rows).filter(|r| r.converged && r.valid);
+    let (lo, hi) = drawn()
+        .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), r| (a.min(r.phi), b.max(r.phi)));
+    let from = lo + PRESSURE_RANGE_SKIP * (hi - lo);
+    let pi: Vec<Real> = drawn()
+        .filter(|r| r.phi >= from && r.osmotic_pressure.is_finite())
+        .map(|r| r.osmotic_pressure)
+        .collect();
+    if pi.len() < 2 {
+        return None;
+    }
+    let (a, b) =
+        pi.iter().fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    (b > a).then_some((a, b))
+}
+
 /// The SVG of `runs`, titled `heading` (or, when empty, by the runs themselves).
 pub fn figure(runs: &[Run], heading: &str) -> String {
     type Curve = fn(&SweepRow) -> Real;
@@ -94,7 +123,7 @@ pub fn figure(runs: &[Run], heading: &str) -> String {
             r.max_border_area / r.pred_border_area
         }),
         ("Energy per bubble", "E / N", false, |r| r.energy_per_bubble),
-        ("Osmotic pressure", "Pi", false, |r| r.osmotic_pressure),
+        (PRESSURE_PANEL, "Pi", false, |r| r.osmotic_pressure),
     ];
     let several = runs.len() > 1;
     let style = |k: usize, name: &str, points: Vec<(Real, Real)>| {
@@ -123,6 +152,11 @@ pub fn figure(runs: &[Run], heading: &str) -> String {
                     .map(|r| (r.phi, f(r)))
                     .collect();
                 plot = plot.series(style(k, &run.label, pts));
+            }
+            if name == PRESSURE_PANEL {
+                if let Some((lo, hi)) = pressure_range(runs) {
+                    plot = plot.y_range(lo, hi);
+                }
             }
             plot
         })
@@ -284,6 +318,25 @@ mod tests {
         // Each run's colour in each of the six panels (and the legend of the first).
         assert!(two.matches(PALETTE[0]).count() >= 6);
         assert!(two.matches(PALETTE[1]).count() >= 6);
+    }
+
+    /// The osmotic pressure's range leaves out the first tenth of the liquid fractions, where
+    /// it diverges towards the dry limit; with fewer than two rows past it, none is fixed.
+    #[test]
+    fn the_pressure_range_leaves_out_the_dry_limit() {
+        let rows: Vec<SweepRow> = (1..=100)
+            .map(|k| {
+                let phi = 0.001 * k as Real;
+                SweepRow { osmotic_pressure: 0.1 / phi.sqrt() - 0.5, ..row(k, phi, true) }
+            })
+            .collect();
+        let run = Run { label: "a".into(), rows };
+        let (lo, hi) = pressure_range(std::slice::from_ref(&run)).expect("a range");
+        // From phi = 0.0109 on (0.001 + 0.1 x 0.099): the first row drawn is 0.011.
+        assert_eq!(hi, 0.1 / 0.011_f64.sqrt() - 0.5);
+        assert_eq!(lo, 0.1 / 0.1_f64.sqrt() - 0.5);
+        let short = Run { label: "b".into(), rows: run.rows[..1].to_vec() };
+        assert_eq!(pressure_range(&[short]), None);
     }
 
     /// Bad input is named: no paths, labels that do not match, a missing file.
