@@ -40,6 +40,7 @@ pub fn hex_scene(
         solver: SolverParams::default(),
         sweep_solver: crate::sweep::SweepParams::default().solver,
         sweep_event_location: crate::sweep::SweepParams::default().event_location,
+        sweep_event_bisections: crate::sweep::SweepParams::default().event_bisections,
         sweep_inexact_steps: crate::sweep::SweepParams::default().inexact_steps,
         topology: false,
     }

@@ -29,6 +29,8 @@
 //!                           # whose solves crawl after events at 1500 bubbles: SolverParams)
 //! event_location = "bisection"   # how a step's events are located: "bisection" (default)
 //!                           # or "secant" (fewer locating solves: crate::sweep::EventLocation)
+//! event_bisections = 8      # events located to step / 2^k (default 8; 1..=20: how closely
+//!                           # the sweep follows the path, barely its speed: README)
 //! inexact_steps = true      # KKT solves refined to 1e-10 relative (default; false: to the
 //!                           # round-off floor, the sweeps before 76f231c: SweepParams)
 //! [topology]
@@ -127,6 +129,9 @@ pub struct Scene {
     /// How `wetfoam sweep` locates a step's events (`sweep.event_location`, `"bisection"` by
     /// default or `"secant"`: [`crate::sweep::EventLocation`]).
     pub sweep_event_location: crate::sweep::EventLocation,
+    /// How finely `wetfoam sweep` locates a step's events: to `step / 2^k`
+    /// (`sweep.event_bisections`, 8 by default: [`crate::sweep::SweepParams::event_bisections`]).
+    pub sweep_event_bisections: usize,
     /// Whether `wetfoam sweep` takes inexact Newton steps (`sweep.inexact_steps`, true by
     /// default: [`crate::sweep::SweepParams::inexact_steps`]).
     pub sweep_inexact_steps: bool,
@@ -194,10 +199,16 @@ const KNOWN: &[&str] = &[
     "sweep.max_iterations",
     "sweep.corrections_after_poor_steps",
     "sweep.event_location",
+    "sweep.event_bisections",
     "sweep.inexact_steps",
     "topology.enabled",
     "topology.critical_length",
 ];
+
+/// The finest event location a scene may ask for (`sweep.event_bisections`): `step / 2^20`,
+/// a millionth of the step, is already below the solves' resolution of a film's length
+/// against `phi` at the paper's step (1e-3 / 2^20 ~ 1e-9 in phi).
+const MAX_EVENT_BISECTIONS: i64 = 20;
 
 /// What `sweep.event_location` takes.
 const LOCATIONS: &str = "\"secant\" or \"bisection\" (how a sweep locates its events)";
@@ -627,6 +638,11 @@ pub fn parse(file: &str, text: &str, sets: &[String]) -> Result<Scene, SceneErro
             return Err(r.invalid("sweep.event_location", &v, LOCATIONS));
         }
     };
+    let sweep_event_bisections = r
+        .int("sweep.event_bisections", "an integer 1..=20 (events located to step / 2^k)", |k| {
+            (1..=MAX_EVENT_BISECTIONS).contains(&k)
+        })?
+        .map_or(crate::sweep::SweepParams::default().event_bisections, |k| k as usize);
     let sweep_inexact_steps = r
         .boolean("sweep.inexact_steps")?
         .unwrap_or(crate::sweep::SweepParams::default().inexact_steps);
@@ -644,6 +660,7 @@ pub fn parse(file: &str, text: &str, sets: &[String]) -> Result<Scene, SceneErro
         solver,
         sweep_solver,
         sweep_event_location,
+        sweep_event_bisections,
         sweep_inexact_steps,
         topology,
     };

@@ -144,6 +144,7 @@ pub fn sweep_params(
         locate_events,
         solver: scene.sweep_solver.clone(),
         event_location: scene.sweep_event_location,
+        event_bisections: scene.sweep_event_bisections,
         inexact_steps: scene.sweep_inexact_steps,
         ..Default::default()
     }

@@ -446,6 +446,9 @@ fn voronoi_scene_reports_the_disordered_observables() {
         ("sweep.event_location=\"newton\"", "sweep.event_location"),
         ("sweep.event_location=1", "sweep.event_location"),
         ("sweep.inexact_steps=\"no\"", "sweep.inexact_steps"),
+        ("sweep.event_bisections=0", "sweep.event_bisections"),
+        ("sweep.event_bisections=21", "sweep.event_bisections"),
+        ("sweep.event_bisections=4.0", "sweep.event_bisections"),
     ] {
         let err = wetfoam::harness::scene::load(&path, &[set.to_string()]).unwrap_err().to_string();
         assert!(
@@ -467,6 +470,13 @@ fn voronoi_scene_reports_the_disordered_observables() {
     let set = ["sweep.event_location=\"secant\"".to_string()];
     let sc = wetfoam::harness::scene::load(&path, &set).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(sc.sweep_event_location, EventLocation::Secant);
+    // Events are located to step / 2^8 unless the scene says otherwise, and the sweep takes it.
+    assert_eq!(sc.sweep_event_bisections, 8);
+    let set = ["sweep.event_bisections=4".to_string()];
+    let sc = wetfoam::harness::scene::load(&path, &set).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(sc.sweep_event_bisections, 4);
+    let params = wetfoam::harness::sweep_cmd::sweep_params(&sc, 0.03, 0.05, 0.001, true);
+    assert_eq!(params.event_bisections, 4);
     // The sweep's Newton steps are inexact unless the scene says false (the sweeps of before).
     assert!(sc.sweep_inexact_steps);
     let set = ["sweep.inexact_steps=false".to_string()];
