@@ -41,10 +41,14 @@ pub struct Run {
     pub rows: Vec<SweepRow>,
 }
 
-/// The last row of `rows` when it is not drawn (not converged or not valid): where a sweep
-/// stopped.
+/// Whether a row is drawn: its state converged and valid.
+fn drawn(r: &&SweepRow) -> bool {
+    r.converged && r.valid
+}
+
+/// The last row of `rows` when it is not drawn: where a sweep stopped.
 fn stopped_row(rows: &[SweepRow]) -> Option<&SweepRow> {
-    rows.last().filter(|r| !(r.converged && r.valid))
+    rows.last().filter(|r| !drawn(r))
 }
 
 /// The figure's title: for one run its name, its rows and its range, and where it stopped;
@@ -52,13 +56,13 @@ fn stopped_row(rows: &[SweepRow]) -> Option<&SweepRow> {
 fn title(runs: &[Run], heading: &str) -> String {
     let mut t = heading.to_string();
     if let [run] = runs {
-        let drawn: Vec<&SweepRow> = run.rows.iter().filter(|r| r.converged && r.valid).collect();
+        let shown: Vec<&SweepRow> = run.rows.iter().filter(drawn).collect();
         if t.is_empty() {
             t = run.label.clone();
         }
-        match (drawn.first(), drawn.last()) {
+        match (shown.first(), shown.last()) {
             (Some(a), Some(b)) => {
-                t += &format!(": {} rows, phi {:.4} to {:.4}", drawn.len(), a.phi, b.phi)
+                t += &format!(": {} rows, phi {:.4} to {:.4}", shown.len(), a.phi, b.phi)
             }
             _ => t += ": no converged, valid row",
         }
@@ -95,11 +99,11 @@ const PRESSURE_RANGE_SKIP: Real = 0.1;
 /// sweeps), and drawn whole it flattens the rest, where it goes through zero (the curves are
 /// clipped at the top instead). `None` when fewer than two rows lie past it.
 fn pressure_range(runs: &[Run]) -> Option<(Real, Real)> {
-    let drawn = || runs.iter().flat_map(|r| &r.rows).filter(|r| r.converged && r.valid);
-    let (lo, hi) = drawn()
-        .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), r| (a.min(r.phi), b.max(r.phi)));
+    let rows = || runs.iter().flat_map(|r| &r.rows).filter(drawn);
+    let (lo, hi) =
+        rows().fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), r| (a.min(r.phi), b.max(r.phi)));
     let from = lo + PRESSURE_RANGE_SKIP * (hi - lo);
-    let pi: Vec<Real> = drawn()
+    let pi: Vec<Real> = rows()
         .filter(|r| r.phi >= from && r.osmotic_pressure.is_finite())
         .map(|r| r.osmotic_pressure)
         .collect();
@@ -145,12 +149,7 @@ pub fn figure(runs: &[Run], heading: &str) -> String {
                 .y_log(log)
                 .legend(if several && p == 0 { Legend::TopRight } else { Legend::Hidden });
             for (k, run) in runs.iter().enumerate() {
-                let pts = run
-                    .rows
-                    .iter()
-                    .filter(|r| r.converged && r.valid)
-                    .map(|r| (r.phi, f(r)))
-                    .collect();
+                let pts = run.rows.iter().filter(drawn).map(|r| (r.phi, f(r))).collect();
                 plot = plot.series(style(k, &run.label, pts));
             }
             if name == PRESSURE_PANEL {
@@ -171,7 +170,7 @@ pub fn figure(runs: &[Run], heading: &str) -> String {
         let pts = run
             .rows
             .iter()
-            .filter(|r| r.converged && r.valid)
+            .filter(drawn)
             .map(|r| {
                 sum += r.merges + r.splits + r.detachments;
                 (r.phi, sum as Real)
