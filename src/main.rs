@@ -396,6 +396,12 @@ fn main() -> ExitCode {
                 ramp_from,
             };
             let csv = out.join(sweep_cmd::CSV_NAME);
+            // The sweep's picture, once drawn (a failure to draw it is a note of its own).
+            let picture = || {
+                Some(out.join(wetfoam::harness::sweep_plot::PICTURE_NAME))
+                    .filter(|p| p.exists())
+                    .map_or_else(String::new, |p| format!(", its curves in {}", p.display()))
+            };
             match sweep_cmd::run_sweep(&job, resume) {
                 Ok(sweep_cmd::SweepEnd::Ran {
                     stop: wetfoam::sweep::SweepStop::Completed,
@@ -403,6 +409,7 @@ fn main() -> ExitCode {
                     ..
                 }) => {
                     eprintln!("{}", sweep_cmd::cost_summary(&costs, wall));
+                    eprintln!("rows in {}{}", csv.display(), picture());
                     ExitCode::from(EXIT_OK)
                 }
                 Ok(sweep_cmd::SweepEnd::AlreadyComplete { last_step }) => {
@@ -423,9 +430,10 @@ fn main() -> ExitCode {
                 }) => {
                     eprintln!("{}", sweep_cmd::cost_summary(&costs.0, costs.1));
                     eprintln!(
-                        "error: {}: sweep stopped: {stop:?} (rows so far in {}{})",
+                        "error: {}: sweep stopped: {stop:?} (rows so far in {}{}{})",
                         job.scene.file,
                         csv.display(),
+                        picture(),
                         stopped_state.map_or_else(String::new, |p| format!(
                             ", the state it stopped in: {}",
                             p.display()

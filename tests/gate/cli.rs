@@ -359,6 +359,8 @@ fn a_sweep_draws_its_curves_and_plot_overlays_sweeps() {
     assert_eq!(o.status.code(), Some(EXIT_OK), "{}", stderr(&o));
     let svg = std::fs::read_to_string(dir.join("sweep.svg")).expect("the sweep's picture");
     assert!(svg.contains("hex-lattice, theta = 6.26 deg: 5 rows, phi 0.0300 to 0.0500"), "{svg}");
+    let named = format!("its curves in {}", dir.join("sweep.svg").display());
+    assert!(stderr(&o).contains(&named), "the end of the run names the picture: {}", stderr(&o));
     for k in 0..6 {
         assert!(svg.contains(&format!("id=\"p{k}\"")), "panel {k}");
     }

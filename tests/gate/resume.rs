@@ -241,6 +241,11 @@ fn a_stopped_sweep_saves_the_state_it_stopped_in_and_its_last_finished_step() {
     let state_path = dir.join("stopped-state.json");
     assert!(err.contains("Topology") && err.contains(&state_path.display().to_string()), "{err}");
     assert!(dir.join("stopped-foam.svg").exists());
+    // Its curves, drawn to the stop, named with the rows.
+    let curves = dir.join("sweep.svg");
+    assert!(err.contains(&format!("its curves in {}", curves.display())), "{err}");
+    let svg = std::fs::read_to_string(&curves).expect("the sweep's picture");
+    assert!(svg.contains("; stopped at phi 0.9"), "the stop in the title: {svg}");
 
     let (header, rows) = table(&dir.join("sweep.csv"));
     let col = |name: &str| header.iter().position(|h| h == name).expect(name);
