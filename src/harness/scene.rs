@@ -638,10 +638,9 @@ pub fn parse(file: &str, text: &str, sets: &[String]) -> Result<Scene, SceneErro
             return Err(r.invalid("sweep.event_location", &v, LOCATIONS));
         }
     };
+    let expected = format!("an integer 1..={MAX_EVENT_BISECTIONS} (events located to step / 2^k)");
     let sweep_event_bisections = r
-        .int("sweep.event_bisections", "an integer 1..=20 (events located to step / 2^k)", |k| {
-            (1..=MAX_EVENT_BISECTIONS).contains(&k)
-        })?
+        .int("sweep.event_bisections", &expected, |k| (1..=MAX_EVENT_BISECTIONS).contains(&k))?
         .map_or(crate::sweep::SweepParams::default().event_bisections, |k| k as usize);
     let sweep_inexact_steps = r
         .boolean("sweep.inexact_steps")?

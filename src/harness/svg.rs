@@ -933,6 +933,19 @@ pub const PALETTE: [&str; 10] = [
     "#bcbd22", "#17becf",
 ];
 
+/// The opening of a plot's SVG, `w` x `h` pixels, on a white page ([`Plot::to_svg`],
+/// [`Plot::panels_svg`]; the caller closes it).
+fn plot_page(w: Real, h: Real) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w:.0}\" height=\"{h:.0}\" \
+         viewBox=\"0 0 {w:.2} {h:.2}\" font-family=\"DejaVu Sans, Arial, Helvetica, sans-serif\">"
+    );
+    let _ = writeln!(s, "<rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>");
+    s
+}
+
 /// An XY plot, built by chaining (`Plot::new(title).x_label(..).series(..)`), drawn by
 /// [`Plot::to_svg`].
 #[derive(Clone, Debug, PartialEq)]
@@ -1040,13 +1053,7 @@ impl Plot {
     pub fn to_svg(&self, width: Real, height: Real) -> String {
         let w = if width.is_finite() && width > 0.0 { width } else { 640.0 };
         let h = if height.is_finite() && height > 0.0 { height } else { 480.0 };
-        let mut s = String::new();
-        let _ = writeln!(
-            s,
-            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w:.0}\" height=\"{h:.0}\" \
-             viewBox=\"0 0 {w:.2} {h:.2}\" font-family=\"DejaVu Sans, Arial, Helvetica, sans-serif\">"
-        );
-        let _ = writeln!(s, "<rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>");
+        let mut s = plot_page(w, h);
         self.render(&mut s, [0.0, 0.0, w, h], self.font_size, "p");
         s.push_str("</svg>\n");
         s
@@ -1069,13 +1076,7 @@ impl Plot {
         let font = plots.first().map_or(13.0, |p| p.font_size);
         let head = if title.is_empty() { 0.0 } else { 2.2 * font };
         let (tw, th) = (w * cols as Real, head + h * rows as Real);
-        let mut s = String::new();
-        let _ = writeln!(
-            s,
-            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{tw:.0}\" height=\"{th:.0}\" \
-             viewBox=\"0 0 {tw:.2} {th:.2}\" font-family=\"DejaVu Sans, Arial, Helvetica, sans-serif\">"
-        );
-        let _ = writeln!(s, "<rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>");
+        let mut s = plot_page(tw, th);
         if !title.is_empty() {
             let _ = writeln!(
                 s,

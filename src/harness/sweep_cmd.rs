@@ -406,7 +406,7 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
     let mut last_energy = Real::NAN;
     // The curves' picture: redrawn at most every PICTURE_EVERY_S on a long run, and at its end.
     let heading = picture_heading(job);
-    let mut last_picture = std::time::Instant::now();
+    let mut picture_due = Every::new(sweep_plot::PICTURE_EVERY_S);
     let (stop, solve_costs) = sweep::measure_solves(|| {
         sweep::sweep(&mut net, &tensions, &params, |row, net| {
             if row.converged && row.valid {
@@ -434,10 +434,7 @@ pub fn run_sweep(job: &SweepJob, resume: bool) -> Result<SweepEnd, SweepError> {
                     write_err = save_snapshot(out_dir, p, net, &physics, &provenance).err();
                 }
             }
-            if write_err.is_none()
-                && last_picture.elapsed().as_secs_f64() >= sweep_plot::PICTURE_EVERY_S
-            {
-                last_picture = std::time::Instant::now();
+            if write_err.is_none() && picture_due.due() {
                 redraw_picture(&csv_path, &heading);
             }
             bar.step(format!(
@@ -537,12 +534,34 @@ struct Steps {
     plain: Option<PlainLines>,
 }
 
+/// Something done at most every so many seconds: the plain progress lines, the redrawn
+/// picture.
+struct Every {
+    /// Seconds between two times.
+    seconds: Real,
+    /// The last time (the start before the first).
+    last: std::time::Instant,
+}
+
+impl Every {
+    fn new(seconds: Real) -> Every {
+        Every { seconds, last: std::time::Instant::now() }
+    }
+
+    /// Whether it is time again (then the clock restarts).
+    fn due(&mut self) -> bool {
+        let now = std::time::Instant::now();
+        let due = now.duration_since(self.last).as_secs_f64() >= self.seconds;
+        if due {
+            self.last = now;
+        }
+        due
+    }
+}
+
 /// When a sweep's plain progress lines come.
 struct PlainLines {
-    /// Seconds between two lines.
-    every: Real,
-    /// When the last line was written (the start before the first).
-    last: std::time::Instant,
+    every: Every,
     /// The position the sweep started from (a resumed sweep's first step), for the time left.
     from: u64,
 }
@@ -557,12 +576,13 @@ impl Steps {
             .map_err(|e| SweepError::Failed(e.to_string()))?;
         let bar = indicatif::ProgressBar::new(len).with_style(style);
         let plain = (!std::io::stderr().is_terminal()).then(|| PlainLines {
-            every: std::env::var("WETFOAM_PROGRESS_EVERY_S")
-                .ok()
-                .and_then(|v| v.parse::<Real>().ok())
-                .filter(|v| *v >= 0.0)
-                .unwrap_or(PROGRESS_LINE_EVERY_S),
-            last: std::time::Instant::now(),
+            every: Every::new(
+                std::env::var("WETFOAM_PROGRESS_EVERY_S")
+                    .ok()
+                    .and_then(|v| v.parse::<Real>().ok())
+                    .filter(|v| *v >= 0.0)
+                    .unwrap_or(PROGRESS_LINE_EVERY_S),
+            ),
             from: 0,
         });
         Ok(Steps { bar, prefix: prefix.to_string(), plain })
@@ -580,11 +600,9 @@ impl Steps {
         self.bar.set_message(msg.clone());
         self.bar.inc(1);
         let Some(p) = &mut self.plain else { return };
-        let now = std::time::Instant::now();
-        if now.duration_since(p.last).as_secs_f64() < p.every {
+        if !p.every.due() {
             return;
         }
-        p.last = now;
         let (pos, len) = (self.bar.position(), self.bar.length().unwrap_or(0));
         let elapsed = self.bar.elapsed().as_secs_f64();
         let left = match pos.saturating_sub(p.from) {

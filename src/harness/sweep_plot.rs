@@ -118,16 +118,20 @@ fn pressure_range(runs: &[Run]) -> Option<(Real, Real)> {
 /// The SVG of `runs`, titled `heading` (or, when empty, by the runs themselves).
 pub fn figure(runs: &[Run], heading: &str) -> String {
     type Curve = fn(&SweepRow) -> Real;
-    let panels: [(&str, &str, bool, Curve); 5] = [
-        ("Plateau borders", "N_pb", false, |r| r.n_borders as Real),
-        ("Mean border area over predicted", "<A_pb> / <A_pb>_pred", false, |r| {
+    // Title, vertical axis, log axis, summed over the rows so far, the row's value.
+    let panels: [(&str, &str, bool, bool, Curve); 6] = [
+        ("Plateau borders", "N_pb", false, false, |r| r.n_borders as Real),
+        ("Mean border area over predicted", "<A_pb> / <A_pb>_pred", false, false, |r| {
             r.mean_border_area / r.pred_border_area
         }),
-        ("Largest border over predicted mean", "A_pb^max / <A_pb>_pred", true, |r| {
+        ("Largest border over predicted mean", "A_pb^max / <A_pb>_pred", true, false, |r| {
             r.max_border_area / r.pred_border_area
         }),
-        ("Energy per bubble", "E / N", false, |r| r.energy_per_bubble),
-        (PRESSURE_PANEL, "Pi", false, |r| r.osmotic_pressure),
+        ("Energy per bubble", "E / N", false, false, |r| r.energy_per_bubble),
+        (PRESSURE_PANEL, "Pi", false, false, |r| r.osmotic_pressure),
+        ("Events so far", "merges + splits + detachments", false, true, |r| {
+            (r.merges + r.splits + r.detachments) as Real
+        }),
     ];
     let several = runs.len() > 1;
     let style = |k: usize, name: &str, points: Vec<(Real, Real)>| {
@@ -139,17 +143,27 @@ pub fn figure(runs: &[Run], heading: &str) -> String {
         };
         s.with_colour(PALETTE[k % PALETTE.len()])
     };
-    let mut plots: Vec<Plot> = panels
+    let plots: Vec<Plot> = panels
         .iter()
         .enumerate()
-        .map(|(p, &(name, y, log, f))| {
+        .map(|(p, &(name, y, log, summed, f))| {
             let mut plot = Plot::new(name)
                 .x_label("phi")
                 .y_label(y)
                 .y_log(log)
                 .legend(if several && p == 0 { Legend::TopRight } else { Legend::Hidden });
             for (k, run) in runs.iter().enumerate() {
-                let pts = run.rows.iter().filter(drawn).map(|r| (r.phi, f(r))).collect();
+                let mut sum = 0.0;
+                let pts = run
+                    .rows
+                    .iter()
+                    .filter(drawn)
+                    .map(|r| {
+                        let v = f(r);
+                        sum += v;
+                        (r.phi, if summed { sum } else { v })
+                    })
+                    .collect();
                 plot = plot.series(style(k, &run.label, pts));
             }
             if name == PRESSURE_PANEL {
@@ -160,25 +174,6 @@ pub fn figure(runs: &[Run], heading: &str) -> String {
             plot
         })
         .collect();
-    // The events so far, summed over the drawn rows.
-    let mut events = Plot::new("Events so far")
-        .x_label("phi")
-        .y_label("merges + splits + detachments")
-        .legend(Legend::Hidden);
-    for (k, run) in runs.iter().enumerate() {
-        let mut sum = 0usize;
-        let pts = run
-            .rows
-            .iter()
-            .filter(drawn)
-            .map(|r| {
-                sum += r.merges + r.splits + r.detachments;
-                (r.phi, sum as Real)
-            })
-            .collect();
-        events = events.series(style(k, &run.label, pts));
-    }
-    plots.push(events);
     Plot::panels_svg(&plots, COLUMNS, PANEL.0, PANEL.1, &title(runs, heading))
 }
 
