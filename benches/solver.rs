@@ -67,6 +67,25 @@ fn kernels(c: &mut Criterion) {
     });
 }
 
+/// The crossing check of every accepted step at theta = 0 ([`SolverParams::crossing_stop`])
+/// on the 1500-bubble state of `reference-data/states/` (3.62 deg, phi = 0.213, 13 500
+/// arcs), against one assembly of its Hessian at the same size.
+fn crossings(c: &mut Criterion) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("reference-data/states/theta3.62-1500-phi0.213.json");
+    let state = wetfoam::io::state::load(&path).expect("the 1500-bubble state loads");
+    let net = state.network;
+    let t = state.physics.tensions();
+    c.bench_function("crossing_pairs/1500", |b| {
+        b.iter(|| black_box(solver::validity::crossing_pairs(&net, 16).len()))
+    });
+    let dofs = Dofs::new(&net, &t, VertexId(0));
+    let p = vec![0.3; dofs.m()];
+    c.bench_function("assemble_hessian/1500", |b| {
+        b.iter(|| black_box(assemble(&net, &dofs, Level::Hessian, Some(&p)).energy))
+    });
+}
+
 fn voronoi(c: &mut Criterion) {
     use wetfoam::math::{Lattice, Vec2};
     use wetfoam::network::voronoi;
@@ -83,6 +102,6 @@ fn voronoi(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20);
-    targets = solves, kernels, voronoi
+    targets = solves, kernels, crossings, voronoi
 }
 criterion_main!(benches);

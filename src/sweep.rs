@@ -377,6 +377,27 @@ pub struct SweepParams {
     /// part at 0.033 (2985 borders against 2984), which is why the reference sweeps of
     /// `reference-data/sweeps-1500/` are rerun with false.
     pub inexact_steps: bool,
+    /// At theta = 0, keep every accepted Newton step of the event loop's and the
+    /// bisection's solves free of crossing arcs ([`SolverParams::crossing_stop`]: a step that
+    /// makes two sides of one border cross ends the solve where they have just crossed, and
+    /// the event loop splits them there; a step that makes other arcs cross is halved), except
+    /// in the solves of a merge being tried (default true; false: the sweeps of before, scene
+    /// key `sweep.crossing_stop`). Without it a solve checks for crossing sides only once it
+    /// has converged, and a solve that travels far, past a fold, can move bubbles through
+    /// each other on the way, past the first touch of two sides where the split belongs.
+    /// Measured on 30-bubble foams (voronoi-wet, seeds 1-5, theta = 0, 0.001 -> 0.15): all
+    /// five sweeps complete with it, every row valid and E/N never rising, against four
+    /// without it (seed 3 stopped at a fold at 0.135664, where the converged solve past the
+    /// fold had bubbles through each other); E/N at 0.15 is 1.746215, 1.716988, 1.719911,
+    /// 1.755929 and 1.710277 against 1.757837, 1.729766, (stopped), 1.734919 and 1.709504,
+    /// so it is another path, not always a lower one. The gate's
+    /// `theta_0_sweeps_split_where_sides_first_cross` takes seed 3 past its fold. Stopping
+    /// also in merge trials split every theta = 0 merge back at its first step (the merged
+    /// border's sides cross at its neck before it opens: 0 merges stood on 100 bubbles to
+    /// 0.01). Not at theta > 0, where no sweep was seen to pass bubbles through each other
+    /// and the reference sweeps' paths would move; the check costs about 11 ms a step on
+    /// 1500 bubbles ([`SolverParams::crossing_stop`]).
+    pub crossing_stop: bool,
     pub solver: SolverParams,
     /// Index of the first step to run (`phi = phi_start + k * step` for `k >= start_index`):
     /// a resumed sweep passes the index after its last finished row, so that every `phi` is
@@ -415,6 +436,7 @@ impl Default for SweepParams {
             time_limit_s: 0.0,
             round_off_retry: true,
             inexact_steps: true,
+            crossing_stop: true,
             // Films held at or merged near L_c put the round-off floor of the forces at
             // eps X / L_c ~ 1e-11 (box X ~ 10) to 4e-11 (1500 bubbles): a sweep asks for
             // 1e-10 E/N, above it, instead of the single solve's 1e-12.
@@ -595,6 +617,8 @@ pub struct EventParams {
     pub known_holds: Vec<[u32; 2]>,
     /// See [`SweepParams::inexact_steps`].
     pub inexact_steps: bool,
+    /// See [`SweepParams::crossing_stop`].
+    pub crossing_stop: bool,
 }
 
 impl EventParams {
@@ -612,6 +636,7 @@ impl EventParams {
             retry_force_factor: p.retry_force_factor,
             known_holds: Vec::new(),
             inexact_steps: p.inexact_steps,
+            crossing_stop: p.crossing_stop,
         }
     }
 }
@@ -778,12 +803,16 @@ pub fn solve_with_events(
     event_loop(net, tensions, params, ev, false)
 }
 
-/// `params` with the stops of a solve with events at `L_c = lc`: a film shorter than `lc`, a
-/// border side collapsing below it and a border turned inside out end the solve (where the
-/// event loop makes its events, or the bisection learns that the state is not clean).
-fn event_stops(params: &SolverParams, lc: Real) -> SolverParams {
+/// `params` with the stops of a solve with events at `L_c` (`ev.critical_length`): a film
+/// shorter than `L_c`, a border side collapsing below it, a border turned inside out and (at
+/// theta = 0, [`SweepParams::crossing_stop`]) sides of a border that cross end the solve
+/// (where the event loop makes its events, or the bisection learns that the state is not
+/// clean).
+fn event_stops(params: &SolverParams, ev: &EventParams, tensions: &Tensions) -> SolverParams {
+    let lc = ev.critical_length;
     SolverParams {
         film_stop: lc,
+        crossing_stop: params.crossing_stop || (ev.crossing_stop && tensions.zero_contact_angle()),
         side_collapse_stop: lc,
         border_inversion_stop: true,
         ..params.clone()
@@ -805,7 +834,7 @@ fn event_loop(
     holds_only: bool,
 ) -> EventSolve {
     let lc = ev.critical_length;
-    let p = SolverParams { hold_new_films: HOLD_FACTOR * lc, ..event_stops(params, lc) };
+    let p = SolverParams { hold_new_films: HOLD_FACTOR * lc, ..event_stops(params, ev, tensions) };
     net.bubbles_first();
     let trace = std::env::var_os("WETFOAM_TRACE_EVENTS").is_some();
     let mut events = EventCounts::default();
@@ -839,6 +868,7 @@ fn event_loop(
                     // Its iterates decide a merge (the first that turns the border inside
                     // out starts the wet T1): as they were (`CORRECTIONS_AFTER_POOR_STEPS`).
                     corrections_after_poor_steps: solver::CORRECTIONS_NEVER,
+                    crossing_stop: p.crossing_stop && trying.is_none(),
                     ..with_holds(net, &p, lc, &[&candidates[..], &stood].concat())
                 };
                 let before = net.clone();
@@ -921,6 +951,7 @@ fn event_loop(
             // stopped the sweep there; without the stop it converges, valid, in 12 steps.
             let sp = SolverParams {
                 border_inversion_stop: trying.is_some(),
+                crossing_stop: p.crossing_stop && trying.is_none(),
                 ..with_holds(net, &p, lc, &[&candidates[..], &stood].concat())
             };
             let rep = minimise(net, tensions, &sp, ev.inexact_steps);
@@ -946,7 +977,11 @@ fn event_loop(
         }
         // (With `hold_new_films` the solver holds a vanishing film instead of stopping: a solve
         // either converges or fails.)
-        if !rep.converged() {
+        // Sides that touched on the way (`crossing_stop`, at theta = 0) are split where they
+        // touch, as a converged state's crossing sides are.
+        let touched = matches!(rep.termination, Termination::SidesTouched { .. })
+            && !contacts_to_split(net, ev).is_empty();
+        if !rep.converged() && !touched {
             // The merge being tried has no equilibrium to reach: undo it, hold its film.
             if let Some(t) = trying.take() {
                 let why = "the solve failed";
@@ -955,7 +990,7 @@ fn event_loop(
             }
             return done(rep, events, None);
         }
-        // Converged. Crossing sides first: split them.
+        // Converged (or sides touched). Crossing sides first: split them.
         let contacts = contacts_to_split(net, ev);
         if holds_only && trying.is_none() && !contacts.is_empty() {
             return due(rep, events);
@@ -1400,7 +1435,7 @@ fn solve_clean(
     known: &[[u32; 2]],
 ) -> (bool, solver::SolveReport) {
     let lc = ev.critical_length;
-    let mut p = with_holds(net, &event_stops(params, lc), lc, &[]);
+    let mut p = with_holds(net, &event_stops(params, ev, tensions), lc, &[]);
     if !known.is_empty() {
         // A known hold's film is held where it falls below `lc`, as the event loop would.
         p.hold_new_films = HOLD_FACTOR * lc;

@@ -42,6 +42,7 @@ pub fn hex_scene(
         sweep_event_location: crate::sweep::SweepParams::default().event_location,
         sweep_event_bisections: crate::sweep::SweepParams::default().event_bisections,
         sweep_inexact_steps: crate::sweep::SweepParams::default().inexact_steps,
+        sweep_crossing_stop: crate::sweep::SweepParams::default().crossing_stop,
         topology: false,
     }
 }

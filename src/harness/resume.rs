@@ -319,15 +319,18 @@ const BY_EFFECT: [&str; 5] = [
 
 /// The sweep's solver settings as a resume compares them: their `Debug` form, without the
 /// settings added since resume files were first written while they are at the value that
-/// behaves as before them (`corrections_after_poor_steps` never), so that a file written
+/// behaves as before them (`corrections_after_poor_steps` never, `crossing_stop` false), so that a file written
 /// before such a setting existed still resumes, and one that set it differs.
 pub(super) fn solver_identity(p: &SolverParams) -> String {
-    let full = format!("{p:?}");
+    let mut full = format!("{p:?}");
     if p.corrections_after_poor_steps == CORRECTIONS_NEVER {
-        full.replace(&format!(", corrections_after_poor_steps: {CORRECTIONS_NEVER}"), "")
-    } else {
-        full
+        full = full.replace(&format!(", corrections_after_poor_steps: {CORRECTIONS_NEVER}"), "");
     }
+    if !p.crossing_stop {
+        // (A sweep's own setting is `SweepParams::crossing_stop`, a scene key.)
+        full = full.replace(", crossing_stop: false", "");
+    }
+    full
 }
 
 /// Every leaf of the scene's table after `sets`, as `dotted.key -> TOML value`.

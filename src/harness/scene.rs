@@ -33,6 +33,9 @@
 //!                           # the sweep follows the path, barely its speed: README)
 //! inexact_steps = true      # KKT solves refined to 1e-10 relative (default; false: to the
 //!                           # round-off floor, the sweeps before 76f231c: SweepParams)
+//! crossing_stop = true      # at theta = 0 no solve step makes arcs cross; sides that would
+//!                           # are split where they cross (default; false: the sweeps before
+//!                           # it, which pass bubbles through each other at a fold: SweepParams)
 //! [topology]
 //! enabled = false           # hexagonal Princen scenes: a topological change is a failure
 //! ```
@@ -135,6 +138,9 @@ pub struct Scene {
     /// Whether `wetfoam sweep` takes inexact Newton steps (`sweep.inexact_steps`, true by
     /// default: [`crate::sweep::SweepParams::inexact_steps`]).
     pub sweep_inexact_steps: bool,
+    /// Whether `wetfoam sweep`'s solves at theta = 0 keep their steps free of crossing arcs
+    /// (`sweep.crossing_stop`, true by default: [`crate::sweep::SweepParams::crossing_stop`]).
+    pub sweep_crossing_stop: bool,
     pub topology: bool,
 }
 
@@ -201,6 +207,7 @@ const KNOWN: &[&str] = &[
     "sweep.event_location",
     "sweep.event_bisections",
     "sweep.inexact_steps",
+    "sweep.crossing_stop",
     "topology.enabled",
     "topology.critical_length",
 ];
@@ -645,6 +652,9 @@ pub fn parse(file: &str, text: &str, sets: &[String]) -> Result<Scene, SceneErro
     let sweep_inexact_steps = r
         .boolean("sweep.inexact_steps")?
         .unwrap_or(crate::sweep::SweepParams::default().inexact_steps);
+    let sweep_crossing_stop = r
+        .boolean("sweep.crossing_stop")?
+        .unwrap_or(crate::sweep::SweepParams::default().crossing_stop);
     // A Voronoi foam relaxes with T1s unless told not to; a hexagonal one has none.
     let topology_default = matches!(foam, FoamSpec::Voronoi { .. });
     let topology = r.boolean("topology.enabled")?.unwrap_or(topology_default);
@@ -661,6 +671,7 @@ pub fn parse(file: &str, text: &str, sets: &[String]) -> Result<Scene, SceneErro
         sweep_event_location,
         sweep_event_bisections,
         sweep_inexact_steps,
+        sweep_crossing_stop,
         topology,
     };
     // A hexagonal foam without topological changes exists only up to phim(theta).

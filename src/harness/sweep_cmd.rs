@@ -146,6 +146,7 @@ pub fn sweep_params(
         event_location: scene.sweep_event_location,
         event_bisections: scene.sweep_event_bisections,
         inexact_steps: scene.sweep_inexact_steps,
+        crossing_stop: scene.sweep_crossing_stop,
         ..Default::default()
     }
 }

@@ -177,6 +177,17 @@ pub struct SolverParams {
     /// solve; a sweep's whole-foam solves take [`CORRECTIONS_AFTER_POOR_STEPS`] (see there).
     /// Scene key `sweep.corrections_after_poor_steps` (an integer, or `"never"`).
     pub corrections_after_poor_steps: usize,
+    /// Keep every accepted step free of crossing arcs (away from a shared vertex): a trial
+    /// step that makes two arcs cross is halved, except where two sides of one Plateau
+    /// border cross, where the step is cut back to where they have just crossed and the
+    /// solve ends there ([`Termination::SidesTouched`]: a split is due). A solve that starts
+    /// with crossing arcs is not checked. Default false; a sweep's solves at theta = 0 take
+    /// it ([`crate::sweep::SweepParams::crossing_stop`]). Not read from scene files. Its cost
+    /// is one crossing check per accepted step (and about 20 more where sides touch): 11.0 ms
+    /// on 1500 bubbles (`cargo bench --bench solver -- crossing_pairs`), against 2.76 ms for
+    /// an assembly of the Hessian there and about 60 ms for a Newton iteration.
+    #[serde(default)]
+    pub crossing_stop: bool,
 }
 
 /// See [`SolverParams::corrections_after_poor_steps`]. Measured on 1500 bubbles (theta =
@@ -229,6 +240,7 @@ impl Default for SolverParams {
             border_inversion_stop: false,
             second_order_correction: false,
             corrections_after_poor_steps: CORRECTIONS_NEVER,
+            crossing_stop: false,
         }
     }
 }
@@ -272,6 +284,11 @@ pub enum Termination {
     /// contacts unchanged: the state cannot move. Not converged; the state is the one it was
     /// in.
     StepBlocked { edge: u32 },
+    /// ([`SolverParams::crossing_stop`]) The Newton step would make sides `edges` of border
+    /// `border` cross: the state is the step cut back to where they have just crossed (the
+    /// step from the last state without a crossing to this one is `gap` long). Not
+    /// converged: a split is due there.
+    SidesTouched { border: u32, edges: [u32; 2], gap: Real },
 }
 
 /// Outcome of a certification.

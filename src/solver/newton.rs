@@ -67,6 +67,61 @@ fn chord_roundoff(net: &Network, l: Real) -> Real {
 /// contact is that of a nearly natural tangency, not a force holding arcs apart.
 const WEAK_MULTIPLIER: Real = 1e-4;
 
+/// [`SolverParams::crossing_stop`]: the step is cut back to where two sides of a border
+/// touch to this fraction of the film stop (`SolverParams::film_stop`, the sweep's `L_c`),
+/// well inside the split check's reach (`split_gap_factor` of `L_c`).
+const TOUCH_RTOL: Real = 0.1;
+/// At most this many halvings locate that touch.
+const TOUCH_BISECTIONS: usize = 40;
+/// The crossings [`crossed`] looks at.
+const CROSSINGS_SEEN: usize = 16;
+
+/// Whether arcs of a state cross (away from a shared vertex), and which.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Crossed {
+    None,
+    /// Two sides of border `border` cross (the first such pair found).
+    Sides {
+        border: u32,
+        edges: [u32; 2],
+    },
+    /// Only arcs that are not two sides of one border (the first pair found).
+    Other([u32; 2]),
+}
+
+/// See [`Crossed`].
+fn crossed(net: &Network) -> Crossed {
+    let pairs = super::validity::crossing_pairs(net, CROSSINGS_SEEN);
+    if pairs.is_empty() {
+        return Crossed::None;
+    }
+    // Arcs through a shared vertex that meet again are the rotation check's (at theta = 0
+    // two sides at a corner leave it tangent, and cross again on the way at round-off
+    // distances): not stopped at.
+    let shares_vertex = |a: u32, b: u32| {
+        let (ea, eb) = (&net.edges[a as usize], &net.edges[b as usize]);
+        [ea.tail, ea.head].iter().any(|v| *v == eb.tail || *v == eb.head)
+    };
+    let pairs: Vec<[u32; 2]> = pairs.into_iter().filter(|&[a, b]| !shares_vertex(a, b)).collect();
+    if pairs.is_empty() {
+        return Crossed::None;
+    }
+    let border_of = |e: u32| {
+        let e = crate::network::EdgeId(e);
+        [e.half(0), e.half(1)]
+            .into_iter()
+            .map(|h| net.face(h))
+            .find(|f| !net.faces[f.idx()].is_bubble())
+    };
+    pairs
+        .iter()
+        .find_map(|&[a, b]| match (border_of(a), border_of(b)) {
+            (Some(f), Some(g)) if f == g => Some(Crossed::Sides { border: f.0, edges: [a, b] }),
+            _ => None,
+        })
+        .unwrap_or(Crossed::Other(pairs[0]))
+}
+
 /// A contact's identity across its releases.
 fn contact_key(c: &Contact) -> (u32, u32) {
     match c {
@@ -733,6 +788,8 @@ pub fn minimise_with(
     if trace && !start_contacts.is_empty() {
         eprintln!("start: {} swapped pairs projected and held", start_contacts.len());
     }
+    // (A start with crossing arcs is not checked: every step from it would be refused.)
+    let check_crossings = params.crossing_stop && crossed(net) == Crossed::None;
     let mut z = dofs.gather(net);
     let mut report = SolveReport::start();
     let asm0 = assemble(net, &dofs, Level::Gradient, None);
@@ -1113,68 +1170,143 @@ pub fn minimise_with(
             viol.extend(contacts.iter().map(|c| c.value(net)));
             (trial.energy + mu * l1(&viol), now, viol)
         };
-        let accepted = loop {
-            for i in 0..n {
-                z[i] = z0[i] + t * dz[i];
-            }
-            let (merit, now, viol) = evaluate(net, &mut z, &mut new_contacts, inverted);
-            let noise = MERIT_NOISE * merit0.abs();
-            let enough = |merit: Real| merit <= merit0 + ARMIJO * t * slope.min(0.0) + noise;
-            if merit.is_finite() && enough(merit) && now <= inverted {
-                inverted = now;
-                break true;
-            }
-            if (params.second_order_correction || poor_steps >= params.corrections_after_poor_steps)
-                && t == t_guard
-                && now <= inverted
-                && merit.is_finite()
-                && new_contacts.is_empty()
-            {
-                // Second-order correction (`SolverParams::second_order_correction`): back onto
-                // the constraints at the trial point, `[W J^T; J 0] (dc, q) = (0, -c)`, a
-                // correction no longer than the step. (No pair was projected at the trial
-                // point, so `z` is `z0 + t dz` to go back to.)
-                let mut rhs_soc = vec![0.0; n];
-                rhs_soc.extend(viol.iter().map(|v| -v));
-                // (`kkt` still holds the step's matrix, of this `delta`.)
-                if let Ok((x, _)) = solver.solve_kkt(n + nc, n, &kkt, &rhs_soc, delta >= LU_DELTA) {
-                    if max_abs(&x[..n]) <= t * max_abs(&dz) {
-                        for (zi, xi) in z.iter_mut().zip(&x[..n]) {
-                            *zi += xi;
-                        }
-                        let (merit2, now2, _) = evaluate(net, &mut z, &mut new_contacts, inverted);
-                        if merit2.is_finite() && enough(merit2) && now2 <= inverted {
-                            inverted = now2;
-                            break true;
-                        }
-                        for i in 0..n {
-                            z[i] = z0[i] + t * dz[i];
-                        }
-                        dofs.scatter(&z, net);
-                        new_contacts.clear();
-                    }
+        // (`crossing_stop`: a step accepted below that makes arcs cross is halved and searched
+        // again, or, where sides of one border cross, ends the solve where they touch.)
+        let mut touched: Option<(u32, [u32; 2], Real)> = None;
+        let accepted = 'search: loop {
+            let accepted = loop {
+                for i in 0..n {
+                    z[i] = z0[i] + t * dz[i];
                 }
-            }
-            if t == t_guard && now <= inverted && merit.is_finite() {
-                // The full (guarded) Newton step failed the merit test. Near a nearly
-                // degenerate minimum (small contact angles: the opening of a border corner has
-                // curvature ~ theta but an O(1) cubic term) the quadratic model is right about
-                // where the minimum is but not about the merit on the way; accept the step
-                // when it reduces the KKT residual markedly (a residual filter).
-                let ta = assemble(net, &dofs, Level::Gradient, None);
-                let tc = constraints(net, &dofs, &ta, &targets, &contacts);
-                let pt: Vec<Real> = p.iter().zip(&p_new).map(|(a, b)| a + t * (b - a)).collect();
-                let rt = residual(&ta.grad, &tc.jac, &pt);
-                let kkt_now = max_abs(&rt).max(max_abs(&tc.viol));
-                let kkt_before = report.max_force_residual.max(max_abs(&cons.viol));
-                if kkt_now <= FILTER_DECREASE * kkt_before {
+                let (merit, now, viol) = evaluate(net, &mut z, &mut new_contacts, inverted);
+                let noise = MERIT_NOISE * merit0.abs();
+                let enough = |merit: Real| merit <= merit0 + ARMIJO * t * slope.min(0.0) + noise;
+                if merit.is_finite() && enough(merit) && now <= inverted {
                     inverted = now;
                     break true;
                 }
+                if (params.second_order_correction
+                    || poor_steps >= params.corrections_after_poor_steps)
+                    && t == t_guard
+                    && now <= inverted
+                    && merit.is_finite()
+                    && new_contacts.is_empty()
+                {
+                    // Second-order correction (`SolverParams::second_order_correction`): back onto
+                    // the constraints at the trial point, `[W J^T; J 0] (dc, q) = (0, -c)`, a
+                    // correction no longer than the step. (No pair was projected at the trial
+                    // point, so `z` is `z0 + t dz` to go back to.)
+                    let mut rhs_soc = vec![0.0; n];
+                    rhs_soc.extend(viol.iter().map(|v| -v));
+                    // (`kkt` still holds the step's matrix, of this `delta`.)
+                    if let Ok((x, _)) =
+                        solver.solve_kkt(n + nc, n, &kkt, &rhs_soc, delta >= LU_DELTA)
+                    {
+                        if max_abs(&x[..n]) <= t * max_abs(&dz) {
+                            for (zi, xi) in z.iter_mut().zip(&x[..n]) {
+                                *zi += xi;
+                            }
+                            let (merit2, now2, _) =
+                                evaluate(net, &mut z, &mut new_contacts, inverted);
+                            if merit2.is_finite() && enough(merit2) && now2 <= inverted {
+                                inverted = now2;
+                                break true;
+                            }
+                            for i in 0..n {
+                                z[i] = z0[i] + t * dz[i];
+                            }
+                            dofs.scatter(&z, net);
+                            new_contacts.clear();
+                        }
+                    }
+                }
+                if t == t_guard && now <= inverted && merit.is_finite() {
+                    // The full (guarded) Newton step failed the merit test. Near a nearly
+                    // degenerate minimum (small contact angles: the opening of a border corner has
+                    // curvature ~ theta but an O(1) cubic term) the quadratic model is right about
+                    // where the minimum is but not about the merit on the way; accept the step
+                    // when it reduces the KKT residual markedly (a residual filter).
+                    let ta = assemble(net, &dofs, Level::Gradient, None);
+                    let tc = constraints(net, &dofs, &ta, &targets, &contacts);
+                    let pt: Vec<Real> =
+                        p.iter().zip(&p_new).map(|(a, b)| a + t * (b - a)).collect();
+                    let rt = residual(&ta.grad, &tc.jac, &pt);
+                    let kkt_now = max_abs(&rt).max(max_abs(&tc.viol));
+                    let kkt_before = report.max_force_residual.max(max_abs(&cons.viol));
+                    if kkt_now <= FILTER_DECREASE * kkt_before {
+                        inverted = now;
+                        break true;
+                    }
+                }
+                t *= 0.5;
+                if t < MIN_STEP {
+                    break false;
+                }
+            };
+            if !accepted || !check_crossings {
+                break 'search accepted;
             }
-            t *= 0.5;
-            if t < MIN_STEP {
-                break false;
+            match crossed(net) {
+                Crossed::None => break 'search true,
+                Crossed::Other(pair) => {
+                    if trace {
+                        eprintln!(
+                            "iter {}: step {t:.3e} makes arcs {pair:?} cross: halved",
+                            report.iterations
+                        );
+                    }
+                    t *= 0.5;
+                    if t < MIN_STEP {
+                        break 'search false;
+                    }
+                }
+                Crossed::Sides { .. } => {
+                    // Back along the step to where arcs first cross: a bisection of the step
+                    // between its clean start and a crossed state, to `TOUCH_RTOL` of the
+                    // film stop.
+                    let (mut lo, mut hi) = (0.0, t);
+                    let step = max_abs(&dz);
+                    let tol = TOUCH_RTOL * params.film_stop.max(Real::EPSILON);
+                    for _ in 0..TOUCH_BISECTIONS {
+                        if (hi - lo) * step <= tol {
+                            break;
+                        }
+                        let mid = 0.5 * (lo + hi);
+                        for i in 0..n {
+                            z[i] = z0[i] + mid * dz[i];
+                        }
+                        evaluate(net, &mut z, &mut new_contacts, inverted);
+                        if matches!(crossed(net), Crossed::None) {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                    }
+                    // The first crossed state of the bisection, where that crossing is of
+                    // two sides of a border: the split check splits sides that cross (laying
+                    // the film over their overlap, shorter than `tol`). Where other arcs cross
+                    // first, the last clean state is the step (and the next ones go on).
+                    for i in 0..n {
+                        z[i] = z0[i] + hi * dz[i];
+                    }
+                    let (_, now, _) = evaluate(net, &mut z, &mut new_contacts, inverted);
+                    if let Crossed::Sides { border, edges } = crossed(net) {
+                        inverted = now;
+                        t = hi;
+                        touched = Some((border, edges, (hi - lo) * step));
+                        break 'search true;
+                    }
+                    if lo == 0.0 {
+                        break 'search false;
+                    }
+                    for i in 0..n {
+                        z[i] = z0[i] + lo * dz[i];
+                    }
+                    let (_, now, _) = evaluate(net, &mut z, &mut new_contacts, inverted);
+                    inverted = now;
+                    t = lo;
+                    break 'search true;
+                }
             }
         };
         if !accepted {
@@ -1235,6 +1367,11 @@ pub fn minimise_with(
         }
         for (pi, pn) in p.iter_mut().zip(&p_new) {
             *pi += t * (pn - *pi);
+        }
+        if let Some((border, edges, gap)) = touched {
+            report.termination = Termination::SidesTouched { border, edges, gap };
+            report.energy = assemble(net, &dofs, Level::Value, None).energy;
+            break;
         }
         // (A blocker means a guard of 0, so the step just taken had length zero.)
         blocked_since = blocker.map(|edge| blocked_since.unwrap_or((report.iterations, edge)));

@@ -91,6 +91,20 @@ fn find_crossings(net: &Network, defects: &mut Vec<Defect>, max_report: usize) {
     find_crossings_binned(net, defects, max_report, false);
 }
 
+/// The pairs of arcs that cross away from a shared vertex, at most `max` of them (the
+/// crossings [`check`] reports, in the same order).
+pub fn crossing_pairs(net: &Network, max: usize) -> Vec<[u32; 2]> {
+    let mut defects = Vec::new();
+    find_crossings(net, &mut defects, max);
+    defects
+        .iter()
+        .filter_map(|d| match d {
+            Defect::Crossing { edges, .. } => Some(*edges),
+            _ => None,
+        })
+        .collect()
+}
+
 /// Bins hold this many arcs' typical extents across (see [`find_crossings_binned`]).
 const BIN_EXTENTS: Real = 2.0;
 

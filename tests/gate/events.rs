@@ -843,12 +843,16 @@ fn checked_sweep_with(
 /// parallel). Measured: 16 merges against 5, 42 films held at the end against 69, E/N at
 /// the end 1.76847 against 1.77043 (28 s for both); since a merge's swapped start is
 /// projected ([`theta_0_merges_stand`]), 58 merges against 25, 40 films held against 69,
-/// E/N 1.76624 against 1.77043 (112 s with that test, sharing 2 cores with a report run).
-/// Asserted: with retries at least twice
-/// the merges, fewer films held at the end, and a lower E/N at the end; every row of both
-/// checked as in [`checked_sweep`].
+/// E/N 1.76624 against 1.77043 (112 s with that test, sharing 2 cores with a report run);
+/// since the solves stop where border sides first cross
+/// ([`theta_0_sweeps_split_where_sides_first_cross`]), 77 merges against 45, 22 films held
+/// against 46, E/N 1.74980 against 1.76450 (the sweep without retries now makes more of its
+/// merges: the ratio fell from 2.32 to 1.71). Asserted: with retries at least
+/// `MERGE_RATIO` = 1.5 times the merges, fewer films held at the end, and a lower E/N at the
+/// end; every row of both checked as in [`checked_sweep`].
 #[test]
 fn held_merges_are_tried_again_at_theta_0() {
+    const MERGE_RATIO: f64 = 1.5;
     let base = SweepParams { phi_start: 0.001, phi_end: 0.06, ..SweepParams::default() };
     assert_eq!(base.retry_force_factor, sweep::RETRY_FORCE_FACTOR, "on by default");
     let without = SweepParams { retry_force_factor: f64::INFINITY, ..base.clone() };
@@ -867,7 +871,7 @@ fn held_merges_are_tried_again_at_theta_0() {
     let (e_r, e_n) = (rows_r.last().expect("rows"), rows_n.last().expect("rows"));
     let (e_r, e_n) = (e_r.energy_per_bubble, e_n.energy_per_bubble);
     eprintln!("with retries: {m_r} merges, {h_r} held, E/N {e_r}; without: {m_n}, {h_n}, {e_n}");
-    assert!(m_r >= 2 * m_n, "merges {m_r} against {m_n}");
+    assert!(m_r as f64 >= MERGE_RATIO * m_n as f64, "merges {m_r} against {m_n}");
     assert!(h_r < h_n, "held at the end {h_r} against {h_n}");
     assert!(e_r < e_n, "E/N at the end {e_r} against {e_n}");
 }
@@ -906,6 +910,74 @@ fn theta_0_merges_stand() {
     assert!(merges >= 1, "no merge stood");
     let rise = wetfoam::harness::wet_report::energy_rise(&rows);
     assert!(rise <= RISE_TOL, "E/N rose by {rise:e}");
+}
+
+/// A theta = 0 sweep does not pass bubbles through each other at a fold
+/// (`SweepParams::crossing_stop`). `reference-data/states/theta0-30-fold-phi0.135.json` is a
+/// 30-bubble foam (voronoi-wet, seed 3, theta = 0, swept from 0.001 without the stop) at phi
+/// = 0.135, just below a fold: without the stop, its step to 0.136 finds no equilibrium
+/// past 0.135664, where the solves run to their caps (the bisection narrows onto the fold,
+/// a probe that does not converge counting as unclean) and the solve that does converge
+/// there has moved bubbles through each other, pairs overlapping and the pool border's
+/// sides crossing over 0.7 of their length. With the stop a solve ends where two sides of a
+/// border first cross, and the event loop splits them there. Measured: without the stop the
+/// sweep stops `SolveFailed` at 0.135664 (6.6 s); with it the step makes 15 merges, 11 splits
+/// and 29 holds, E/N 1.741205 -> 1.739575 (9.4 s, both on a shared machine). Asserted: the
+/// sweep without the stop ends short of 0.136; with it, it completes, every row converged
+/// and valid with every area on target, merges and splits made, and E/N falls (theta = 0:
+/// the bubbles do not adhere).
+#[test]
+fn theta_0_sweeps_split_where_sides_first_cross() {
+    let state = fixture_state("theta0-30-fold-phi0.135.json");
+    let t = state.physics.tensions();
+    let base = SweepParams { phi_start: 0.135, phi_end: 0.136, ..SweepParams::default() };
+    assert!(base.crossing_stop, "on by default");
+    let without = SweepParams { crossing_stop: false, ..base.clone() };
+    let t0 = targets(&state.network);
+    let [(stop_on, rows_on), (stop_off, rows_off)] = std::thread::scope(|s| {
+        [&base, &without]
+            .map(|p| {
+                let mut net = state.network.clone();
+                let t0 = &t0;
+                s.spawn(move || {
+                    faer::set_global_parallelism(faer::Par::Seq);
+                    let mut rows = Vec::new();
+                    let stop = sweep::sweep(&mut net, &t, p, |r, n| {
+                        if p.crossing_stop {
+                            check_event(n, t0, &format!("sweep at phi {}", r.phi));
+                        }
+                        rows.push(r.clone());
+                    });
+                    (stop, rows)
+                })
+            })
+            .map(|h| h.join().expect("sweep thread"))
+    });
+    let last = |rows: &[SweepRow]| rows.last().map_or(0.0, |r| r.phi);
+    eprintln!(
+        "without the stop: {stop_off:?} at {}; with it: {stop_on:?}, rows {:?}",
+        last(&rows_off),
+        rows_on
+            .iter()
+            .map(|r| (r.phi, r.energy_per_bubble, r.merges, r.splits))
+            .collect::<Vec<_>>()
+    );
+    assert_ne!(stop_off, SweepStop::Completed, "without the stop the fold ends the sweep");
+    assert_eq!(stop_on, SweepStop::Completed);
+    assert_eq!(rows_on.len(), 2);
+    for r in &rows_on {
+        assert!(r.converged && r.valid, "row not converged or invalid: {r:?}");
+        assert!(r.max_area_error <= AREA_RTOL, "areas after the re-solve: {r:?}");
+        assert!(r.max_event_area_error <= EVENT_AREA_RTOL, "areas right after an event: {r:?}");
+    }
+    let [merges, splits, ..] = event_totals(&rows_on);
+    assert!(merges > 0 && splits > 0, "{merges} merges, {splits} splits");
+    assert!(
+        rows_on[1].energy_per_bubble < rows_on[0].energy_per_bubble,
+        "E/N {} -> {}",
+        rows_on[0].energy_per_bubble,
+        rows_on[1].energy_per_bubble
+    );
 }
 
 proptest! {
