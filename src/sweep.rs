@@ -394,9 +394,10 @@ pub struct SweepParams {
     /// `theta_0_sweeps_split_where_sides_first_cross` takes seed 3 past its fold. Stopping
     /// also in merge trials split every theta = 0 merge back at its first step (the merged
     /// border's sides cross at its neck before it opens: 0 merges stood on 100 bubbles to
-    /// 0.01). Not at theta > 0, where no sweep was seen to pass bubbles through each other
-    /// and the reference sweeps' paths would move; the check costs about 11 ms a step on
-    /// 1500 bubbles ([`SolverParams::crossing_stop`]).
+    /// 0.01). Not at theta > 0: there it changed nothing measured (100 bubbles, seed 1, 6.26
+    /// deg, 0.001 -> 0.1: every column of every row the same but the time, 37.2 s against
+    /// 34.0 s), and the check costs about 11 ms a step on 1500 bubbles
+    /// ([`SolverParams::crossing_stop`]).
     pub crossing_stop: bool,
     pub solver: SolverParams,
     /// Index of the first step to run (`phi = phi_start + k * step` for `k >= start_index`):
