@@ -980,6 +980,62 @@ fn theta_0_sweeps_split_where_sides_first_cross() {
     );
 }
 
+/// The solver's half of [`theta_0_sweeps_split_where_sides_first_cross`]: the fold fixture
+/// moved to phi = 0.136 and solved once with the event loop's stops, with and without
+/// `SolverParams::crossing_stop`. Measured: without it the solve converges (118 Newton
+/// iterations) to a state that is no foam, three borders turned inside out (areas -0.22,
+/// -0.0075, -0.041); with it the solve ends after 20 iterations `SidesTouched` on two sides
+/// of border 68, cut back to within 9.4e-6 of where they first crossed, and those two sides
+/// crossing is the state's only defect. Asserted: the first is converged and invalid with a
+/// border of non-positive area; the second ends `SidesTouched`, its two edges sides of its
+/// border, the step cut to within `TOUCH_GAP` = 0.1 `L_c` of the first crossing
+/// (`newton::TOUCH_RTOL`), and the state's only defects that crossing.
+#[test]
+fn a_solve_with_the_crossing_stop_ends_where_sides_first_cross() {
+    const TOUCH_GAP: f64 = 0.1 * LC;
+    let state = fixture_state("theta0-30-fold-phi0.135.json");
+    let t = state.physics.tensions();
+    let solve = |crossing_stop: bool| {
+        let mut net = state.network.clone();
+        net.bubbles_first();
+        sweep::set_liquid_fraction(&mut net, 0.136);
+        let p = SolverParams {
+            film_stop: LC,
+            hold_new_films: sweep::HOLD_FACTOR * LC,
+            side_collapse_stop: LC,
+            crossing_stop,
+            ..SweepParams::default().solver
+        };
+        let rep = solver::minimise(&mut net, &t, &p);
+        let defects = validity::check(&net).defects;
+        eprintln!(
+            "crossing stop {crossing_stop}: {:?} after {} iterations, defects {defects:?}",
+            rep.termination, rep.iterations
+        );
+        (rep, net, defects)
+    };
+    let (rep, _, defects) = solve(false);
+    assert!(rep.converged(), "{:?}", rep.termination);
+    assert!(
+        defects.iter().any(|d| matches!(d, validity::Defect::NonPositiveArea { .. })),
+        "{defects:?}"
+    );
+    let (rep, net, defects) = solve(true);
+    let Termination::SidesTouched { border, edges, gap } = rep.termination else {
+        panic!("{:?}", rep.termination)
+    };
+    for e in edges {
+        let faces = [0, 1].map(|d| net.face(EdgeId(e).half(d)).0);
+        assert!(faces.contains(&border), "edge {e} is not a side of border {border}: {faces:?}");
+    }
+    assert!(gap <= TOUCH_GAP, "cut to within {gap:e}");
+    assert_eq!(defects.len(), 1, "{defects:?}");
+    assert!(
+        matches!(defects[0], validity::Defect::Crossing { edges: e, .. } if e == edges),
+        "{defects:?}"
+    );
+}
+
 proptest! {
     // A fixed seed: the gate is deterministic (the cases are drawn once, the same every run).
     #![proptest_config(ProptestConfig {
