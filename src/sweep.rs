@@ -385,13 +385,16 @@ pub struct SweepParams {
     /// key `sweep.crossing_stop`). Without it a solve checks for crossing sides only once it
     /// has converged, and a solve that travels far, past a fold, can move bubbles through
     /// each other on the way, past the first touch of two sides where the split belongs.
-    /// Measured on 30-bubble foams (voronoi-wet, seeds 1-5, theta = 0, 0.001 -> 0.15): all
-    /// five sweeps complete with it, every row valid and E/N never rising, against four
-    /// without it (seed 3 stopped at a fold at 0.135664, where the converged solve past the
-    /// fold had bubbles through each other); E/N at 0.15 is 1.746215, 1.716988, 1.719911,
-    /// 1.755929 and 1.710277 against 1.757837, 1.729766, (stopped), 1.734919 and 1.709504,
-    /// so it is another path, not always a lower one. The gate's
-    /// `theta_0_sweeps_split_where_sides_first_cross` takes seed 3 past its fold. Stopping
+    /// Measured on 30-bubble foams (voronoi-wet, seeds 1-5, theta = 0, 0.001 -> 0.15): four
+    /// of five sweeps complete with it as without it, every row valid and E/N never rising,
+    /// but not the same four. Without it seed 3 stopped at a fold at 0.135664, where the
+    /// solve that converged past the fold had bubbles through each other; with it seed 3
+    /// passes that fold (the gate's `theta_0_sweeps_split_where_sides_first_cross`) but, on
+    /// its other path, stops at 0.074523, a fold where every try runs to its iteration cap
+    /// with the bubbles apart. E/N at 0.15 (seeds 1, 2, 4, 5) is 1.746879, 1.730396, 1.741524
+    /// and 1.712986 with it against 1.757837, 1.729766, 1.734919 and 1.709504: another path,
+    /// not a lower one. Its states are foams all the way, and where a solve cannot go on it
+    /// says so at a fold instead of converging to bubbles through each other. Stopping
     /// also in merge trials split every theta = 0 merge back at its first step (the merged
     /// border's sides cross at its neck before it opens: 0 merges stood on 100 bubbles to
     /// 0.01). Not at theta > 0: there it changed nothing measured (100 bubbles, seed 1, 6.26
@@ -957,8 +960,15 @@ fn event_loop(
             };
             let rep = minimise(net, tensions, &sp, ev.inexact_steps);
             add_candidates(net, &rep.new_holds, &stood, &mut candidates);
-            release_grown(net, lc);
-            keep_at_floor(net, lc, &mut candidates);
+            if !matches!(rep.termination, Termination::SidesTouched { .. }) {
+                // (A solve stopped where sides touched is midway: its held films stand off
+                // their floors where the box grew under them until the solve goes on, and
+                // keep their holds. Measured on 1500 bubbles at theta = 0 (0.031 -> 0.032):
+                // released there, all 459 holds were lost at a located split, and the solve
+                // after it tried their 461 merges again, each failing.)
+                release_grown(net, lc);
+                keep_at_floor(net, lc, &mut candidates);
+            }
             if trace {
                 eprintln!(
                     "solve: {:?} ({} it, {:.3} s, area error {:.1e}, {} contacts held), {} held, {} candidates",

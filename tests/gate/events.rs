@@ -845,14 +845,12 @@ fn checked_sweep_with(
 /// projected ([`theta_0_merges_stand`]), 58 merges against 25, 40 films held against 69,
 /// E/N 1.76624 against 1.77043 (112 s with that test, sharing 2 cores with a report run);
 /// since the solves stop where border sides first cross
-/// ([`theta_0_sweeps_split_where_sides_first_cross`]), 77 merges against 45, 22 films held
-/// against 46, E/N 1.74980 against 1.76450 (the sweep without retries now makes more of its
-/// merges: the ratio fell from 2.32 to 1.71). Asserted: with retries at least
-/// `MERGE_RATIO` = 1.5 times the merges, fewer films held at the end, and a lower E/N at the
-/// end; every row of both checked as in [`checked_sweep`].
+/// ([`theta_0_sweeps_split_where_sides_first_cross`]), 55 merges against 25, 36 films held
+/// against 69, E/N 1.76431 against 1.77043. Asserted: with retries at least twice
+/// the merges, fewer films held at the end, and a lower E/N at the end; every row of both
+/// checked as in [`checked_sweep`].
 #[test]
 fn held_merges_are_tried_again_at_theta_0() {
-    const MERGE_RATIO: f64 = 1.5;
     let base = SweepParams { phi_start: 0.001, phi_end: 0.06, ..SweepParams::default() };
     assert_eq!(base.retry_force_factor, sweep::RETRY_FORCE_FACTOR, "on by default");
     let without = SweepParams { retry_force_factor: f64::INFINITY, ..base.clone() };
@@ -871,7 +869,7 @@ fn held_merges_are_tried_again_at_theta_0() {
     let (e_r, e_n) = (rows_r.last().expect("rows"), rows_n.last().expect("rows"));
     let (e_r, e_n) = (e_r.energy_per_bubble, e_n.energy_per_bubble);
     eprintln!("with retries: {m_r} merges, {h_r} held, E/N {e_r}; without: {m_n}, {h_n}, {e_n}");
-    assert!(m_r as f64 >= MERGE_RATIO * m_n as f64, "merges {m_r} against {m_n}");
+    assert!(m_r >= 2 * m_n, "merges {m_r} against {m_n}");
     assert!(h_r < h_n, "held at the end {h_r} against {h_n}");
     assert!(e_r < e_n, "E/N at the end {e_r} against {e_n}");
 }
@@ -921,8 +919,8 @@ fn theta_0_merges_stand() {
 /// there has moved bubbles through each other, pairs overlapping and the pool border's
 /// sides crossing over 0.7 of their length. With the stop a solve ends where two sides of a
 /// border first cross, and the event loop splits them there. Measured: without the stop the
-/// sweep stops `SolveFailed` at 0.135664 (6.6 s); with it the step makes 15 merges, 11 splits
-/// and 29 holds, E/N 1.741205 -> 1.739575 (9.4 s, both on a shared machine). Asserted: the
+/// sweep stops `SolveFailed` at 0.135664 (6.6 s); with it the step makes 28 merges and 24
+/// splits, E/N 1.741205 -> 1.730429 (both on a shared machine). Asserted: the
 /// sweep without the stop ends short of 0.136; with it, it completes, every row converged
 /// and valid with every area on target, merges and splits made, and E/N falls (theta = 0:
 /// the bubbles do not adhere).
