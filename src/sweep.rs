@@ -381,8 +381,7 @@ pub struct SweepParams {
     /// bisection's solves free of crossing arcs ([`SolverParams::crossing_stop`]: a step that
     /// makes two sides of one border cross ends the solve where they have just crossed, and
     /// the event loop splits them there; a step that makes other arcs cross is halved), except
-    /// in the solves of a merge being tried (default true; false: the sweeps of before, scene
-    /// key `sweep.crossing_stop`). Without it a solve checks for crossing sides only once it
+    /// in the solves of a merge being tried (default false, scene key `sweep.crossing_stop`). Without it a solve checks for crossing sides only once it
     /// has converged, and a solve that travels far, past a fold, can move bubbles through
     /// each other on the way, past the first touch of two sides where the split belongs.
     /// Measured on 30-bubble foams (voronoi-wet, seeds 1-5, theta = 0, 0.001 -> 0.15): four
@@ -394,7 +393,14 @@ pub struct SweepParams {
     /// with the bubbles apart. E/N at 0.15 (seeds 1, 2, 4, 5) is 1.746879, 1.730396, 1.741524
     /// and 1.712986 with it against 1.757837, 1.729766, 1.734919 and 1.709504: another path,
     /// not a lower one. Its states are foams all the way, and where a solve cannot go on it
-    /// says so at a fold instead of converging to bubbles through each other. Stopping
+    /// says so at a fold instead of converging to bubbles through each other. But on the
+    /// report's 100-bubble foam (wet-disordered, seed 1, 0.001 -> 0.25) the sweep stops with
+    /// it at 0.130 (`MaxIterations`, 365 merges, 308 splits, E/N 1.729186; 634 s), not at the
+    /// wet limit, where without it it reaches the wet limit at 0.180 (905 merges, 800 splits,
+    /// E/N 1.715212; 3418 s); and on 1500 bubbles (the step 0.031 -> 0.032 from the kept
+    /// row-30 state) it meets the fold of the sweep without it, at 0.031440 against
+    /// 0.031477, where all four tries run their 1000 iterations. So it is off: it mends
+    /// the one failure it was made for and none of the folds. Stopping
     /// also in merge trials split every theta = 0 merge back at its first step (the merged
     /// border's sides cross at its neck before it opens: 0 merges stood on 100 bubbles to
     /// 0.01). Not at theta > 0: there it changed nothing measured (100 bubbles, seed 1, 6.26
@@ -440,7 +446,7 @@ impl Default for SweepParams {
             time_limit_s: 0.0,
             round_off_retry: true,
             inexact_steps: true,
-            crossing_stop: true,
+            crossing_stop: false,
             // Films held at or merged near L_c put the round-off floor of the forces at
             // eps X / L_c ~ 1e-11 (box X ~ 10) to 4e-11 (1500 bubbles): a sweep asks for
             // 1e-10 E/N, above it, instead of the single solve's 1e-12.

@@ -182,7 +182,7 @@ pub struct SolverParams {
     /// border cross, where the step is cut back to where they have just crossed and the
     /// solve ends there ([`Termination::SidesTouched`]: a split is due). A solve that starts
     /// with crossing arcs is not checked. Default false; a sweep's solves at theta = 0 take
-    /// it ([`crate::sweep::SweepParams::crossing_stop`]). Not read from scene files. Its cost
+    /// it where [`crate::sweep::SweepParams::crossing_stop`] asks for it. Not read from scene files. Its cost
     /// is one crossing check per accepted step (and about 20 more where sides touch): 11.0 ms
     /// on 1500 bubbles (`cargo bench --bench solver -- crossing_pairs`), against 2.76 ms for
     /// an assembly of the Hessian there and about 60 ms for a Newton iteration.

@@ -844,9 +844,8 @@ fn checked_sweep_with(
 /// the end 1.76847 against 1.77043 (28 s for both); since a merge's swapped start is
 /// projected ([`theta_0_merges_stand`]), 58 merges against 25, 40 films held against 69,
 /// E/N 1.76624 against 1.77043 (112 s with that test, sharing 2 cores with a report run);
-/// since the solves stop where border sides first cross
-/// ([`theta_0_sweeps_split_where_sides_first_cross`]), 55 merges against 25, 36 films held
-/// against 69, E/N 1.76431 against 1.77043. Asserted: with retries at least twice
+/// with the crossing stop (`SweepParams::crossing_stop`, off by default), 55 merges against
+/// 25, 36 films held against 69, E/N 1.76431 against 1.77043. Asserted: with retries at least twice
 /// the merges, fewer films held at the end, and a lower E/N at the end; every row of both
 /// checked as in [`checked_sweep`].
 #[test]
@@ -910,8 +909,8 @@ fn theta_0_merges_stand() {
     assert!(rise <= RISE_TOL, "E/N rose by {rise:e}");
 }
 
-/// A theta = 0 sweep does not pass bubbles through each other at a fold
-/// (`SweepParams::crossing_stop`). `reference-data/states/theta0-30-fold-phi0.135.json` is a
+/// With the crossing stop (`SweepParams::crossing_stop`, off by default) a theta = 0 sweep
+/// does not pass bubbles through each other at a fold. `reference-data/states/theta0-30-fold-phi0.135.json` is a
 /// 30-bubble foam (voronoi-wet, seed 3, theta = 0, swept from 0.001 without the stop) at phi
 /// = 0.135, just below a fold: without the stop, its step to 0.136 finds no equilibrium
 /// past 0.135664, where the solves run to their caps (the bisection narrows onto the fold,
@@ -928,9 +927,9 @@ fn theta_0_merges_stand() {
 fn theta_0_sweeps_split_where_sides_first_cross() {
     let state = fixture_state("theta0-30-fold-phi0.135.json");
     let t = state.physics.tensions();
-    let base = SweepParams { phi_start: 0.135, phi_end: 0.136, ..SweepParams::default() };
-    assert!(base.crossing_stop, "on by default");
-    let without = SweepParams { crossing_stop: false, ..base.clone() };
+    let without = SweepParams { phi_start: 0.135, phi_end: 0.136, ..SweepParams::default() };
+    assert!(!without.crossing_stop, "off by default");
+    let base = SweepParams { crossing_stop: true, ..without.clone() };
     let t0 = targets(&state.network);
     let [(stop_on, rows_on), (stop_off, rows_off)] = std::thread::scope(|s| {
         [&base, &without]
