@@ -405,7 +405,7 @@ pub struct SweepParams {
     /// border's sides cross at its neck before it opens: 0 merges stood on 100 bubbles to
     /// 0.01). Not at theta > 0: there it changed nothing measured (100 bubbles, seed 1, 6.26
     /// deg, 0.001 -> 0.1: every column of every row the same but the time, 37.2 s against
-    /// 34.0 s), and the check costs about 11 ms a step on 1500 bubbles
+    /// 34.0 s), and the check costs about 8 ms a step on 1500 bubbles
     /// ([`SolverParams::crossing_stop`]).
     pub crossing_stop: bool,
     pub solver: SolverParams,
@@ -993,12 +993,12 @@ fn event_loop(
             return done(rep, events, Some(TopologyError::TooMany { max: ev.max_events }));
         }
         // (With `hold_new_films` the solver holds a vanishing film instead of stopping: a solve
-        // either converges or fails.)
-        // Sides that touched on the way (`crossing_stop`, at theta = 0) are split where they
-        // touch, as a converged state's crossing sides are.
-        let touched = matches!(rep.termination, Termination::SidesTouched { .. })
-            && !contacts_to_split(net, ev).is_empty();
-        if !rep.converged() && !touched {
+        // either converges or fails, or with `crossing_stop` ends where sides touched, which
+        // are split there as a converged state's crossing sides are.)
+        let touched = matches!(rep.termination, Termination::SidesTouched { .. });
+        let contacts =
+            if rep.converged() || touched { contacts_to_split(net, ev) } else { Vec::new() };
+        if !rep.converged() && contacts.is_empty() {
             // The merge being tried has no equilibrium to reach: undo it, hold its film.
             if let Some(t) = trying.take() {
                 let why = "the solve failed";
@@ -1008,7 +1008,6 @@ fn event_loop(
             return done(rep, events, None);
         }
         // Converged (or sides touched). Crossing sides first: split them.
-        let contacts = contacts_to_split(net, ev);
         if holds_only && trying.is_none() && !contacts.is_empty() {
             return due(rep, events);
         }

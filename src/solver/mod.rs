@@ -185,7 +185,9 @@ pub struct SolverParams {
     /// it where [`crate::sweep::SweepParams::crossing_stop`] asks for it. Not read from scene files. Its cost
     /// is one crossing check per accepted step (and about 20 more where sides touch): 11.0 ms
     /// on 1500 bubbles (`cargo bench --bench solver -- crossing_pairs`), against 2.76 ms for
-    /// an assembly of the Hessian there and about 60 ms for a Newton iteration.
+    /// an assembly of the Hessian there and about 60 ms for a Newton iteration; 8.2 ms since
+    /// the check skips arcs through a shared vertex before testing them (one run, a noisier
+    /// machine: the assembly 4.0 ms in it).
     #[serde(default)]
     pub crossing_stop: bool,
 }

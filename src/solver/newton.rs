@@ -76,7 +76,8 @@ const TOUCH_BISECTIONS: usize = 40;
 /// The crossings [`crossed`] looks at.
 const CROSSINGS_SEEN: usize = 16;
 
-/// Whether arcs of a state cross (away from a shared vertex), and which.
+/// Whether arcs with no vertex in common cross in a state, and which
+/// ([`super::validity::crossing_pairs`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Crossed {
     None,
@@ -95,17 +96,6 @@ fn crossed(net: &Network) -> Crossed {
     if pairs.is_empty() {
         return Crossed::None;
     }
-    // Arcs through a shared vertex that meet again are the rotation check's (at theta = 0
-    // two sides at a corner leave it tangent, and cross again on the way at round-off
-    // distances): not stopped at.
-    let shares_vertex = |a: u32, b: u32| {
-        let (ea, eb) = (&net.edges[a as usize], &net.edges[b as usize]);
-        [ea.tail, ea.head].iter().any(|v| *v == eb.tail || *v == eb.head)
-    };
-    let pairs: Vec<[u32; 2]> = pairs.into_iter().filter(|&[a, b]| !shares_vertex(a, b)).collect();
-    if pairs.is_empty() {
-        return Crossed::None;
-    }
     let border_of = |e: u32| {
         let e = crate::network::EdgeId(e);
         [e.half(0), e.half(1)]
@@ -120,6 +110,13 @@ fn crossed(net: &Network) -> Crossed {
             _ => None,
         })
         .unwrap_or(Crossed::Other(pairs[0]))
+}
+
+/// `z = z0 + t dz`: the point at step length `t` along the Newton direction.
+fn along(z: &mut [Real], z0: &[Real], dz: &[Real], t: Real) {
+    for ((zi, a), d) in z.iter_mut().zip(z0).zip(dz) {
+        *zi = a + t * d;
+    }
 }
 
 /// A contact's identity across its releases.
@@ -1175,9 +1172,7 @@ pub fn minimise_with(
         let mut touched: Option<(u32, [u32; 2], Real)> = None;
         let accepted = 'search: loop {
             let accepted = loop {
-                for i in 0..n {
-                    z[i] = z0[i] + t * dz[i];
-                }
+                along(&mut z, &z0, &dz, t);
                 let (merit, now, viol) = evaluate(net, &mut z, &mut new_contacts, inverted);
                 let noise = MERIT_NOISE * merit0.abs();
                 let enough = |merit: Real| merit <= merit0 + ARMIJO * t * slope.min(0.0) + noise;
@@ -1212,9 +1207,7 @@ pub fn minimise_with(
                                 inverted = now2;
                                 break true;
                             }
-                            for i in 0..n {
-                                z[i] = z0[i] + t * dz[i];
-                            }
+                            along(&mut z, &z0, &dz, t);
                             dofs.scatter(&z, net);
                             new_contacts.clear();
                         }
@@ -1263,8 +1256,9 @@ pub fn minimise_with(
                 Crossed::Sides { .. } => {
                     // Back along the step to where arcs first cross: a bisection of the step
                     // between its clean start and a crossed state, to `TOUCH_RTOL` of the
-                    // film stop.
-                    let (mut lo, mut hi) = (0.0, t);
+                    // film stop (`at_hi`: what crosses at `hi`, once a probe has found it;
+                    // the accepted step may have been corrected off `z0 + t dz`).
+                    let (mut lo, mut hi, mut at_hi) = (0.0, t, None);
                     let step = max_abs(&dz);
                     let tol = TOUCH_RTOL * params.film_stop.max(Real::EPSILON);
                     for _ in 0..TOUCH_BISECTIONS {
@@ -1272,25 +1266,21 @@ pub fn minimise_with(
                             break;
                         }
                         let mid = 0.5 * (lo + hi);
-                        for i in 0..n {
-                            z[i] = z0[i] + mid * dz[i];
-                        }
+                        along(&mut z, &z0, &dz, mid);
                         evaluate(net, &mut z, &mut new_contacts, inverted);
-                        if matches!(crossed(net), Crossed::None) {
-                            lo = mid;
-                        } else {
-                            hi = mid;
+                        match crossed(net) {
+                            Crossed::None => lo = mid,
+                            now => (hi, at_hi) = (mid, Some(now)),
                         }
                     }
                     // The first crossed state of the bisection, where that crossing is of
                     // two sides of a border: the split check splits sides that cross (laying
                     // the film over their overlap, shorter than `tol`). Where other arcs cross
                     // first, the last clean state is the step (and the next ones go on).
-                    for i in 0..n {
-                        z[i] = z0[i] + hi * dz[i];
-                    }
+                    along(&mut z, &z0, &dz, hi);
                     let (_, now, _) = evaluate(net, &mut z, &mut new_contacts, inverted);
-                    if let Crossed::Sides { border, edges } = crossed(net) {
+                    if let Crossed::Sides { border, edges } = at_hi.unwrap_or_else(|| crossed(net))
+                    {
                         inverted = now;
                         t = hi;
                         touched = Some((border, edges, (hi - lo) * step));
@@ -1299,9 +1289,7 @@ pub fn minimise_with(
                     if lo == 0.0 {
                         break 'search false;
                     }
-                    for i in 0..n {
-                        z[i] = z0[i] + lo * dz[i];
-                    }
+                    along(&mut z, &z0, &dz, lo);
                     let (_, now, _) = evaluate(net, &mut z, &mut new_contacts, inverted);
                     inverted = now;
                     t = lo;

@@ -88,14 +88,17 @@ pub fn check(net: &Network) -> Validity {
 /// Crossings of arcs, at most `max_report` of them, with candidate pairs from bins
 /// ([`find_crossings_binned`]).
 fn find_crossings(net: &Network, defects: &mut Vec<Defect>, max_report: usize) {
-    find_crossings_binned(net, defects, max_report, false);
+    find_crossings_binned(net, defects, max_report, false, false);
 }
 
-/// The pairs of arcs that cross away from a shared vertex, at most `max` of them (the
-/// crossings [`check`] reports, in the same order).
+/// The pairs of arcs with no vertex in common that cross, at most `max` of them (those of
+/// the crossings [`check`] reports, in the same order). Arcs through a shared vertex that
+/// meet again elsewhere are left out: at theta = 0 two sides at a corner leave it tangent
+/// and meet again at round-off distances (the solver's rotation check watches the order of
+/// the arcs at a vertex).
 pub fn crossing_pairs(net: &Network, max: usize) -> Vec<[u32; 2]> {
     let mut defects = Vec::new();
-    find_crossings(net, &mut defects, max);
+    find_crossings_binned(net, &mut defects, max, false, true);
     defects
         .iter()
         .filter_map(|d| match d {
@@ -117,7 +120,14 @@ const BIN_EXTENTS: Real = 2.0;
 /// span many bins instead of making every bin as wide as they are. The images tested for a
 /// pair are the minimum image of its centres and its eight neighbours, which holds while no
 /// arc is wider than a third of the cell; wider ones make the test brute force.
-fn find_crossings_binned(net: &Network, defects: &mut Vec<Defect>, max_report: usize, brute: bool) {
+/// With `apart`, only arcs with no vertex in common are tested ([`crossing_pairs`]).
+fn find_crossings_binned(
+    net: &Network,
+    defects: &mut Vec<Defect>,
+    max_report: usize,
+    brute: bool,
+    apart: bool,
+) {
     let ne = net.n_edges();
     let lat = net.lattice;
     // Bounding boxes and their centres (in the unwrapped frame of each tail).
@@ -138,6 +148,9 @@ fn find_crossings_binned(net: &Network, defects: &mut Vec<Defect>, max_report: u
         [a.tail, a.head].iter().any(|v| *v == b.tail || *v == b.head)
     };
     let test_pair = |e1: usize, e2: usize, shifts: &[Shift], defects: &mut Vec<Defect>| {
+        if apart && shared(e1, e2) {
+            return;
+        }
         for &s in shifts {
             if e1 == e2 && s == Shift::ZERO {
                 continue;
@@ -283,7 +296,7 @@ mod tests {
     /// Every crossing pair, sorted, by the binned search or by brute force.
     fn crossing_pairs(net: &Network, brute: bool) -> Vec<[u32; 2]> {
         let mut defects = Vec::new();
-        find_crossings_binned(net, &mut defects, usize::MAX, brute);
+        find_crossings_binned(net, &mut defects, usize::MAX, brute, false);
         let mut pairs: Vec<[u32; 2]> = defects
             .iter()
             .filter_map(|d| match d {

@@ -996,13 +996,7 @@ fn a_solve_with_the_crossing_stop_ends_where_sides_first_cross() {
         let mut net = state.network.clone();
         net.bubbles_first();
         sweep::set_liquid_fraction(&mut net, 0.136);
-        let p = SolverParams {
-            film_stop: LC,
-            hold_new_films: sweep::HOLD_FACTOR * LC,
-            side_collapse_stop: LC,
-            crossing_stop,
-            ..SweepParams::default().solver
-        };
+        let p = SolverParams { crossing_stop, ..event_loop_params() };
         let rep = solver::minimise(&mut net, &t, &p);
         let defects = validity::check(&net).defects;
         eprintln!(
@@ -1327,14 +1321,18 @@ fn fixture_state(file: &str) -> wetfoam::io::state::State {
 /// The theta = 0 fold fixture (`reference-data/states/theta0-fold-phi0.040008.json`, below)
 /// and the event loop's solver settings for it.
 fn fold_fixture() -> (wetfoam::io::state::State, SolverParams) {
-    let state = fixture_state("theta0-fold-phi0.040008.json");
-    let params = SolverParams {
+    (fixture_state("theta0-fold-phi0.040008.json"), event_loop_params())
+}
+
+/// The solver settings of a sweep's event loop: its stops at `L_c` and its holds of films
+/// that fall below it.
+fn event_loop_params() -> SolverParams {
+    SolverParams {
         film_stop: LC,
         hold_new_films: sweep::HOLD_FACTOR * LC,
         side_collapse_stop: LC,
         ..SweepParams::default().solver
-    };
-    (state, params)
+    }
 }
 
 /// The last try of a sweep's located event (`SweepParams`, in `advance`): second-order
