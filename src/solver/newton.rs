@@ -4,7 +4,7 @@ use super::linalg::sym_matvec;
 use super::{certify, SolveReport, SolverParams, Termination, Workspace};
 use crate::energy::{assemble, assemble_into, Assembly, Dofs, Level, Tensions};
 use crate::math::Real;
-use crate::network::order::{repair_rotations, swapped_in};
+use crate::network::order::{repair_rotations_from, swapped_in};
 use crate::network::{tangents_in_order, HalfEdgeId, Network, VertexId};
 use std::time::Instant;
 
@@ -626,14 +626,37 @@ fn swapped_pair(net: &Network, rot: &[HalfEdgeId]) -> Option<Contact> {
 }
 
 /// Turn the arcs swapped at the vertices of `rotations` back onto the valid side, a
-/// [`PROJECTION_GAP`] apart ([`repair_rotations`]); returns the pairs that were swapped, to
+/// [`PROJECTION_GAP`] apart ([`repair_rotations_from`]); returns the pairs that were swapped, to
 /// be held in contact.
-fn project_swapped(net: &mut Network, rotations: &[Vec<HalfEdgeId>]) -> Vec<Contact> {
-    let swapped: Vec<Contact> = rotations.iter().filter_map(|r| swapped_pair(net, r)).collect();
-    if !swapped.is_empty() {
-        repair_rotations(net, rotations, PROJECTION_GAP);
+/// `out_of_order`: the indices of the rotations out of order (ascending, as
+/// [`out_of_order`] gives them). Also returns the rotations that may be out of order after
+/// it (the rest are in order).
+fn project_swapped(
+    net: &mut Network,
+    rotations: &[Vec<HalfEdgeId>],
+    out_of_order: &[usize],
+) -> (Vec<Contact>, Vec<usize>) {
+    let swapped: Vec<Contact> =
+        out_of_order.iter().filter_map(|&i| swapped_pair(net, &rotations[i])).collect();
+    if swapped.is_empty() {
+        return (swapped, out_of_order.to_vec());
     }
-    swapped
+    // (Only the swapped rotations can be out of order: the repair starts from them.)
+    let (_, looked) = repair_rotations_from(net, rotations, out_of_order, PROJECTION_GAP);
+    (swapped, looked)
+}
+
+/// The indices of `rotations` (among `among`, or all) whose tangents are out of order.
+fn out_of_order(
+    net: &Network,
+    rotations: &[Vec<HalfEdgeId>],
+    among: Option<&[usize]>,
+) -> Vec<usize> {
+    let ok = |i: usize| net.vertex_order_ok(&rotations[i]);
+    match among {
+        Some(a) => a.iter().copied().filter(|&i| !ok(i)).collect(),
+        None => (0..rotations.len()).filter(|&i| !ok(i)).collect(),
+    }
 }
 
 /// The consecutive pair at a vertex whose clockwise tangent gap is below [`CONTACT_CLOSE`]
@@ -780,8 +803,11 @@ pub fn minimise_with(
     // and a swapped start is left to the solve as before: measured at 6.26 deg, projecting
     // it there too moved the 100-bubble sweep to another path, E/N 1.759011 against 1.756648
     // at 0.03.)
-    let start_contacts =
-        if tensions.zero_contact_angle() { project_swapped(net, &rotations) } else { vec![] };
+    let start_contacts = if tensions.zero_contact_angle() {
+        project_swapped(net, &rotations, &out_of_order(net, &rotations, None)).0
+    } else {
+        vec![]
+    };
     if trace && !start_contacts.is_empty() {
         eprintln!("start: {} swapped pairs projected and held", start_contacts.len());
     }
@@ -1154,12 +1180,15 @@ pub fn minimise_with(
          -> (Real, usize, Vec<Real>) {
             dofs.scatter(z, net);
             held.clear();
-            let mut now = count_inverted(net);
+            // (One pass over the vertices: the projection looks again only where it turned
+            // arcs, the rest being in order.)
+            let bad = out_of_order(net, &rotations, None);
+            let mut now = bad.len();
             if now > inverted {
-                let swapped = project_swapped(net, &rotations);
+                let (swapped, looked) = project_swapped(net, &rotations, &bad);
                 held.extend(swapped.into_iter().filter(|c| !contacts.contains(c)));
                 *z = dofs.gather(net);
-                now = count_inverted(net);
+                now = out_of_order(net, &rotations, Some(&looked)).len();
             }
             let trial = assemble(net, &dofs, Level::Value, None);
             let mut viol: Vec<Real> =
