@@ -384,6 +384,13 @@ pub struct SweepParams {
     /// in the solves of a merge being tried (default false, scene key `sweep.crossing_stop`). Without it a solve checks for crossing sides only once it
     /// has converged, and a solve that travels far, past a fold, can move bubbles through
     /// each other on the way, past the first touch of two sides where the split belongs.
+    /// Its solves also leave out the stall review of the held contacts (since December 25,
+    /// 2026: [`SolverParams::stall_review`]; at a fold that review released up to 73 of 130
+    /// contacts at every stall, which closed again within a few iterations, so that the
+    /// solve never left the fold). With both, all five 30-bubble sweeps below complete
+    /// (seeds 1-5: E/N at 0.15 1.747129, 1.718352, 1.719721, 1.731811 and 1.708195; 57, 42,
+    /// 81, 78 and 71 merges; every row valid and E/N never rising; 41-55 s each, sharing the
+    /// machine). The rest of this paragraph was measured with the stall review.
     /// Measured on 30-bubble foams (voronoi-wet, seeds 1-5, theta = 0, 0.001 -> 0.15): four
     /// of five sweeps complete with it as without it, every row valid and E/N never rising,
     /// but not the same four. Without it seed 3 stopped at a fold at 0.135664, where the
@@ -823,6 +830,7 @@ fn event_stops(params: &SolverParams, ev: &EventParams, tensions: &Tensions) -> 
     SolverParams {
         film_stop: lc,
         crossing_stop: params.crossing_stop || (ev.crossing_stop && tensions.zero_contact_angle()),
+        stall_review: params.stall_review && !(ev.crossing_stop && tensions.zero_contact_angle()),
         side_collapse_stop: lc,
         border_inversion_stop: true,
         ..params.clone()

@@ -319,8 +319,9 @@ const BY_EFFECT: [&str; 5] = [
 
 /// The sweep's solver settings as a resume compares them: their `Debug` form, without the
 /// settings added since resume files were first written while they are at the value that
-/// behaves as before them (`corrections_after_poor_steps` never, `crossing_stop` false), so that a file written
-/// before such a setting existed still resumes, and one that set it differs.
+/// behaves as before them (`corrections_after_poor_steps` never, `crossing_stop` false,
+/// `stall_review` true), so that a file written before such a setting existed still
+/// resumes, and one that set it differs.
 pub(super) fn solver_identity(p: &SolverParams) -> String {
     let mut full = format!("{p:?}");
     if p.corrections_after_poor_steps == CORRECTIONS_NEVER {
@@ -329,6 +330,9 @@ pub(super) fn solver_identity(p: &SolverParams) -> String {
     if !p.crossing_stop {
         // (A sweep's own setting is `SweepParams::crossing_stop`, a scene key.)
         full = full.replace(", crossing_stop: false", "");
+    }
+    if p.stall_review {
+        full = full.replace(", stall_review: true", "");
     }
     full
 }

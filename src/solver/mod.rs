@@ -190,6 +190,17 @@ pub struct SolverParams {
     /// machine: the assembly 4.0 ms in it).
     #[serde(default)]
     pub crossing_stop: bool,
+    /// Review the held contacts also when the solve stalls (the residual not halved in
+    /// `STALL_WINDOW` = 10 iterations), releasing those whose multipliers want them open, as
+    /// at convergence (default true). False: contacts are reviewed only at convergence (and
+    /// after a failed line search). A sweep's solves at theta = 0 take false with
+    /// [`crate::sweep::SweepParams::crossing_stop`]: at a fold of the held state the solve
+    /// stalls with its residual near 1e-7, and each review released up to 73 of its 130
+    /// contacts, which closed again within a few iterations (a kick of 1e-2 in the
+    /// constraints each time), so that it never went on to the branch beyond (measured on
+    /// `reference-data/states/theta0-30-fold-phi0.135.json` at 0.135664).
+    #[serde(default = "yes")]
+    pub stall_review: bool,
 }
 
 /// See [`SolverParams::corrections_after_poor_steps`]. Measured on 1500 bubbles (theta =
@@ -223,6 +234,11 @@ pub const CORRECTIONS_NEVER: usize = usize::MAX;
 /// See [`SolverParams::collapse_stop`].
 pub const COLLAPSE_STEP: Real = 0.5;
 
+/// `true` (a serde default).
+fn yes() -> bool {
+    true
+}
+
 impl Default for SolverParams {
     fn default() -> Self {
         SolverParams {
@@ -243,6 +259,7 @@ impl Default for SolverParams {
             second_order_correction: false,
             corrections_after_poor_steps: CORRECTIONS_NEVER,
             crossing_stop: false,
+            stall_review: true,
         }
     }
 }

@@ -972,7 +972,8 @@ pub fn minimise_with(
         // A stall (no halving of the residual in STALL_WINDOW iterations) with contacts held
         // is also a reason to review them.
         let h = &report.history;
-        let stalled = !contacts.is_empty()
+        let stalled = params.stall_review
+            && !contacts.is_empty()
             && report.iterations >= last_release + STALL_WINDOW
             && h.len() > STALL_WINDOW
             && h[h.len() - 1] > 0.5 * h[h.len() - 1 - STALL_WINDOW];

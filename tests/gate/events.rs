@@ -844,8 +844,9 @@ fn checked_sweep_with(
 /// the end 1.76847 against 1.77043 (28 s for both); since a merge's swapped start is
 /// projected ([`theta_0_merges_stand`]), 58 merges against 25, 40 films held against 69,
 /// E/N 1.76624 against 1.77043 (112 s with that test, sharing 2 cores with a report run);
-/// with the crossing stop (`SweepParams::crossing_stop`, off by default), 55 merges against
-/// 25, 36 films held against 69, E/N 1.76431 against 1.77043. Asserted: with retries at least twice
+/// with the crossing stop (`SweepParams::crossing_stop`, off by default; measured before its
+/// solves left out the stall review, `SolverParams::stall_review`), 55 merges against 25,
+/// 36 films held against 69, E/N 1.76431 against 1.77043. Asserted: with retries at least twice
 /// the merges, fewer films held at the end, and a lower E/N at the end; every row of both
 /// checked as in [`checked_sweep`].
 #[test]
@@ -918,8 +919,10 @@ fn theta_0_merges_stand() {
 /// there has moved bubbles through each other, pairs overlapping and the pool border's
 /// sides crossing over 0.7 of their length. With the stop a solve ends where two sides of a
 /// border first cross, and the event loop splits them there. Measured: without the stop the
-/// sweep stops `SolveFailed` at 0.135664 (6.6 s); with it the step makes 28 merges and 24
-/// splits, E/N 1.741205 -> 1.730429 (both on a shared machine). Asserted: the
+/// sweep stops `SolveFailed` at 0.135664 (6.6 s); with it the step made 28 merges and 24
+/// splits, E/N 1.741205 -> 1.730429 (both on a shared machine), and since its solves leave
+/// out the stall review (`SolverParams::stall_review`) 1 merge and 2 splits, E/N 1.741205
+/// -> 1.741072. Asserted: the
 /// sweep without the stop ends short of 0.136; with it, it completes, every row converged
 /// and valid with every area on target, merges and splits made, and E/N falls (theta = 0:
 /// the bubbles do not adhere).
