@@ -385,7 +385,7 @@ pub struct SweepParams {
     /// has converged, and a solve that travels far, past a fold, can move bubbles through
     /// each other on the way, past the first touch of two sides where the split belongs.
     /// Its solves also leave out the stall review of the held contacts (since December 25,
-    /// 2026: [`SolverParams::stall_review`]; at a fold that review released up to 73 of 130
+    /// 2026: [`SolverParams::stall_review`]; at a fold that review released 22 to 52 of 130
     /// contacts at every stall, which closed again within a few iterations, so that the
     /// solve never left the fold). With both, all five 30-bubble sweeps below complete
     /// (seeds 1-5: E/N at 0.15 1.747129, 1.718352, 1.719721, 1.731811 and 1.708195; 57, 42,

@@ -195,7 +195,7 @@ pub struct SolverParams {
     /// at convergence (default true). False: contacts are reviewed only at convergence (and
     /// after a failed line search). A sweep's solves at theta = 0 take false with
     /// [`crate::sweep::SweepParams::crossing_stop`]: at a fold of the held state the solve
-    /// stalls with its residual near 1e-7, and each review released up to 73 of its 130
+    /// stalls with its residual near 1e-7, and each review released 22 to 52 of its 130
     /// contacts, which closed again within a few iterations (a kick of 1e-2 in the
     /// constraints each time), so that it never went on to the branch beyond (measured on
     /// `reference-data/states/theta0-30-fold-phi0.135.json` at 0.135664).
