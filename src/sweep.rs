@@ -827,10 +827,11 @@ pub fn solve_with_events(
 /// clean).
 fn event_stops(params: &SolverParams, ev: &EventParams, tensions: &Tensions) -> SolverParams {
     let lc = ev.critical_length;
+    let crossing_stop = ev.crossing_stop && tensions.zero_contact_angle();
     SolverParams {
         film_stop: lc,
-        crossing_stop: params.crossing_stop || (ev.crossing_stop && tensions.zero_contact_angle()),
-        stall_review: params.stall_review && !(ev.crossing_stop && tensions.zero_contact_angle()),
+        crossing_stop: params.crossing_stop || crossing_stop,
+        stall_review: params.stall_review && !crossing_stop,
         side_collapse_stop: lc,
         border_inversion_stop: true,
         ..params.clone()

@@ -53,15 +53,14 @@ pub fn repair_rotations_from(
             rotation_of[o.idx()] = i as u32;
         }
     }
-    // `mark[i]`: the sweep in which rotation `i` is to be looked at (`u32::MAX`: none).
-    let mut mark = vec![u32::MAX; rotations.len()];
-    // The rotations of this sweep (ascending) and of the next.
+    // The rotations of this sweep (ascending) and of the next, and every one queued so far.
     let mut now: std::collections::BTreeSet<usize> = dirty.iter().copied().collect();
+    let mut looked = vec![false; rotations.len()];
     for &i in &now {
-        mark[i] = 0;
+        looked[i] = true;
     }
     let mut bad = 0;
-    for sweep in 0..REPAIR_SWEEPS as u32 {
+    for _ in 0..REPAIR_SWEEPS {
         bad = 0;
         let mut next = std::collections::BTreeSet::new();
         while let Some(i) = now.pop_first() {
@@ -87,13 +86,10 @@ pub fn repair_rotations_from(
                     continue;
                 }
                 let j = j as usize;
+                looked[j] = true;
                 if j > i {
-                    if mark[j] != sweep {
-                        mark[j] = sweep;
-                        now.insert(j);
-                    }
-                } else if mark[j] != sweep + 1 {
-                    mark[j] = sweep + 1;
+                    now.insert(j);
+                } else {
                     next.insert(j);
                 }
             }
@@ -103,8 +99,7 @@ pub fn repair_rotations_from(
         }
         now = next;
     }
-    let looked = (0..rotations.len()).filter(|&i| mark[i] != u32::MAX).collect();
-    (bad, looked)
+    (bad, (0..rotations.len()).filter(|&i| looked[i]).collect())
 }
 
 /// The swapped pair among tangent angles `t` (of a vertex's outgoing half-edges in rotation
