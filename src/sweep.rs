@@ -381,39 +381,35 @@ pub struct SweepParams {
     /// bisection's solves free of crossing arcs ([`SolverParams::crossing_stop`]: a step that
     /// makes two sides of one border cross ends the solve where they have just crossed, and
     /// the event loop splits them there; a step that makes other arcs cross is halved), except
-    /// in the solves of a merge being tried (default false, scene key `sweep.crossing_stop`). Without it a solve checks for crossing sides only once it
-    /// has converged, and a solve that travels far, past a fold, can move bubbles through
-    /// each other on the way, past the first touch of two sides where the split belongs.
-    /// Its solves also leave out the stall review of the held contacts (since December 25,
-    /// 2026: [`SolverParams::stall_review`]; at a fold that review released 22 to 52 of 130
-    /// contacts at every stall, which closed again within a few iterations, so that the
-    /// solve never left the fold). With both, all five 30-bubble sweeps below complete
-    /// (seeds 1-5: E/N at 0.15 1.747129, 1.718352, 1.719721, 1.731811 and 1.708195; 57, 42,
-    /// 81, 78 and 71 merges; every row valid and E/N never rising; 41-55 s each, sharing the
-    /// machine). The rest of this paragraph was measured with the stall review.
-    /// Measured on 30-bubble foams (voronoi-wet, seeds 1-5, theta = 0, 0.001 -> 0.15): four
-    /// of five sweeps complete with it as without it, every row valid and E/N never rising,
-    /// but not the same four. Without it seed 3 stopped at a fold at 0.135664, where the
-    /// solve that converged past the fold had bubbles through each other; with it seed 3
-    /// passes that fold (the gate's `theta_0_sweeps_split_where_sides_first_cross`) but, on
-    /// its other path, stops at 0.074523, a fold where every try runs to its iteration cap
-    /// with the bubbles apart. E/N at 0.15 (seeds 1, 2, 4, 5) is 1.746879, 1.730396, 1.741524
-    /// and 1.712986 with it against 1.757837, 1.729766, 1.734919 and 1.709504: another path,
-    /// not a lower one. Its states are foams all the way, and where a solve cannot go on it
-    /// says so at a fold instead of converging to bubbles through each other. But on the
-    /// report's 100-bubble foam (wet-disordered, seed 1, 0.001 -> 0.25) the sweep stops with
-    /// it at 0.130 (`MaxIterations`, 365 merges, 308 splits, E/N 1.729186; 634 s), not at the
-    /// wet limit, where without it it reaches the wet limit at 0.180 (905 merges, 800 splits,
-    /// E/N 1.715212; 3418 s); and on 1500 bubbles (the step 0.031 -> 0.032 from the kept
-    /// row-30 state) it meets the fold of the sweep without it, at 0.031440 against
-    /// 0.031477, where all four tries run their 1000 iterations. So it is off: it mends
-    /// the one failure it was made for and none of the folds. Stopping
-    /// also in merge trials split every theta = 0 merge back at its first step (the merged
-    /// border's sides cross at its neck before it opens: 0 merges stood on 100 bubbles to
-    /// 0.01). Not at theta > 0: there it changed nothing measured (100 bubbles, seed 1, 6.26
-    /// deg, 0.001 -> 0.1: every column of every row the same but the time, 37.2 s against
-    /// 34.0 s), and the check costs about 8 ms a step on 1500 bubbles
-    /// ([`SolverParams::crossing_stop`]).
+    /// in the solves of a merge being tried; and review the held contacts of those solves
+    /// only at convergence and after a failed line search, not at each stall
+    /// ([`SolverParams::stall_review`]). Default true since December 25, 2026 (scene key
+    /// `sweep.crossing_stop`; false: as every sweep before). No effect at theta > 0.
+    ///
+    /// Without it a solve checks for crossing sides only once it has converged, and a solve
+    /// that travels far, past a fold, can move bubbles through each other on the way, past
+    /// the first touch of two sides where the split belongs. Without the stall review's
+    /// leaving out, the stop alone mended that and none of the folds: at a fold the solve
+    /// stalls near a residual of 1e-7, and each stall review released 22 to 52 of its 130
+    /// contacts, which closed again within a few iterations, so that the solve never left the
+    /// fold (the gate's `theta_0_sweeps_split_where_sides_first_cross`).
+    ///
+    /// Measured with both, against without (the default before):
+    /// * 30 bubbles (voronoi-wet, seeds 1-5, 0.001 -> 0.15): all five sweeps complete
+    ///   against four (seed 3 stopped at a fold at 0.135664), every row valid and E/N never
+    ///   rising; E/N at 0.15 1.747129, 1.718352, 1.719721, 1.731811 and 1.708195 (without:
+    ///   1.757837, 1.729766, seed 3 stopped, 1.734919, 1.709504); 41-55 s each.
+    /// * The report's 100 bubbles (wet-disordered, seed 1, 0.001 -> 0.25): the wet limit at
+    ///   0.194 (Pi sqrt(<A>) = 5.0e-3) against 0.180; 858 merges, 768 splits, 1276 holds
+    ///   against 905, 800, 2007; E/N 1.774633 at 0.03 against 1.780904, never rising;
+    ///   1427.5 s against 3418.1 s (sharing the machine). The finite-angle sweeps give the
+    ///   same rows.
+    /// * Stopping also in merge trials split every theta = 0 merge back at its first step
+    ///   (the merged border's sides cross at its neck before it opens: 0 merges stood on 100
+    ///   bubbles to 0.01).
+    /// * At theta > 0 the stop changed nothing measured (100 bubbles, seed 1, 6.26 deg,
+    ///   0.001 -> 0.1: every column of every row the same but the time), and the check costs
+    ///   about 8 ms a step on 1500 bubbles; so it is made at theta = 0 only.
     pub crossing_stop: bool,
     pub solver: SolverParams,
     /// Index of the first step to run (`phi = phi_start + k * step` for `k >= start_index`):
@@ -453,7 +449,7 @@ impl Default for SweepParams {
             time_limit_s: 0.0,
             round_off_retry: true,
             inexact_steps: true,
-            crossing_stop: false,
+            crossing_stop: true,
             // Films held at or merged near L_c put the round-off floor of the forces at
             // eps X / L_c ~ 1e-11 (box X ~ 10) to 4e-11 (1500 bubbles): a sweep asks for
             // 1e-10 E/N, above it, instead of the single solve's 1e-12.

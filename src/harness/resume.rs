@@ -86,6 +86,11 @@ pub struct SweepIdentity {
     /// (nothing in such a file says which it was; at theta = 0 it makes no difference).
     #[serde(default = "inexact")]
     pub inexact_steps: bool,
+    /// [`SweepParams::crossing_stop`] as it acts: on at theta = 0 only. `None` in files
+    /// written before the field existed, which ran with the scene's `sweep.crossing_stop`,
+    /// false unless set then ([`SweepIdentity::crossing_stop_acts`]).
+    #[serde(default)]
+    pub crossing_stop: Option<bool>,
     pub wetfoam_version: String,
 }
 
@@ -173,6 +178,8 @@ impl SweepIdentity {
         let scene_file = scene_path.display().to_string();
         let scene_text = std::fs::read_to_string(scene_path)
             .map_err(|e| format!("{scene_file}: cannot read: {e}"))?;
+        let sc = scene::parse(&scene_file, &scene_text, sets).map_err(|e| e.to_string())?;
+        let crossing_stop = params.crossing_stop && zero_angle(&sc);
         Ok(SweepIdentity {
             scene_file,
             scene_text,
@@ -186,7 +193,20 @@ impl SweepIdentity {
             solver: solver_identity(&params.solver),
             event_location: params.event_location.name().to_string(),
             inexact_steps: params.inexact_steps,
+            crossing_stop: Some(crossing_stop),
             wetfoam_version: env!("CARGO_PKG_VERSION").to_string(),
+        })
+    }
+
+    /// Whether the sweep's solves make the crossing stop ([`SweepParams::crossing_stop`] at
+    /// theta = 0): as the file says, or for a file from before the field, whether its scene
+    /// set `sweep.crossing_stop = true` at theta = 0 (the default was false then).
+    pub fn crossing_stop_acts(&self) -> bool {
+        self.crossing_stop.unwrap_or_else(|| {
+            let set = scene_keys(&self.scene_file, &self.scene_text, &self.sets)
+                .is_ok_and(|k| k.get("sweep.crossing_stop").is_some_and(|v| v == "true"));
+            set && scene::parse(&self.scene_file, &self.scene_text, &self.sets)
+                .is_ok_and(|sc| zero_angle(&sc))
         })
     }
 
@@ -253,6 +273,17 @@ impl SweepIdentity {
             ));
         }
         let needed = self.restoring_sets(now);
+        let (stop_then, stop_now) = (self.crossing_stop_acts(), now.crossing_stop_acts());
+        if stop_then != stop_now {
+            let hint = if needed.contains(&CROSSING_STOP_OFF) {
+                format!(" (the sweep goes on with --set '{CROSSING_STOP_OFF}')")
+            } else {
+                String::new()
+            };
+            return Some(format!(
+                "sweep setting `crossing_stop` (scene key `sweep.crossing_stop`, at theta = 0) is {stop_now} now, {stop_then} when the sweep started{hint}"
+            ));
+        }
         for (key, a, b) in [
             ("critical_length", &self.critical_length, &now.critical_length),
             ("solver", &self.solver, &now.solver),
@@ -283,10 +314,15 @@ impl SweepIdentity {
         let before_corrections = !self.solver.contains(field) && now.solver.contains(field);
         let secant = crate::sweep::EventLocation::Secant.name();
         let bisected = self.event_location != secant && now.event_location == secant;
-        [(before_corrections, BEFORE_CORRECTIONS), (bisected, BISECTED)]
-            .into_iter()
-            .filter_map(|(needed, set)| needed.then_some(set))
-            .collect()
+        let without_stop = !self.crossing_stop_acts() && now.crossing_stop_acts();
+        [
+            (before_corrections, BEFORE_CORRECTIONS),
+            (bisected, BISECTED),
+            (without_stop, CROSSING_STOP_OFF),
+        ]
+        .into_iter()
+        .filter_map(|(needed, set)| needed.then_some(set))
+        .collect()
     }
 }
 
@@ -300,22 +336,34 @@ pub const BEFORE_CORRECTIONS: &str = "sweep.corrections_after_poor_steps=\"never
 /// ([`crate::sweep::EventLocation`]).
 pub const BISECTED: &str = "sweep.event_location=\"bisection\"";
 
+/// The `--set` with which a theta = 0 sweep started without the crossing stop (the default
+/// before December 25, 2026: its resume file has no `crossing_stop`, or false) goes on
+/// ([`SweepParams::crossing_stop`]).
+pub const CROSSING_STOP_OFF: &str = "sweep.crossing_stop=false";
+
 /// The `--set` with which a sweep refines its KKT solves to the round-off floor, as every
 /// sweep did before 76f231c ([`SweepParams::inexact_steps`]).
 pub const EXACT_STEPS: &str = "sweep.inexact_steps=false";
 
 /// Scene keys that a resume compares through their effect, the sweep's `solver` settings
-/// ([`solver_identity`]), its `event_location` and its `inexact_steps`, and not as written: the same solves are the same sweep whether a
+/// ([`solver_identity`]), its `event_location`, its `inexact_steps` and its `crossing_stop`
+/// (which acts at theta = 0 only), and not as written: the same solves are the same sweep whether a
 /// value is the default or set (a file that set `corrections_after_poor_steps = 2` before
 /// that was the default resumes without it, and one from before the setting existed resumes
 /// with `"never"`).
-const BY_EFFECT: [&str; 5] = [
+const BY_EFFECT: [&str; 6] = [
     "sweep.tolerance",
     "sweep.max_iterations",
     "sweep.corrections_after_poor_steps",
     "sweep.event_location",
     "sweep.inexact_steps",
+    "sweep.crossing_stop",
 ];
+
+/// Whether the scene's contact angle is zero, where the crossing stop acts.
+fn zero_angle(sc: &scene::Scene) -> bool {
+    crate::energy::Tensions::from_theta(sc.theta()).zero_contact_angle()
+}
 
 /// The sweep's solver settings as a resume compares them: their `Debug` form, without the
 /// settings added since resume files were first written while they are at the value that
@@ -494,6 +542,7 @@ mod tests {
             solver: "S".into(),
             event_location: "secant".into(),
             inexact_steps: true,
+            crossing_stop: Some(false),
             wetfoam_version: "0".into(),
         }
     }
@@ -515,6 +564,42 @@ mod tests {
         assert!(fields.remove("inexact_steps").is_some());
         let back: SweepIdentity = serde_json::from_value(fields.clone().into()).unwrap();
         assert!(back.inexact_steps);
+    }
+
+    /// A theta = 0 sweep started without the crossing stop (a file from before the field, or
+    /// one that says false) goes on only with `sweep.crossing_stop=false`, and the refusal
+    /// says so; one whose scene set it on goes on with the default; at theta > 0 the setting
+    /// does not act, and a file from before it goes on as it is.
+    #[test]
+    fn the_crossing_stop_is_part_of_a_theta_0_sweep() {
+        let hex = include_str!("../../validation/scenes/hex-cell.toml");
+        assert!(hex.contains("theta_deg = 6.26"), "the scene this test edits");
+        let at = |theta: &str, sets: &[&str], stop: Option<bool>| SweepIdentity {
+            scene_text: hex.replace("theta_deg = 6.26", &format!("theta_deg = {theta}")),
+            crossing_stop: stop,
+            ..identity(sets, 0.001)
+        };
+        let now = at("0.0", &[], Some(true));
+        for old in [at("0.0", &[], None), at("0.0", &[], Some(false))] {
+            assert!(!old.crossing_stop_acts());
+            let m = old.mismatch(&now).unwrap_or_default();
+            assert!(m.contains("sweep.crossing_stop") && m.contains("true now, false"), "{m}");
+            assert!(m.contains(CROSSING_STOP_OFF), "{m}");
+            assert_eq!(old.restoring_sets(&now), vec![CROSSING_STOP_OFF]);
+            let off = at("0.0", &[CROSSING_STOP_OFF], Some(false));
+            assert_eq!(old.mismatch(&off), None);
+        }
+        let set_on = at("0.0", &["sweep.crossing_stop=true"], None);
+        assert!(set_on.crossing_stop_acts());
+        assert_eq!(set_on.mismatch(&now), None);
+        let wet = at("10.0", &[], None);
+        assert!(!wet.crossing_stop_acts());
+        assert_eq!(wet.mismatch(&at("10.0", &[], Some(false))), None);
+        let mut fields = serde_json::to_value(&now).unwrap();
+        let fields = fields.as_object_mut().unwrap();
+        assert_eq!(fields.remove("crossing_stop"), Some(serde_json::Value::Bool(true)));
+        let back: SweepIdentity = serde_json::from_value(fields.clone().into()).unwrap();
+        assert_eq!(back.crossing_stop, None);
     }
 
     /// A bisected file from before the corrections resumes with both `--set`s where the

@@ -33,8 +33,9 @@
 //!                           # the sweep follows the path, barely its speed: README)
 //! inexact_steps = true      # KKT solves refined to 1e-10 relative (default; false: to the
 //!                           # round-off floor, the sweeps before 76f231c: SweepParams)
-//! crossing_stop = false     # true: at theta = 0 no solve step makes arcs cross; sides that
-//!                           # would are split where they cross (default false: SweepParams)
+//! crossing_stop = true      # at theta = 0 no solve step makes arcs cross; sides that would
+//!                           # are split where they cross (default; false: the sweeps before
+//!                           # December 25, 2026: SweepParams)
 //! [topology]
 //! enabled = false           # hexagonal Princen scenes: a topological change is a failure
 //! ```
@@ -138,7 +139,7 @@ pub struct Scene {
     /// default: [`crate::sweep::SweepParams::inexact_steps`]).
     pub sweep_inexact_steps: bool,
     /// Whether `wetfoam sweep`'s solves at theta = 0 keep their steps free of crossing arcs
-    /// (`sweep.crossing_stop`, false by default: [`crate::sweep::SweepParams::crossing_stop`]).
+    /// (`sweep.crossing_stop`, true by default: [`crate::sweep::SweepParams::crossing_stop`]).
     pub sweep_crossing_stop: bool,
     pub topology: bool,
 }

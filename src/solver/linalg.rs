@@ -430,13 +430,16 @@ struct Pattern {
 
 impl Pattern {
     fn new(n: usize, lower: &[(usize, usize, Real)]) -> Result<Pattern, LinalgError> {
-        Pattern::with_ordering(n, lower, SymmetricOrdering::Amd)
+        Pattern::with_ordering(n, lower, pattern_hash(n, lower), SymmetricOrdering::Amd)
     }
 
-    /// The analysis with a given fill-reducing ordering (AMD, or a kept permutation).
+    /// The analysis with a given fill-reducing ordering (AMD, or a kept permutation), of the
+    /// pattern whose [`pattern_hash`] is `key` (worked out once by the caller, who looked it
+    /// up in the cache with it).
     fn with_ordering(
         n: usize,
         lower: &[(usize, usize, Real)],
+        key: u64,
         ordering: SymmetricOrdering<'_, usize>,
     ) -> Result<Pattern, LinalgError> {
         let pairs: Vec<Pair<usize, usize>> =
@@ -446,7 +449,7 @@ impl Pattern {
         let params = symbolic_params(n);
         let cholesky = factorize_symbolic_cholesky(matrix.as_ref(), Side::Lower, ordering, params)
             .map_err(|e| LinalgError::Symbolic(format!("{e:?}")))?;
-        Ok(Pattern { key: pattern_hash(n, lower), n, len: lower.len(), matrix, order, cholesky })
+        Ok(Pattern { key, n, len: lower.len(), matrix, order, cholesky })
     }
 
     fn numeric(
@@ -638,19 +641,21 @@ impl SymmetricSolver {
     }
 
     /// The analysis of a new pattern: AMD, or the kept ordering when it is kept and its fill
-    /// is within [`ORDERING_FILL_SLACK`] of its AMD analysis'.
+    /// is within [`ORDERING_FILL_SLACK`] of its AMD analysis'. `key` is the pattern's
+    /// [`pattern_hash`].
     fn analyse(
         &mut self,
         n: usize,
         lower: &[(usize, usize, Real)],
+        key: u64,
     ) -> Result<Pattern, LinalgError> {
         let Some(kept) = &mut self.kept else {
-            return Pattern::new(n, lower);
+            return Pattern::with_ordering(n, lower, key, SymmetricOrdering::Amd);
         };
         KeptOrdering::analyse(
             kept,
             n,
-            |ordering| Pattern::with_ordering(n, lower, ordering),
+            |ordering| Pattern::with_ordering(n, lower, key, ordering),
             |p| &p.cholesky,
         )
     }
@@ -781,7 +786,7 @@ impl SymmetricSolver {
                         lower.len()
                     );
                 }
-                let pattern = self.analyse(n, lower)?;
+                let pattern = self.analyse(n, lower, key.0)?;
                 self.cached.insert(0, pattern);
                 // (A solver that keeps orderings analyses a pattern anew each time it comes
                 // back: its analyses depend on its history.)

@@ -483,14 +483,14 @@ fn voronoi_scene_reports_the_disordered_observables() {
     let set = ["sweep.inexact_steps=false".to_string()];
     let sc = wetfoam::harness::scene::load(&path, &set).unwrap_or_else(|e| panic!("{e}"));
     assert!(!sc.sweep_inexact_steps);
-    // A theta = 0 sweep keeps its steps free of crossing arcs only where the scene says
-    // so, and the sweep takes it.
-    assert!(!sc.sweep_crossing_stop);
-    let set = ["sweep.crossing_stop=true".to_string()];
-    let sc = wetfoam::harness::scene::load(&path, &set).unwrap_or_else(|e| panic!("{e}"));
+    // A theta = 0 sweep keeps its steps free of crossing arcs unless the scene says false,
+    // and the sweep takes it.
     assert!(sc.sweep_crossing_stop);
+    let set = ["sweep.crossing_stop=false".to_string()];
+    let sc = wetfoam::harness::scene::load(&path, &set).unwrap_or_else(|e| panic!("{e}"));
+    assert!(!sc.sweep_crossing_stop);
     let params = wetfoam::harness::sweep_cmd::sweep_params(&sc, 0.03, 0.05, 0.001, true);
-    assert!(params.crossing_stop);
+    assert!(!params.crossing_stop);
 }
 
 fn films(net: &Network) -> Vec<EdgeId> {

@@ -844,9 +844,11 @@ fn checked_sweep_with(
 /// the end 1.76847 against 1.77043 (28 s for both); since a merge's swapped start is
 /// projected ([`theta_0_merges_stand`]), 58 merges against 25, 40 films held against 69,
 /// E/N 1.76624 against 1.77043 (112 s with that test, sharing 2 cores with a report run);
-/// with the crossing stop (`SweepParams::crossing_stop`, off by default; measured before its
-/// solves left out the stall review, `SolverParams::stall_review`), 55 merges against 25,
-/// 36 films held against 69, E/N 1.76431 against 1.77043. Asserted: with retries at least twice
+/// with the crossing stop (`SweepParams::crossing_stop`, then off by default; measured before
+/// its solves left out the stall review, `SolverParams::stall_review`), 55 merges against 25,
+/// 36 films held against 69, E/N 1.76431 against 1.77043; with it on by default (and no
+/// stall review) 59 merges against 24, 19 films held against 69, E/N 1.75234 against
+/// 1.77043. Asserted: with retries at least twice
 /// the merges, fewer films held at the end, and a lower E/N at the end; every row of both
 /// checked as in [`checked_sweep`].
 #[test]
@@ -910,8 +912,8 @@ fn theta_0_merges_stand() {
     assert!(rise <= RISE_TOL, "E/N rose by {rise:e}");
 }
 
-/// With the crossing stop (`SweepParams::crossing_stop`, off by default) a theta = 0 sweep
-/// does not pass bubbles through each other at a fold. `reference-data/states/theta0-30-fold-phi0.135.json` is a
+/// With the crossing stop (`SweepParams::crossing_stop`, on by default since December 25,
+/// 2026) a theta = 0 sweep does not pass bubbles through each other at a fold. `reference-data/states/theta0-30-fold-phi0.135.json` is a
 /// 30-bubble foam (voronoi-wet, seed 3, theta = 0, swept from 0.001 without the stop) at phi
 /// = 0.135, just below a fold: without the stop, its step to 0.136 finds no equilibrium
 /// past 0.135664, where the solves run to their caps (the bisection narrows onto the fold,
@@ -922,7 +924,7 @@ fn theta_0_merges_stand() {
 /// sweep stops `SolveFailed` at 0.135664 (6.6 s); with it the step made 28 merges and 24
 /// splits, E/N 1.741205 -> 1.730429 (both on a shared machine), and since its solves leave
 /// out the stall review (`SolverParams::stall_review`) 1 merge and 2 splits, E/N 1.741205
-/// -> 1.741072. Asserted: the
+/// -> 1.741072. Asserted: the stop is on by default; the
 /// sweep without the stop ends short of 0.136; with it, it completes, every row converged
 /// and valid with every area on target, merges and splits made, and E/N falls (theta = 0:
 /// the bubbles do not adhere).
@@ -930,9 +932,9 @@ fn theta_0_merges_stand() {
 fn theta_0_sweeps_split_where_sides_first_cross() {
     let state = fixture_state("theta0-30-fold-phi0.135.json");
     let t = state.physics.tensions();
-    let without = SweepParams { phi_start: 0.135, phi_end: 0.136, ..SweepParams::default() };
-    assert!(!without.crossing_stop, "off by default");
-    let base = SweepParams { crossing_stop: true, ..without.clone() };
+    let base = SweepParams { phi_start: 0.135, phi_end: 0.136, ..SweepParams::default() };
+    assert!(base.crossing_stop, "on by default");
+    let without = SweepParams { crossing_stop: false, ..base.clone() };
     let t0 = targets(&state.network);
     let [(stop_on, rows_on), (stop_off, rows_off)] = std::thread::scope(|s| {
         [&base, &without]
