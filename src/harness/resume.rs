@@ -276,7 +276,8 @@ impl SweepIdentity {
         let (stop_then, stop_now) = (self.crossing_stop_acts(), now.crossing_stop_acts());
         if stop_then != stop_now {
             let hint = if needed.contains(&CROSSING_STOP_OFF) {
-                format!(" (the sweep goes on with --set '{CROSSING_STOP_OFF}')")
+                let sets: Vec<String> = needed.iter().map(|s| format!("--set '{s}'")).collect();
+                format!(" (the sweep goes on with {})", sets.join(" "))
             } else {
                 String::new()
             };
