@@ -28,7 +28,21 @@ pub fn repair_vertex_order(net: &mut Network, gap: Real) -> usize {
 /// half-edges in rotation order, as [`Network::rotation`] gives them).
 pub fn repair_rotations(net: &mut Network, rotations: &[Vec<HalfEdgeId>], gap: Real) -> usize {
     let all: Vec<usize> = (0..rotations.len()).collect();
-    repair_rotations_from(net, rotations, &all, gap).0
+    repair_rotations_from(net, rotations, &rotation_index(net, rotations), &all, gap).0
+}
+
+/// For each half-edge of `net`, the index of the rotation of `rotations` it is in (as an
+/// outgoing half-edge), or `u32::MAX`: what [`repair_rotations_from`] needs to find the
+/// rotations a turned arc reaches. It depends on the topology only, so a solve builds it
+/// once for all its projections.
+pub fn rotation_index(net: &Network, rotations: &[Vec<HalfEdgeId>]) -> Vec<u32> {
+    let mut rotation_of = vec![u32::MAX; 2 * net.n_edges()];
+    for (i, rot) in rotations.iter().enumerate() {
+        for o in rot {
+            rotation_of[o.idx()] = i as u32;
+        }
+    }
+    rotation_of
 }
 
 /// [`repair_rotations`] knowing that only the rotations `dirty` (indices into `rotations`,
@@ -39,23 +53,19 @@ pub fn repair_rotations(net: &mut Network, rotations: &[Vec<HalfEdgeId>], gap: R
 /// bit, without the tangents of every vertex at every sweep (their `atan2`s were 5 % of a
 /// 1500-bubble sweep at theta = 0, where most line-search trials are projected). Returns the
 /// number out of order at the last sweep, and every rotation looked at (ascending): the
-/// others are as they were.
+/// others are as they were. `rotation_of` is [`rotation_index`]`(net, rotations)`.
 pub fn repair_rotations_from(
     net: &mut Network,
     rotations: &[Vec<HalfEdgeId>],
+    rotation_of: &[u32],
     dirty: &[usize],
     gap: Real,
 ) -> (usize, Vec<usize>) {
-    // The rotation each outgoing half-edge is in.
-    let mut rotation_of = vec![u32::MAX; 2 * net.n_edges()];
-    for (i, rot) in rotations.iter().enumerate() {
-        for o in rot {
-            rotation_of[o.idx()] = i as u32;
-        }
-    }
-    // The rotations of this sweep (ascending) and of the next, and every one queued so far.
+    // The rotations of this sweep (ascending) and of the next, and every one queued so far
+    // (as flags, and as a list).
     let mut now: std::collections::BTreeSet<usize> = dirty.iter().copied().collect();
     let mut looked = vec![false; rotations.len()];
+    let mut looked_list: Vec<usize> = now.iter().copied().collect();
     for &i in &now {
         looked[i] = true;
     }
@@ -86,7 +96,10 @@ pub fn repair_rotations_from(
                     continue;
                 }
                 let j = j as usize;
-                looked[j] = true;
+                if !looked[j] {
+                    looked[j] = true;
+                    looked_list.push(j);
+                }
                 if j > i {
                     now.insert(j);
                 } else {
@@ -99,7 +112,8 @@ pub fn repair_rotations_from(
         }
         now = next;
     }
-    (bad, (0..rotations.len()).filter(|&i| looked[i]).collect())
+    looked_list.sort_unstable();
+    (bad, looked_list)
 }
 
 /// The swapped pair among tangent angles `t` (of a vertex's outgoing half-edges in rotation
@@ -187,7 +201,8 @@ mod tests {
             let (mut a, mut b, mut c) = (net.clone(), net.clone(), net.clone());
             let bad_a = repair_every_rotation(&mut a, &rotations, 1e-3);
             let bad_b = repair_rotations(&mut b, &rotations, 1e-3);
-            let (bad_c, looked) = repair_rotations_from(&mut c, &rotations, &out, 1e-3);
+            let index = rotation_index(&c, &rotations);
+            let (bad_c, looked) = repair_rotations_from(&mut c, &rotations, &index, &out, 1e-3);
             assert_eq!(
                 (bad_a, alphas(&a)),
                 (bad_b, alphas(&b)),

@@ -4,7 +4,7 @@ use super::linalg::sym_matvec;
 use super::{certify, SolveReport, SolverParams, Termination, Workspace};
 use crate::energy::{assemble, assemble_into, Assembly, Dofs, Level, Tensions};
 use crate::math::Real;
-use crate::network::order::{repair_rotations_from, swapped_in};
+use crate::network::order::{repair_rotations_from, rotation_index, swapped_in};
 use crate::network::{tangents_in_order, HalfEdgeId, Network, VertexId};
 use std::time::Instant;
 
@@ -630,10 +630,11 @@ fn swapped_pair(net: &Network, rot: &[HalfEdgeId]) -> Option<Contact> {
 /// be held in contact.
 /// `out_of_order`: the indices of the rotations out of order (ascending, as
 /// [`out_of_order`] gives them). Also returns the rotations that may be out of order after
-/// it (the rest are in order).
+/// it (the rest are in order). `rotation_of` is [`rotation_index`]`(net, rotations)`.
 fn project_swapped(
     net: &mut Network,
     rotations: &[Vec<HalfEdgeId>],
+    rotation_of: &[u32],
     out_of_order: &[usize],
 ) -> (Vec<Contact>, Vec<usize>) {
     let swapped: Vec<Contact> =
@@ -642,7 +643,8 @@ fn project_swapped(
         return (swapped, out_of_order.to_vec());
     }
     // (Only the swapped rotations can be out of order: the repair starts from them.)
-    let (_, looked) = repair_rotations_from(net, rotations, out_of_order, PROJECTION_GAP);
+    let (_, looked) =
+        repair_rotations_from(net, rotations, rotation_of, out_of_order, PROJECTION_GAP);
     (swapped, looked)
 }
 
@@ -791,8 +793,9 @@ pub fn minimise_with(
         .filter(|l| l.len() >= 3 && l.iter().any(|h| dofs.edge[h.edge().idx()].is_some()))
         .map(|l| net.rotation(l[0]))
         .collect();
-    let count_inverted =
-        |net: &Network| rotations.iter().filter(|r| !net.vertex_order_ok(r)).count();
+    // Which rotation each half-edge is in, for the projections (the topology is fixed in a
+    // solve).
+    let rotation_of = rotation_index(net, &rotations);
     // At theta = 0 (`2 gamma = 2 gamma_f`) a start with arcs swapped at a vertex is first
     // projected onto the valid side, those pairs held in contact. There a border's sides
     // leave its corners tangentially, and a merge joins tangent arcs: its border starts with
@@ -804,7 +807,7 @@ pub fn minimise_with(
     // it there too moved the 100-bubble sweep to another path, E/N 1.759011 against 1.756648
     // at 0.03.)
     let start_contacts = if tensions.zero_contact_angle() {
-        project_swapped(net, &rotations, &out_of_order(net, &rotations, None)).0
+        project_swapped(net, &rotations, &rotation_of, &out_of_order(net, &rotations, None)).0
     } else {
         vec![]
     };
@@ -821,7 +824,7 @@ pub fn minimise_with(
     let mut delta_prev: Real = 0.0;
     let mut delta_floor: Real = 0.0;
     let mut poor_steps: usize = 0;
-    let mut inverted = count_inverted(net);
+    let mut inverted = out_of_order(net, &rotations, None).len();
     // The borders that can move (all of them but in a local solve).
     let borders: Vec<crate::network::FaceId> = {
         let moves = dofs.moving_faces(net);
@@ -1186,7 +1189,7 @@ pub fn minimise_with(
             let bad = out_of_order(net, &rotations, None);
             let mut now = bad.len();
             if now > inverted {
-                let (swapped, looked) = project_swapped(net, &rotations, &bad);
+                let (swapped, looked) = project_swapped(net, &rotations, &rotation_of, &bad);
                 held.extend(swapped.into_iter().filter(|c| !contacts.contains(c)));
                 *z = dofs.gather(net);
                 now = out_of_order(net, &rotations, Some(&looked)).len();
